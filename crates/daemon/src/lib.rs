@@ -1,0 +1,1 @@
+//! The dq-admittance daemon library (work in progress).

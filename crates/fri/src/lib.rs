@@ -1,0 +1,1 @@
+//! fri (work in progress).

@@ -1,0 +1,1 @@
+//! netft (work in progress).
