@@ -1,1 +1,2 @@
 //! The dq-admittance daemon library (work in progress).
+pub mod experiment;

@@ -1,1 +1,11 @@
-fn main() {}
+//! `dq-admittance`: the ACLog admittance-control daemon's command line.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    cli::run(cli::Cli::parse())
+}

@@ -2,7 +2,8 @@
 
 use core::ops::{Add, AddAssign, Mul, Neg, Sub};
 
-use crate::types::{Matrix4, Vector3, Vector4};
+use crate::scalar::{norm3, sinc};
+use crate::types::{Matrix3, Matrix4, Vector3, Vector4};
 
 /// A Hamilton quaternion, scalar first.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -134,6 +135,100 @@ impl Quaternion {
     pub fn haminus4(&self) -> Matrix4 {
         let (w, x, y, z) = (self.w, self.x, self.y, self.z);
         Matrix4::new(w, -x, -y, -z, x, w, z, -y, y, -z, w, x, z, y, -x, w)
+    }
+}
+
+/// Rotation angle, axis and log of unit quaternions (DQ Robotics' conventions, atan2-based).
+impl Quaternion {
+    /// Rotation angle `φ = 2 atan2(‖Im r‖, Re r)` (rad) of a unit quaternion, in `[0, 2π]`.
+    ///
+    /// Same range as DQ Robotics' `2 acos(Re r)` (a negative real part gives `φ > π`), but
+    /// accurate for tiny angles and near `2π`, where acos is ill-conditioned.
+    #[inline]
+    pub fn rotation_angle(&self) -> f64 {
+        2.0 * self.im_norm_robust().atan2(self.w)
+    }
+
+    /// Unit rotation axis `n = Im r / ‖Im r‖` of a unit quaternion; `k` when `Im r = 0`
+    /// (angle 0 or 2π), DQ Robotics' convention for angle 0.
+    ///
+    /// Dividing by `‖Im r‖` instead of DQ Robotics' `sin(φ/2)` keeps it accurate near angle
+    /// 0 and 2π.
+    #[inline]
+    pub fn rotation_axis(&self) -> Vector3 {
+        let s = self.im_norm_robust();
+        if s == 0.0 {
+            return Vector3::new(0.0, 0.0, 1.0);
+        }
+        Vector3::new(self.x / s, self.y / s, self.z / s)
+    }
+
+    /// Logarithm of a unit quaternion, the pure quaternion `(φ/2) n` (paper §II-A).
+    ///
+    /// `φ` and `n` are [`rotation_angle`](Self::rotation_angle) and
+    /// [`rotation_axis`](Self::rotation_axis), so `‖log r‖ ∈ [0, π]` and `log(-1) = π k`
+    /// (DQ Robotics returns 0 there, which does not satisfy `exp(log(-1)) = -1`).
+    /// The input is not checked for unit norm.
+    #[inline]
+    pub fn log(&self) -> Self {
+        let s = self.im_norm_robust();
+        if s == 0.0 {
+            return self.log_of_real();
+        }
+        // atan2(s, w) / s is accurate for every s > 0, so no small-angle branch is needed.
+        let f = s.atan2(self.w) / s;
+        Self::new(0.0, self.x * f, self.y * f, self.z * f)
+    }
+
+    /// `log` when the imaginary part is exactly zero: 0 for `+1`, `π k` for `-1`.
+    #[cold]
+    fn log_of_real(&self) -> Self {
+        if self.w < 0.0 {
+            Self::new(0.0, 0.0, 0.0, core::f64::consts::PI)
+        } else {
+            // `0 * w` keeps a NaN real part visible in the result.
+            Self::new(0.0, 0.0, 0.0, 0.0 * self.w)
+        }
+    }
+
+    /// Exponential of a pure quaternion `v`: `cos‖v‖ + (sin‖v‖ / ‖v‖) v` (the real part of
+    /// `self` is ignored). The inverse of [`log`](Self::log) for `‖v‖ < π`.
+    #[inline]
+    pub fn exp(&self) -> Self {
+        let h = self.im_norm_robust();
+        let (sin_over_h, c) = (sinc(h), h.cos());
+        Self::new(
+            c,
+            self.x * sin_over_h,
+            self.y * sin_over_h,
+            self.z * sin_over_h,
+        )
+    }
+
+    /// Rotation matrix `R` with `R v = vec3(r v r*)` for every 3-vector `v`. For a unit
+    /// quaternion it is orthonormal; otherwise it is scaled by `‖r‖²` (no normalisation).
+    #[inline]
+    pub fn rotation_matrix(&self) -> Matrix3 {
+        let (w, x, y, z) = (self.w, self.x, self.y, self.z);
+        let (ww, xx, yy, zz) = (w * w, x * x, y * y, z * z);
+        let (xy, xz, yz, wx, wy, wz) = (x * y, x * z, y * z, w * x, w * y, w * z);
+        Matrix3::new(
+            ww + xx - yy - zz,
+            2.0 * (xy - wz),
+            2.0 * (xz + wy),
+            2.0 * (xy + wz),
+            ww - xx + yy - zz,
+            2.0 * (yz - wx),
+            2.0 * (xz - wy),
+            2.0 * (yz + wx),
+            ww - xx - yy + zz,
+        )
+    }
+
+    /// `‖Im r‖`, computed without underflow for tiny imaginary parts.
+    #[inline]
+    pub(crate) fn im_norm_robust(&self) -> f64 {
+        norm3(self.x, self.y, self.z)
     }
 }
 

@@ -1,1 +1,42 @@
-//! netft (work in progress).
+//! ATI Net F/T over RDT (UDP) and wrench conditioning for an ATI Mini45 — sans-IO.
+//!
+//! * [`wire`] — the 8-byte request and the 36-byte records (N × 36 in buffered mode),
+//!   big-endian, with typed errors for any malformed input.
+//! * [`Status`] — the status word and its classification (saturation, errors, monitor latch).
+//! * [`SequenceTracker`] / [`RdtClient`] — loss, duplicates, reordering; newest sample per cycle.
+//! * [`NetFtConfig`] — `netftapi2.xml` parsing (automatic calibration) and generation (emulator).
+//! * [`Calibration`] — counts ↔ N, N·m.
+//! * [`WrenchConditioner`] — tare, tool gravity, frame change, low-pass, deadband, saturation
+//!   and stale faults, once per control cycle.
+//! * [`emulator`] — the box's side: requests in, records out.
+//!
+//! Nothing here opens sockets, reads clocks or spawns threads. The per-cycle paths
+//! ([`RdtClient::handle_datagram`], [`WrenchConditioner::step`], the record codec) do not
+//! allocate; XML parsing and generation do (start-up only).
+
+pub mod calibration;
+pub mod client;
+pub mod conditioner;
+pub mod config;
+pub mod emulator;
+mod error;
+pub mod sequence;
+pub mod status;
+pub mod units;
+pub mod wire;
+pub mod wrench;
+pub mod xml;
+
+pub use calibration::Calibration;
+pub use client::{ClientStats, DatagramSummary, RdtClient};
+pub use conditioner::{
+    Axis, ConditionFault, ConditionerConfig, ConditionerStats, Deadband, DeadbandMode,
+    SensorMount, TareTool, ToolLoad, WrenchConditioner,
+};
+pub use config::{NetFtConfig, ToolTransform};
+pub use error::{Error, Result};
+pub use sequence::{SequenceStats, SequenceTracker, SequenceVerdict};
+pub use status::{Status, StatusClass};
+pub use units::{AngleUnit, ForceUnit, LengthUnit, TorqueUnit};
+pub use wire::{Command, RdtDatagram, RdtRecord, RdtRequest};
+pub use wrench::Wrench;

@@ -1,0 +1,173 @@
+//! `dq-admittance experiment`: the paper's section IV-A and IV-D reproduced in simulation.
+//!
+//! Three parts, all with the paper's gains (M_d = 1.5 I, B_d = 300 I, K_p = K_φ = 80 I,
+//! K_P = 25 I, K_D = 10 I, k_dis = 1, 5 ms, joint speed saturated at 0.2 rad/s):
+//!
+//! 1. [`statistical`]: `--samples` desired poses drawn around q0 (see [`sampling`]); free
+//!    motion from x_r(0) = x0 = FK(q0) towards each, under ACLog and ACIm on the same poses; the
+//!    metrics of Table I / Figs. 5-6 and their Wilcoxon rank-sum p-values ([`wilcoxon`]).
+//! 2. [`special_cases`]: the four displacements of section IV-D.6, both laws (Fig. 7).
+//! 3. [`unwinding`]: the two free-flying-body cases of Fig. 2, with and without eq. 17.
+//!
+//! Parts 1 and 2 run the full closed loop ([`runs::Setup`]: the LWR4+ with an ideal joint
+//! position servo, the inner loop, joint speed saturation); part 3 runs the outer loop alone,
+//! its reference pose being the body (perfect tracking, as in the paper's Fig. 2).
+//!
+//! The error is `e = 2 vec6(log x_d^r)` (section IV-D.3), the log taken of the short-way
+//! representative of `x_d^r = x_r* x_d` (eq. 17) for both laws, so that `e` measures the pose
+//! displacement and not the sign of the dual quaternion (case 3, `x_d^r = −1`, has e = 0 as in
+//! Fig. 7c). Its desired behaviour `e_d(t)` solves `M_d ë + B_d ė + K_d e = 0`,
+//! `K_d = diag(K_φ, K_p)`, from the same `e(0)` with `ė(0) = 0` ([`desired`]).
+
+pub mod desired;
+pub mod metrics;
+pub mod plots;
+pub mod report;
+pub mod runs;
+pub mod sampling;
+pub mod special_cases;
+pub mod statistical;
+pub mod unwinding;
+pub mod wilcoxon;
+
+mod plot_helpers;
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Errors of the experiment: bad arguments, failed runs, output problems.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExperimentError {
+    /// A parameter is out of range.
+    #[error("invalid {name}: {reason}")]
+    InvalidParameter {
+        /// The parameter (CLI flag or matrix name).
+        name: &'static str,
+        /// Why it was refused.
+        reason: &'static str,
+    },
+    /// A statistical sample is empty.
+    #[error("sample {sample} of the rank-sum test is empty")]
+    EmptySample {
+        /// "a" or "b".
+        sample: &'static str,
+    },
+    /// A statistical sample holds NaN or an infinity.
+    #[error("sample {sample} of the rank-sum test has a non-finite value at index {index}")]
+    NonFiniteSample {
+        /// "a" or "b".
+        sample: &'static str,
+        /// Position of the first bad value.
+        index: usize,
+    },
+    /// No configuration inside the joint limits was drawn.
+    #[error("could not draw desired configuration {sample} inside the joint limits")]
+    SamplingFailed {
+        /// Index of the configuration.
+        sample: usize,
+    },
+    /// The controller reported a fault during a run.
+    #[error("run '{run}' faulted at t = {time:.3} s: {fault}")]
+    ControlFault {
+        /// Which run.
+        run: String,
+        /// Simulated time of the fault (s).
+        time: f64,
+        /// The controller's fault, formatted.
+        fault: String,
+    },
+    /// Writing the JSON or the plots failed.
+    #[error("could not write {path}: {reason}")]
+    Output {
+        /// The file or folder.
+        path: String,
+        /// The underlying error, formatted.
+        reason: String,
+    },
+}
+
+/// Which form of the inner loop's dissipative term to use (control crate's `Dissipation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DissipationArg {
+    /// Null-space projection of −k_dis q̇ (leaves the task-space error dynamics untouched).
+    NullSpace,
+    /// The paper's printed k_dis (1 ||ỹ|| − q̇).
+    Printed,
+}
+
+/// Arguments of `dq-admittance experiment`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ExperimentArgs {
+    /// Number of random desired poses for the statistical comparison.
+    #[arg(long, default_value_t = 30)]
+    pub samples: usize,
+    /// Length of every free-motion run (s).
+    #[arg(long, default_value_t = 35.0)]
+    pub duration: f64,
+    /// Sample time (s).
+    #[arg(long, default_value_t = 0.005)]
+    pub dt: f64,
+    /// Standard deviation (rad) of each joint of the desired configurations around q0.
+    #[arg(long, default_value_t = 0.5)]
+    pub sigma: f64,
+    /// Seed of the ChaCha20 stream that draws the desired configurations.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Inner-loop dissipative term.
+    #[arg(long, value_enum, default_value_t = DissipationArg::NullSpace)]
+    pub dissipation: DissipationArg,
+    /// Write the full results as JSON to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write PNG figures (like the paper's Figs. 2, 5, 6, 7) into this folder.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+}
+
+impl ExperimentArgs {
+    /// Checks the numeric arguments.
+    ///
+    /// # Errors
+    /// [`ExperimentError::InvalidParameter`] naming the flag.
+    pub fn validate(&self) -> Result<(), ExperimentError> {
+        if self.samples == 0 {
+            return Err(ExperimentError::InvalidParameter { name: "--samples", reason: "must be at least 1" });
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.1) {
+            return Err(ExperimentError::InvalidParameter { name: "--dt", reason: "must be in (0, 0.1] s" });
+        }
+        if !(self.duration.is_finite() && self.duration >= self.dt && self.duration <= 3600.0) {
+            return Err(ExperimentError::InvalidParameter { name: "--duration", reason: "must be in [dt, 3600] s" });
+        }
+        if !(self.sigma.is_finite() && self.sigma >= 0.0) {
+            return Err(ExperimentError::InvalidParameter { name: "--sigma", reason: "must be finite and >= 0" });
+        }
+        Ok(())
+    }
+}
+
+/// Runs the whole experiment, prints the table, writes the JSON and plots when asked, and
+/// returns the report.
+///
+/// # Errors
+/// Any [`ExperimentError`] from validation, a run or the output.
+pub fn run(args: &ExperimentArgs) -> Result<report::ExperimentReport, ExperimentError> {
+    args.validate()?;
+    let started = Instant::now();
+    let setup = runs::Setup::paper(args)?;
+    let statistical = statistical::run(&setup, args)?;
+    let (special, special_traces) = special_cases::run(&setup)?;
+    let (unwinding, unwinding_paths) = unwinding::run(&setup)?;
+    let report = report::ExperimentReport::new(&setup, args, statistical, special, unwinding);
+    print!("{}", report::render_table(&report));
+    if let Some(path) = &args.json {
+        report::write_json(&report, path)?;
+        println!("JSON written to {}", path.display());
+    }
+    if let Some(dir) = &args.plots {
+        let files = plots::write_all(dir, &report, &special_traces, &unwinding_paths)?;
+        println!("Plots written to {}: {}", dir.display(), files.join(", "));
+    }
+    println!("Experiment took {:.1} s", started.elapsed().as_secs_f64());
+    Ok(report)
+}

@@ -1,0 +1,186 @@
+//! Section IV-D.1-5: ACLog against ACIm on the same random desired poses (Table I, Figs. 5-6).
+
+use control::AdmittanceLaw;
+use serde::Serialize;
+
+use super::metrics::SignalSummary;
+use super::runs::{self, ClosedLoopRun, Setup};
+use super::sampling::draw_configurations;
+use super::wilcoxon::{RankSumMethod, rank_sum_test};
+use super::{ExperimentArgs, ExperimentError};
+
+/// One metric for both laws, sample by sample, and the rank-sum test between them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MetricComparison {
+    /// Values under ACLog, in sample order.
+    pub aclog: Vec<f64>,
+    /// Values under ACIm, in sample order.
+    pub acim: Vec<f64>,
+    /// Two-sided Wilcoxon rank-sum p-value.
+    pub p_value: f64,
+    /// R's `W` (Mann–Whitney U of the ACLog sample).
+    pub w: f64,
+    /// Exact or normal approximation.
+    pub method: RankSumMethod,
+    /// Median under ACLog.
+    pub aclog_median: f64,
+    /// Median under ACIm.
+    pub acim_median: f64,
+}
+
+/// The nine metrics of Table I, in the paper's order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    /// `sqrt(∫ ẽ² dt)`.
+    pub discrepancy_integral: MetricComparison,
+    /// `max ẽ`.
+    pub discrepancy_max: MetricComparison,
+    /// `mean ẽ`.
+    pub discrepancy_mean: MetricComparison,
+    /// `sqrt(∫ ||ẍ_r||² dt)`.
+    pub outer_effort_integral: MetricComparison,
+    /// `max ||ẍ_r||`.
+    pub outer_effort_max: MetricComparison,
+    /// `mean ||ẍ_r||`.
+    pub outer_effort_mean: MetricComparison,
+    /// `sqrt(∫ ||u||² dt)`.
+    pub inner_effort_integral: MetricComparison,
+    /// `max ||u||`.
+    pub inner_effort_max: MetricComparison,
+    /// `mean ||u||`.
+    pub inner_effort_mean: MetricComparison,
+}
+
+impl Metrics {
+    /// (JSON key, comparison) pairs in order.
+    pub fn named(&self) -> [(&'static str, &MetricComparison); 9] {
+        [
+            ("discrepancy_integral", &self.discrepancy_integral),
+            ("discrepancy_max", &self.discrepancy_max),
+            ("discrepancy_mean", &self.discrepancy_mean),
+            ("outer_effort_integral", &self.outer_effort_integral),
+            ("outer_effort_max", &self.outer_effort_max),
+            ("outer_effort_mean", &self.outer_effort_mean),
+            ("inner_effort_integral", &self.inner_effort_integral),
+            ("inner_effort_max", &self.inner_effort_max),
+            ("inner_effort_mean", &self.inner_effort_mean),
+        ]
+    }
+}
+
+/// One desired pose of the comparison.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SampleInfo {
+    /// The drawn configuration (rad); x_d = FK(q_d).
+    pub q_d: [f64; 7],
+    /// `||e(0)||` (same for both laws).
+    pub initial_error_norm: f64,
+    /// Rotation angle of x_d^r(0) (rad, short way).
+    pub initial_rotation_rad: f64,
+    /// `||e(T)||` under ACLog and ACIm.
+    pub final_error_norm: [f64; 2],
+    /// `||2 log(x(T)* x_d)||` of the end-effector under ACLog and ACIm.
+    pub final_tracking_error_norm: [f64; 2],
+    /// Steps with saturated joint speed under ACLog and ACIm.
+    pub saturated_steps: [usize; 2],
+    /// Largest joint-limit excursion along the run under ACLog and ACIm (rad, 0 if none).
+    pub joint_limit_excess_rad: [f64; 2],
+}
+
+/// The `statistical` part of the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StatisticalReport {
+    /// Number of desired poses.
+    pub samples: usize,
+    /// σ of the joint draws (rad).
+    pub sigma_rad: f64,
+    /// Draws rejected for leaving the joint limits.
+    pub rejected_draws: usize,
+    /// The nine comparisons.
+    pub metrics: Metrics,
+    /// Per-sample details.
+    pub sample_details: Vec<SampleInfo>,
+}
+
+fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+    }
+}
+
+fn compare(aclog: Vec<f64>, acim: Vec<f64>) -> Result<MetricComparison, ExperimentError> {
+    let test = rank_sum_test(&aclog, &acim)?;
+    Ok(MetricComparison {
+        aclog_median: median(&aclog),
+        acim_median: median(&acim),
+        aclog,
+        acim,
+        p_value: test.p_value,
+        w: test.w,
+        method: test.method,
+    })
+}
+
+/// Draws the desired poses and runs both laws on each.
+///
+/// # Errors
+/// Sampling, controller or test errors.
+pub fn run(setup: &Setup, args: &ExperimentArgs) -> Result<StatisticalReport, ExperimentError> {
+    let draws = draw_configurations(&setup.q0, args.sigma, args.samples, setup.robot.limits(), args.seed)?;
+    let (mut aclog_runs, mut acim_runs) = (Vec::new(), Vec::new());
+    let mut sample_details = Vec::new();
+    for (i, q_d) in draws.configurations.iter().enumerate() {
+        let x_d = setup.robot.fk(&(*q_d).into());
+        let aclog = runs::closed_loop(setup, AdmittanceLaw::AcLog, &x_d, &format!("sample {i} ACLog"), false)?;
+        let acim = runs::closed_loop(setup, AdmittanceLaw::AcIm, &x_d, &format!("sample {i} ACIm"), false)?;
+        sample_details.push(SampleInfo {
+            q_d: *q_d,
+            initial_error_norm: aclog.initial_error_norm,
+            initial_rotation_rad: super::metrics::rotation_angle_short(&(setup.x0.conj() * x_d)),
+            final_error_norm: [aclog.final_error_norm, acim.final_error_norm],
+            final_tracking_error_norm: [aclog.final_tracking_error_norm, acim.final_tracking_error_norm],
+            saturated_steps: [aclog.saturated_steps, acim.saturated_steps],
+            joint_limit_excess_rad: [aclog.joint_limit_excess_rad, acim.joint_limit_excess_rad],
+        });
+        aclog_runs.push(aclog);
+        acim_runs.push(acim);
+    }
+    let column = |runs: &[ClosedLoopRun], pick: fn(&ClosedLoopRun) -> SignalSummary, field: fn(&SignalSummary) -> f64| {
+        runs.iter().map(|r| field(&pick(r))).collect::<Vec<f64>>()
+    };
+    let metric = |pick: fn(&ClosedLoopRun) -> SignalSummary, field: fn(&SignalSummary) -> f64| {
+        compare(column(&aclog_runs, pick, field), column(&acim_runs, pick, field))
+    };
+    let integral = |s: &SignalSummary| s.integral;
+    let max = |s: &SignalSummary| s.max;
+    let mean = |s: &SignalSummary| s.mean;
+    let discrepancy = |r: &ClosedLoopRun| r.discrepancy;
+    let outer = |r: &ClosedLoopRun| r.outer_effort;
+    let inner = |r: &ClosedLoopRun| r.inner_effort;
+    let metrics = Metrics {
+        discrepancy_integral: metric(discrepancy, integral)?,
+        discrepancy_max: metric(discrepancy, max)?,
+        discrepancy_mean: metric(discrepancy, mean)?,
+        outer_effort_integral: metric(outer, integral)?,
+        outer_effort_max: metric(outer, max)?,
+        outer_effort_mean: metric(outer, mean)?,
+        inner_effort_integral: metric(inner, integral)?,
+        inner_effort_max: metric(inner, max)?,
+        inner_effort_mean: metric(inner, mean)?,
+    };
+    let report = StatisticalReport {
+        samples: args.samples,
+        sigma_rad: args.sigma,
+        rejected_draws: draws.rejected,
+        metrics,
+        sample_details,
+    };
+    Ok(report)
+}

@@ -1,0 +1,313 @@
+//! Reading a session log back for replay: cycle records, events, config snapshots and
+//! flight-recorder dumps, in file order (which is log-time order, as the writer writes it).
+//!
+//! Reading is linear and ignores the summary, so it works on a file cut short by a crash, a
+//! full disk or a copy in progress: everything up to the last complete record is returned, and
+//! [`LogReader::report`] says how much of the file that was and why reading stopped.
+
+use std::collections::{HashMap, VecDeque};
+use std::fs::File;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use mcap::records::Record;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
+
+use crate::error::TelemetryError;
+use crate::messages::{self, FlightRecorderDump};
+use crate::record::{CycleRecord, Event};
+use crate::schemas;
+
+/// Largest read handed to the MCAP reader at once, bytes.
+const READ_BLOCK: usize = 1 << 20;
+/// MCAP magic length, bytes.
+const MAGIC_LEN: u64 = 8;
+/// Opcode and length prefix of every record, bytes.
+const RECORD_PREFIX: u64 = 9;
+
+/// A config as logged on `/lwr/config`: at session start, at each reload, and at the start of
+/// each rotated file (the same text again, so each file stands alone).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ConfigSnapshot {
+    /// Log time, epoch ns.
+    pub log_time_ns: u64,
+    /// Full TOML text.
+    pub toml: String,
+}
+
+/// One item of a session log.
+#[derive(Clone, Debug, PartialEq)]
+// Cycles are the bulk of a log; boxing each would cost an allocation per cycle for nothing.
+#[allow(clippy::large_enum_variant)]
+pub enum LogItem {
+    /// One control cycle, bit-exact.
+    Cycle(CycleRecord),
+    /// An event.
+    Event(Event),
+    /// A config snapshot.
+    Config(ConfigSnapshot),
+    /// The cycles before a fault.
+    FlightRecorder(FlightRecorderDump),
+}
+
+/// How much of a file could be read.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RecoveryReport {
+    /// Size of the file, bytes.
+    pub file_bytes: u64,
+    /// Bytes up to the end of the last complete record (equal to `file_bytes` when complete).
+    pub readable_bytes: u64,
+    /// True when the file ended with its footer and end magic.
+    pub complete: bool,
+    /// Complete chunks read.
+    pub chunks: u64,
+    /// Messages read, all channels.
+    pub messages: u64,
+    /// Cycle records decoded.
+    pub cycles: u64,
+    /// First and last cycle index decoded.
+    pub cycle_range: Option<(u64, u64)>,
+    /// Why reading stopped early (the MCAP reader's message), if it did.
+    pub stopped_by: Option<String>,
+}
+
+impl RecoveryReport {
+    /// Bytes after the last complete record (lost to truncation or corruption).
+    pub fn lost_bytes(&self) -> u64 {
+        self.file_bytes.saturating_sub(self.readable_bytes)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Topic {
+    ControllerState,
+    Events,
+    Config,
+    FlightRecorder,
+    Other,
+}
+
+/// Decoding state separate from the byte reader, so records borrowed from the reader can be
+/// handled while this is mutated.
+#[derive(Debug, Default)]
+struct Decoder {
+    schemas: HashMap<u16, String>,
+    channels: HashMap<u16, Topic>,
+    pending: VecDeque<Result<LogItem, TelemetryError>>,
+    report: RecoveryReport,
+}
+
+impl Decoder {
+    fn channel(&mut self, ch: &mcap::records::Channel) {
+        let expected = match ch.topic.as_str() {
+            schemas::TOPIC_CONTROLLER_STATE => Some((Topic::ControllerState, schemas::CONTROLLER_STATE)),
+            schemas::TOPIC_EVENTS => Some((Topic::Events, schemas::EVENT)),
+            schemas::TOPIC_CONFIG => Some((Topic::Config, schemas::STRING)),
+            schemas::TOPIC_FLIGHT_RECORDER => Some((Topic::FlightRecorder, schemas::FLIGHT_RECORDER)),
+            _ => None,
+        };
+        let topic = match expected {
+            Some((topic, name)) => {
+                let found = self.schemas.get(&ch.schema_id).cloned().unwrap_or_default();
+                if found == name && ch.message_encoding == "cdr" {
+                    topic
+                } else {
+                    self.pending.push_back(Err(TelemetryError::SchemaMismatch {
+                        topic: ch.topic.clone(),
+                        found,
+                        expected: name,
+                    }));
+                    Topic::Other
+                }
+            }
+            None => Topic::Other,
+        };
+        self.channels.insert(ch.id, topic);
+    }
+
+    fn message(&mut self, header: &mcap::records::MessageHeader, data: &[u8]) {
+        self.report.messages += 1;
+        let topic = self.channels.get(&header.channel_id).copied().unwrap_or(Topic::Other);
+        let item = match topic {
+            Topic::ControllerState => messages::decode_controller_state(data).map(|rec| {
+                self.report.cycles += 1;
+                self.report.cycle_range = Some(match self.report.cycle_range {
+                    None => (rec.cycle, rec.cycle),
+                    Some((a, b)) => (a.min(rec.cycle), b.max(rec.cycle)),
+                });
+                LogItem::Cycle(rec)
+            }),
+            Topic::Events => messages::decode_event(data).map(LogItem::Event),
+            Topic::Config => messages::decode_string(data).map(|toml| {
+                LogItem::Config(ConfigSnapshot {
+                    log_time_ns: header.log_time,
+                    toml,
+                })
+            }),
+            Topic::FlightRecorder => messages::decode_flight_recorder(data).map(LogItem::FlightRecorder),
+            Topic::Other => return,
+        };
+        self.pending.push_back(item.map_err(TelemetryError::from));
+    }
+
+    /// Handles one record; `Err` stops reading (reported, not returned).
+    fn record(&mut self, record: Record<'_>) -> Result<(), mcap::McapError> {
+        match record {
+            Record::Schema { header, .. } => {
+                self.schemas.insert(header.id, header.name);
+            }
+            Record::Channel(ch) => self.channel(&ch),
+            Record::Message { header, data } => self.message(&header, &data),
+            Record::Chunk { header, data } => {
+                // Decode the whole chunk before taking any of it, so a corrupt chunk is
+                // dropped whole and `readable_bytes` stays a clean record boundary.
+                let mut inner = Vec::new();
+                for rec in mcap::read::ChunkReader::new(header, &data)? {
+                    inner.push(rec?);
+                }
+                for rec in inner {
+                    self.record(rec)?;
+                }
+                self.report.chunks += 1;
+            }
+            Record::Footer(_) => self.report.complete = true,
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// Streams a session log file; see the module documentation.
+#[derive(Debug)]
+pub struct LogReader {
+    path: PathBuf,
+    file: File,
+    reader: LinearReaderHandle,
+    decoder: Decoder,
+    done: bool,
+}
+
+/// `LinearReader` has no `Debug`; this wrapper gives the reader one.
+struct LinearReaderHandle(LinearReader);
+
+impl std::fmt::Debug for LinearReaderHandle {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("LinearReader")
+    }
+}
+
+impl LogReader {
+    /// Opens a log file (complete or not).
+    pub fn open(path: &Path) -> Result<Self, TelemetryError> {
+        let file = File::open(path).map_err(|e| TelemetryError::from_io(path, e))?;
+        let file_bytes = file
+            .metadata()
+            .map_err(|e| TelemetryError::from_io(path, e))?
+            .len();
+        // No record can be longer than the file: this also turns the placeholder length of a
+        // chunk that was still open at a crash (all ones) into a clean stop.
+        let limit = usize::try_from(file_bytes).unwrap_or(usize::MAX);
+        let options = LinearReaderOptions::default()
+            .with_emit_chunks(true)
+            .with_record_length_limit(limit);
+        Ok(Self {
+            path: path.to_path_buf(),
+            file,
+            reader: LinearReaderHandle(LinearReader::new_with_options(options)),
+            decoder: Decoder {
+                report: RecoveryReport {
+                    file_bytes,
+                    ..RecoveryReport::default()
+                },
+                ..Decoder::default()
+            },
+            done: false,
+        })
+    }
+
+    /// The file being read.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// How much was read so far; final once the iterator has returned `None`.
+    pub fn report(&self) -> &RecoveryReport {
+        &self.decoder.report
+    }
+
+    fn stop(&mut self, why: Option<String>) {
+        self.done = true;
+        self.decoder.report.stopped_by = why;
+    }
+
+    /// Advances the byte reader until at least one item is pending or the file ends.
+    fn fill(&mut self) {
+        while self.decoder.pending.is_empty() && !self.done {
+            let event = match self.reader.0.next_event() {
+                None => {
+                    if self.decoder.report.complete {
+                        self.decoder.report.readable_bytes += MAGIC_LEN;
+                    }
+                    self.stop(None);
+                    return;
+                }
+                Some(Err(e)) => {
+                    self.stop(Some(e.to_string()));
+                    return;
+                }
+                Some(Ok(event)) => event,
+            };
+            match event {
+                LinearReadEvent::ReadRequest(need) => {
+                    let buf = self.reader.0.insert(need.clamp(1, READ_BLOCK));
+                    match self.file.read(buf) {
+                        Ok(n) => self.reader.0.notify_read(n),
+                        Err(e) => {
+                            let msg = format!("read error: {e}");
+                            self.reader.0.notify_read(0);
+                            self.stop(Some(msg));
+                            return;
+                        }
+                    }
+                }
+                LinearReadEvent::Record { opcode, data } => {
+                    let len = RECORD_PREFIX + data.len() as u64;
+                    let outcome = mcap::parse_record(opcode, data).and_then(|r| self.decoder.record(r));
+                    match outcome {
+                        Ok(()) => {
+                            let report = &mut self.decoder.report;
+                            if report.readable_bytes == 0 {
+                                report.readable_bytes = MAGIC_LEN;
+                            }
+                            report.readable_bytes += len;
+                        }
+                        Err(e) => {
+                            self.stop(Some(e.to_string()));
+                            return;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl Iterator for LogReader {
+    type Item = Result<LogItem, TelemetryError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        self.fill();
+        self.decoder.pending.pop_front()
+    }
+}
+
+/// Reads a whole file, stopping at the first decode error; truncation is not an error (see
+/// the report).
+pub fn read_all(path: &Path) -> Result<(Vec<LogItem>, RecoveryReport), TelemetryError> {
+    let mut reader = LogReader::open(path)?;
+    let mut items = Vec::new();
+    for item in reader.by_ref() {
+        items.push(item?);
+    }
+    Ok((items, reader.report().clone()))
+}

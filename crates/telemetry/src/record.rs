@@ -1,0 +1,279 @@
+//! The per-cycle record the RT thread fills and pushes, and the events it raises.
+//!
+//! Everything here is `Copy`, fixed-size and made of plain arrays, so the RT thread can build
+//! it on the stack and `try_send` it through a bounded channel without touching the heap, and
+//! so this crate depends on no controller or protocol crate. Inputs are kept exactly as the
+//! controller saw them (FRI `f32` as received, raw sensor counts as `i32`, computed values as
+//! `f64`), because `replay --verify` feeds them back to the controller and compares bit for bit.
+
+/// Joint count of the LWR4+.
+pub const JOINTS: usize = 7;
+
+/// The FRI measurement fields the daemon reads, exactly as received (`f32` is the wire type).
+///
+/// Joint order is the FRI order A1, A2, E1, A3, A4, A5, A6.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FriInputs {
+    /// Header `sendSeqCount` of the measurement.
+    pub send_seq: u16,
+    /// Header `reflSeqCount` of the measurement.
+    pub refl_seq: u16,
+    /// `intf.timestamp`, s, KRC clock.
+    pub timestamp: f32,
+    /// `intf.state` (1 = monitor, 2 = command).
+    pub state: u16,
+    /// `intf.quality` (0 = unacceptable .. 3 = perfect).
+    pub quality: u16,
+    /// `intf.desiredMsrSampleTime`, s.
+    pub desired_msr_sample_time: f32,
+    /// `intf.desiredCmdSampleTime`, s.
+    pub desired_cmd_sample_time: f32,
+    /// `intf.stat.answerRate`, 0..1.
+    pub answer_rate: f32,
+    /// `intf.stat.latency`, s.
+    pub latency: f32,
+    /// `intf.stat.jitter`, s.
+    pub jitter: f32,
+    /// `intf.stat.missRate`, 0..1.
+    pub miss_rate: f32,
+    /// `intf.stat.missCounter`.
+    pub miss_counter: u32,
+    /// `robot.power`, one bit per drive.
+    pub power: u16,
+    /// `robot.control` (`FRI_CTRL`).
+    pub control: u16,
+    /// `robot.error`, one bit per drive.
+    pub error: u16,
+    /// `robot.warning`, one bit per drive.
+    pub warning: u16,
+    /// `data.msrJntPos`, rad.
+    pub msr_jnt_pos: [f32; JOINTS],
+    /// `data.cmdJntPos` (commanded before FRI), rad.
+    pub cmd_jnt_pos: [f32; JOINTS],
+    /// `data.cmdJntPosFriOffset` (offset due to FRI), rad.
+    pub cmd_jnt_pos_fri_offset: [f32; JOINTS],
+    /// `data.msrJntTrq`, Nm.
+    pub msr_jnt_trq: [f32; JOINTS],
+    /// `data.estExtJntTrq`, Nm.
+    pub est_ext_jnt_trq: [f32; JOINTS],
+    /// `data.estExtTcpFT` as on the wire: [Fx, Fy, Fz, Tz, Ty, Tx], N and Nm, task frame.
+    pub est_ext_tcp_ft: [f32; 6],
+    /// KRL exchange `krl.realData` (`$FRI_TO_REA`).
+    pub krl_real: [f32; 16],
+    /// KRL exchange `krl.intData` (`$FRI_TO_INT`).
+    pub krl_int: [i32; 16],
+    /// KRL exchange `krl.boolData` (`$FRI_TO_BOOL`), one bit per flag.
+    pub krl_bool: u16,
+}
+
+/// The Net F/T sample the cycle used, raw, plus the conditioned wrench the controller got.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SensorInputs {
+    /// RDT sequence number of the newest record drained this cycle.
+    pub rdt_sequence: u32,
+    /// Sensor-internal F/T sequence number of that record.
+    pub ft_sequence: u32,
+    /// RDT status word.
+    pub status: u32,
+    /// Raw counts [Fx, Fy, Fz, Tx, Ty, Tz] in the sensor frame.
+    pub counts: [i32; 6],
+    /// 1 when a new record arrived this cycle, 0 when the previous one was reused.
+    pub fresh: u8,
+    /// Records lost since the session started (sequence gaps), cumulative.
+    pub lost_total: u32,
+    /// Conditioned external wrench the controller used: [fx, fy, fz, τx, τy, τz], N and Nm,
+    /// in the reference frame r (tared, tool gravity removed, filtered).
+    pub wrench: [f64; 6],
+}
+
+/// What the controller produced this cycle. Poses are unit dual quaternions as `vec8`
+/// (`[P.w, P.x, P.y, P.z, D.w, D.x, D.y, D.z]`, DQ Robotics layout) in the robot base frame;
+/// twists and logarithms are `vec6` (`[P.x, P.y, P.z, D.x, D.y, D.z]`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControllerOutputs {
+    /// Supervisor/controller state code (the daemon's enumeration).
+    pub state: u8,
+    /// Status bits (command mode, saturation, ...; the daemon's assignment).
+    pub status_flags: u32,
+    /// Latched fault bits (0 = no fault; the daemon's assignment).
+    pub fault_flags: u32,
+    /// Joint position command sent (before narrowing to `f32`), rad.
+    pub joint_position_command: [f64; JOINTS],
+    /// Joint velocity of the command integrator, rad/s.
+    pub joint_velocity_command: [f64; JOINTS],
+    /// Measured pose x, from forward kinematics of the measured joints.
+    pub x: [f64; 8],
+    /// Reference pose x_r (state of the admittance loop).
+    pub x_r: [f64; 8],
+    /// Desired pose x_d.
+    pub x_d: [f64; 8],
+    /// y_d^r = log(x_r* x_d) (switched), `vec6`.
+    pub y_d_r: [f64; 6],
+    /// y_tilde = log(x* x_r) (switched), `vec6`.
+    pub y_tilde: [f64; 6],
+    /// Reference twist zeta_rd^r, `vec6`.
+    pub zeta: [f64; 6],
+    /// Second derivative of x_r, `vec8`.
+    pub x_r_ddot: [f64; 8],
+    /// Inner-loop joint input u, rad/s².
+    pub u: [f64; JOINTS],
+    /// Stored energy E = K + U of the admittance (Theorem 2), J.
+    pub energy: f64,
+}
+
+/// Timings and counters measured by the RT loop (wall clock; not controller inputs).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CycleTiming {
+    /// From the measurement's receive to the command's send, ns.
+    pub receive_to_send_ns: u32,
+    /// Controller step alone, ns.
+    pub compute_ns: u32,
+    /// Since the previous measurement's receive, ns.
+    pub period_ns: u32,
+    /// Deadline misses since the session started, cumulative.
+    pub deadline_misses: u32,
+    /// Records the RT thread could not push to the logger (channel full), cumulative. The next
+    /// record that gets through carries the count, so the writer can log the loss.
+    pub log_drops: u64,
+}
+
+/// One control cycle: every input the controller used and everything it produced.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CycleRecord {
+    /// Receive time of the measurement, epoch ns (a monotonic clock plus an offset taken once
+    /// per session, so it never steps back). Used as MCAP log and publish time.
+    pub stamp_ns: u64,
+    /// Cycle index since the session started.
+    pub cycle: u64,
+    /// Sample time the controller integrated with, s.
+    pub sample_time_s: f64,
+    /// The FRI measurement.
+    pub fri: FriInputs,
+    /// The force/torque sensor.
+    pub sensor: SensorInputs,
+    /// The controller's outputs.
+    pub output: ControllerOutputs,
+    /// Timings and loss counters.
+    pub timing: CycleTiming,
+}
+
+impl CycleRecord {
+    /// Measured joint angles widened to `f64` (exact: every `f32` is an `f64`), rad.
+    pub fn measured_joints(&self) -> [f64; JOINTS] {
+        self.fri.msr_jnt_pos.map(f64::from)
+    }
+}
+
+/// Something that happened, as the RT thread or the side thread reports it. `Copy` and
+/// fixed-size so the RT thread can raise it without allocating.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Event {
+    /// When, epoch ns (same clock as [`CycleRecord::stamp_ns`]).
+    pub stamp_ns: u64,
+    /// Cycle during which it happened.
+    pub cycle: u64,
+    /// What happened.
+    pub kind: EventKind,
+}
+
+/// The kinds of [`Event`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EventKind {
+    /// `intf.state` changed (1 = monitor, 2 = command).
+    FriStateChanged {
+        /// Previous value.
+        from: u16,
+        /// New value.
+        to: u16,
+    },
+    /// `intf.quality` changed.
+    FriQualityChanged {
+        /// Previous value.
+        from: u16,
+        /// New value.
+        to: u16,
+    },
+    /// The controller/supervisor state changed.
+    ControllerStateChanged {
+        /// Previous state code.
+        from: u8,
+        /// New state code.
+        to: u8,
+    },
+    /// A fault latched. The writer adds a flight-recorder dump of the cycles before it.
+    Fault {
+        /// Fault bits now latched.
+        flags: u32,
+    },
+    /// The operator cleared the faults.
+    FaultCleared {
+        /// Fault bits that were latched.
+        flags: u32,
+    },
+    /// A config reload was accepted (`accepted = true`, the new text follows through
+    /// `config_changed`) or refused.
+    Reload {
+        /// Whether the new config was taken.
+        accepted: bool,
+    },
+    /// The wrench sensor was tared.
+    Tare {
+        /// New bias, [Fx, Fy, Fz, Tx, Ty, Tz], N and Nm, sensor frame.
+        bias: [f64; 6],
+    },
+    /// Cycle records were lost before reaching the writer (written by the writer itself when
+    /// it sees [`CycleTiming::log_drops`] grow or a gap in the cycle indices).
+    RecordsLost {
+        /// Records lost in this gap.
+        lost: u64,
+        /// Records lost since the session started.
+        total: u64,
+    },
+}
+
+impl EventKind {
+    /// Wire code of the kind in `dq_admittance_msgs/msg/Event`.
+    pub fn code(&self) -> u8 {
+        match self {
+            Self::FriStateChanged { .. } => 1,
+            Self::FriQualityChanged { .. } => 2,
+            Self::ControllerStateChanged { .. } => 3,
+            Self::Fault { .. } => 4,
+            Self::FaultCleared { .. } => 5,
+            Self::Reload { .. } => 6,
+            Self::Tare { .. } => 7,
+            Self::RecordsLost { .. } => 8,
+        }
+    }
+
+    /// `rcl_interfaces/msg/Log` level for `/rosout`.
+    pub fn log_level(&self) -> u8 {
+        match self {
+            Self::Fault { .. } => crate::schemas::LOG_ERROR,
+            Self::RecordsLost { .. } => crate::schemas::LOG_WARN,
+            Self::Reload { accepted: false } => crate::schemas::LOG_WARN,
+            Self::FriQualityChanged { from, to } if to < from => crate::schemas::LOG_WARN,
+            _ => crate::schemas::LOG_INFO,
+        }
+    }
+}
+
+impl core::fmt::Display for EventKind {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::FriStateChanged { from, to } => write!(f, "FRI state {from} -> {to}"),
+            Self::FriQualityChanged { from, to } => write!(f, "FRI quality {from} -> {to}"),
+            Self::ControllerStateChanged { from, to } => {
+                write!(f, "controller state {from} -> {to}")
+            }
+            Self::Fault { flags } => write!(f, "fault latched: flags {flags:#010x}"),
+            Self::FaultCleared { flags } => write!(f, "fault cleared: flags {flags:#010x}"),
+            Self::Reload { accepted: true } => write!(f, "config reloaded"),
+            Self::Reload { accepted: false } => write!(f, "config reload refused"),
+            Self::Tare { bias } => write!(f, "sensor tared, bias {bias:?}"),
+            Self::RecordsLost { lost, total } => {
+                write!(f, "{lost} cycle records lost before the logger ({total} in total)")
+            }
+        }
+    }
+}

@@ -1,0 +1,189 @@
+//! Topic names, schema names and `ros2msg` schema texts of every channel.
+//!
+//! Schema text layout (what rosbag2 writes and Foxglove, PlotJuggler and `mcap-ros2-support`
+//! read): the top-level `.msg` text, then each dependency once, preceded by a line of 80 `=`
+//! and a line `MSG: pkg/Type`. Field types are written `pkg/Type`, as in `.msg` files.
+
+/// Line separating the definitions of a `ros2msg` schema.
+pub const SEPARATOR: &str =
+    "================================================================================";
+
+/// Package of our own message types.
+pub const PACKAGE: &str = "dq_admittance_msgs";
+
+/// `rcl_interfaces/msg/Log` severity: debug.
+pub const LOG_DEBUG: u8 = 10;
+/// `rcl_interfaces/msg/Log` severity: info.
+pub const LOG_INFO: u8 = 20;
+/// `rcl_interfaces/msg/Log` severity: warning.
+pub const LOG_WARN: u8 = 30;
+/// `rcl_interfaces/msg/Log` severity: error.
+pub const LOG_ERROR: u8 = 40;
+/// `rcl_interfaces/msg/Log` severity: fatal.
+pub const LOG_FATAL: u8 = 50;
+
+/// Measured joints (`sensor_msgs/msg/JointState`: q, no velocity, measured torque).
+pub const TOPIC_JOINT_STATES: &str = "/lwr/joint_states";
+/// Commanded joints (`sensor_msgs/msg/JointState`: q and dq of the command, no effort).
+pub const TOPIC_JOINT_COMMAND: &str = "/lwr/joint_command";
+/// Conditioned external wrench (`geometry_msgs/msg/WrenchStamped`, frame `lwr_reference`).
+pub const TOPIC_WRENCH: &str = "/lwr/wrench";
+/// Measured pose x (`geometry_msgs/msg/PoseStamped`, frame `lwr_base_link`).
+pub const TOPIC_POSE_MEASURED: &str = "/lwr/pose/measured";
+/// Reference pose x_r.
+pub const TOPIC_POSE_REFERENCE: &str = "/lwr/pose/reference";
+/// Desired pose x_d.
+pub const TOPIC_POSE_DESIRED: &str = "/lwr/pose/desired";
+/// Controller state with the exact replay inputs (`dq_admittance_msgs/msg/ControllerState`).
+pub const TOPIC_CONTROLLER_STATE: &str = "/lwr/controller_state";
+/// Structured events (`dq_admittance_msgs/msg/Event`).
+pub const TOPIC_EVENTS: &str = "/lwr/events";
+/// Flight-recorder dumps, one per fault (`dq_admittance_msgs/msg/FlightRecorder`).
+pub const TOPIC_FLIGHT_RECORDER: &str = "/lwr/flight_recorder";
+/// Full config TOML at start, at each reload and at the start of each file (`std_msgs/msg/String`).
+pub const TOPIC_CONFIG: &str = "/lwr/config";
+/// Link transforms at a reduced rate (`tf2_msgs/msg/TFMessage`).
+pub const TOPIC_TF: &str = "/tf";
+/// Fixed transforms, once per file.
+pub const TOPIC_TF_STATIC: &str = "/tf_static";
+/// The URDF, once per file (`std_msgs/msg/String`).
+pub const TOPIC_ROBOT_DESCRIPTION: &str = "/robot_description";
+/// Human-readable events (`rcl_interfaces/msg/Log`).
+pub const TOPIC_ROSOUT: &str = "/rosout";
+
+/// `sensor_msgs/msg/JointState`.
+pub const JOINT_STATE: &str = "sensor_msgs/msg/JointState";
+/// `geometry_msgs/msg/WrenchStamped`.
+pub const WRENCH_STAMPED: &str = "geometry_msgs/msg/WrenchStamped";
+/// `geometry_msgs/msg/PoseStamped`.
+pub const POSE_STAMPED: &str = "geometry_msgs/msg/PoseStamped";
+/// `tf2_msgs/msg/TFMessage`.
+pub const TF_MESSAGE: &str = "tf2_msgs/msg/TFMessage";
+/// `std_msgs/msg/String`.
+pub const STRING: &str = "std_msgs/msg/String";
+/// `rcl_interfaces/msg/Log`.
+pub const LOG: &str = "rcl_interfaces/msg/Log";
+/// `dq_admittance_msgs/msg/ControllerState`.
+pub const CONTROLLER_STATE: &str = "dq_admittance_msgs/msg/ControllerState";
+/// `dq_admittance_msgs/msg/Event`.
+pub const EVENT: &str = "dq_admittance_msgs/msg/Event";
+/// `dq_admittance_msgs/msg/FlightRecorder`.
+pub const FLIGHT_RECORDER: &str = "dq_admittance_msgs/msg/FlightRecorder";
+
+const TIME_DEF: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
+const HEADER_DEF: &str =
+    "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
+const VECTOR3_DEF: &str = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+const POINT_DEF: &str = "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n";
+const QUATERNION_DEF: &str =
+    "MSG: geometry_msgs/Quaternion\nfloat64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
+
+/// Joins a top-level definition and its dependencies with the separator lines.
+fn join(parts: &[&str]) -> String {
+    let mut out = String::new();
+    for (i, part) in parts.iter().enumerate() {
+        if i > 0 {
+            out.push_str(SEPARATOR);
+            out.push('\n');
+        }
+        out.push_str(part);
+    }
+    out
+}
+
+/// Schema text of `sensor_msgs/msg/JointState`.
+pub fn joint_state_definition() -> String {
+    join(&[
+        "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
+        HEADER_DEF,
+        TIME_DEF,
+    ])
+}
+
+/// Schema text of `geometry_msgs/msg/WrenchStamped`.
+pub fn wrench_stamped_definition() -> String {
+    join(&[
+        "std_msgs/Header header\ngeometry_msgs/Wrench wrench\n",
+        HEADER_DEF,
+        TIME_DEF,
+        "MSG: geometry_msgs/Wrench\ngeometry_msgs/Vector3 force\ngeometry_msgs/Vector3 torque\n",
+        VECTOR3_DEF,
+    ])
+}
+
+/// Schema text of `geometry_msgs/msg/PoseStamped`.
+pub fn pose_stamped_definition() -> String {
+    join(&[
+        "std_msgs/Header header\ngeometry_msgs/Pose pose\n",
+        HEADER_DEF,
+        TIME_DEF,
+        "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n",
+        POINT_DEF,
+        QUATERNION_DEF,
+    ])
+}
+
+/// Schema text of `tf2_msgs/msg/TFMessage`.
+pub fn tf_message_definition() -> String {
+    join(&[
+        "geometry_msgs/TransformStamped[] transforms\n",
+        "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform\n",
+        HEADER_DEF,
+        TIME_DEF,
+        "MSG: geometry_msgs/Transform\ngeometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation\n",
+        VECTOR3_DEF,
+        QUATERNION_DEF,
+    ])
+}
+
+/// Schema text of `std_msgs/msg/String`.
+pub fn string_definition() -> String {
+    "string data\n".to_owned()
+}
+
+/// Schema text of `rcl_interfaces/msg/Log`.
+pub fn log_definition() -> String {
+    join(&[
+        "uint8 DEBUG=10\nuint8 INFO=20\nuint8 WARN=30\nuint8 ERROR=40\nuint8 FATAL=50\n\
+         builtin_interfaces/Time stamp\nuint8 level\nstring name\nstring msg\nstring file\n\
+         string function\nuint32 line\n",
+        TIME_DEF,
+    ])
+}
+
+/// Schema text of `dq_admittance_msgs/msg/Event`.
+pub fn event_definition() -> String {
+    join(&[
+        "# One event of a dq-admittance session. Which fields are meaningful depends on kind.\n\
+         uint8 FRI_STATE_CHANGED=1\nuint8 FRI_QUALITY_CHANGED=2\nuint8 CONTROLLER_STATE_CHANGED=3\n\
+         uint8 FAULT=4\nuint8 FAULT_CLEARED=5\nuint8 RELOAD=6\nuint8 TARE=7\nuint8 RECORDS_LOST=8\n\
+         builtin_interfaces/Time stamp\n\
+         uint64 cycle\n\
+         uint8 kind\n\
+         uint32 from   # previous state or quality code\n\
+         uint32 to     # new state or quality code; RELOAD: 1 accepted, 0 refused\n\
+         uint32 flags  # FAULT, FAULT_CLEARED: fault bits\n\
+         uint64 lost   # RECORDS_LOST: records lost in this gap\n\
+         uint64 total  # RECORDS_LOST: records lost since the session started\n\
+         float64[6] values  # TARE: bias [Fx Fy Fz Tx Ty Tz], N and Nm, sensor frame\n",
+        TIME_DEF,
+    ])
+}
+
+/// Schema text of `dq_admittance_msgs/msg/ControllerState`.
+pub fn controller_state_definition() -> String {
+    join(&[&crate::messages::controller_state_msg(), TIME_DEF])
+}
+
+/// Schema text of `dq_admittance_msgs/msg/FlightRecorder`.
+pub fn flight_recorder_definition() -> String {
+    let mut nested = String::from("MSG: dq_admittance_msgs/ControllerState\n");
+    nested.push_str(&crate::messages::controller_state_msg());
+    join(&[
+        "# The cycles the writer held when a fault latched, oldest first.\n\
+         builtin_interfaces/Time stamp\nuint64 fault_cycle\nuint32 fault_flags\n\
+         dq_admittance_msgs/ControllerState[] cycles\n",
+        TIME_DEF,
+        &nested,
+    ])
+}

@@ -1,0 +1,426 @@
+//! The session log writer: runs on the side thread, drains cycle records and events, writes
+//! one MCAP file per session part, rotating by size and duration.
+//!
+//! Durability: the open chunk is closed and handed to the OS at least every
+//! [`LogOptions::chunk_duration`] of log time (and whenever it reaches
+//! [`LogOptions::chunk_bytes`]), so a `kill -9` loses at most that chunk; a file cut that way
+//! has no summary, and [`crate::LogReader`] recovers everything before the cut.
+//! Failure: the first error (a full disk is [`TelemetryError::DiskFull`]) stops the writer;
+//! later calls return [`TelemetryError::Stopped`] at once, so the daemon can keep controlling.
+
+mod segment;
+
+use std::collections::{BTreeMap, VecDeque};
+use std::fs::{File, OpenOptions};
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use crate::error::TelemetryError;
+use crate::naming;
+use crate::record::{CycleRecord, Event, EventKind};
+use crate::schemas;
+
+pub(crate) use segment::{Segment, SessionStatics, Tracked};
+
+/// Writer settings (the `[logging]` section of the daemon's config maps onto this).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogOptions {
+    /// Start a new file once the current one holds this many bytes.
+    pub max_file_bytes: u64,
+    /// Start a new file once the current one spans this much log time.
+    pub max_file_duration: Duration,
+    /// Target uncompressed chunk size, bytes (MCAP `chunk_size`).
+    pub chunk_bytes: u64,
+    /// Close the open chunk at least this often (log time): the most a `kill -9` can lose.
+    pub chunk_duration: Duration,
+    /// `/tf` every this many cycles (10 = 100 Hz at 1 kHz).
+    pub tf_decimation: u32,
+    /// Viewing channels (joint states, wrench, poses) every this many cycles; the
+    /// controller-state channel (the replay inputs) is always written every cycle.
+    pub view_decimation: u32,
+    /// Cycles kept for the flight-recorder dump written with each fault.
+    pub flight_recorder_cycles: usize,
+    /// zstd level (1 is as small as 3 on this data and faster).
+    pub compression_level: u32,
+    /// zstd worker threads (0 = compress inline in the writer thread).
+    pub compression_threads: u32,
+}
+
+impl Default for LogOptions {
+    fn default() -> Self {
+        Self {
+            max_file_bytes: 1 << 30,
+            max_file_duration: Duration::from_secs(600),
+            chunk_bytes: 1 << 20,
+            chunk_duration: Duration::from_secs(1),
+            tf_decimation: 10,
+            view_decimation: 1,
+            flight_recorder_cycles: 1000,
+            compression_level: 1,
+            compression_threads: 1,
+        }
+    }
+}
+
+impl LogOptions {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), TelemetryError> {
+        let bad = |field, reason| Err(TelemetryError::InvalidOption { field, reason });
+        if self.max_file_bytes < 64 * 1024 {
+            return bad("max_file_bytes", "must be at least 64 KiB");
+        }
+        if self.max_file_duration < Duration::from_secs(1) {
+            return bad("max_file_duration", "must be at least 1 s");
+        }
+        if !(4096..=(1 << 30)).contains(&self.chunk_bytes) {
+            return bad("chunk_bytes", "must be between 4 KiB and 1 GiB");
+        }
+        if self.chunk_duration.is_zero() {
+            return bad("chunk_duration", "must be positive");
+        }
+        if self.tf_decimation == 0 {
+            return bad("tf_decimation", "must be at least 1");
+        }
+        if self.view_decimation == 0 {
+            return bad("view_decimation", "must be at least 1");
+        }
+        if self.flight_recorder_cycles > 100_000 {
+            return bad("flight_recorder_cycles", "must be at most 100000");
+        }
+        if self.compression_level > 22 {
+            return bad("compression_level", "zstd levels are 0..=22");
+        }
+        if self.compression_threads > 64 {
+            return bad("compression_threads", "must be at most 64");
+        }
+        Ok(())
+    }
+}
+
+/// Counters of a writer.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WriterStats {
+    /// Cycle records written.
+    pub cycles: u64,
+    /// Events written (including the writer's own `RecordsLost`).
+    pub events: u64,
+    /// Records known lost before reaching the writer (the RT side's drop count, or gaps in
+    /// the cycle index, whichever is larger).
+    pub records_lost: u64,
+    /// Files started.
+    pub files: u32,
+    /// Config snapshots written after the first.
+    pub config_changes: u32,
+}
+
+type FileSink = Tracked<BufWriter<File>>;
+
+/// Writes one session's log: see the module documentation.
+#[derive(Debug)]
+pub struct SessionLogWriter {
+    dir: PathBuf,
+    session_stamp: String,
+    next_part: u32,
+    options: LogOptions,
+    config_toml: String,
+    config_metadata: BTreeMap<String, String>,
+    urdf: String,
+    segment: Option<Segment<FileSink>>,
+    stopped: bool,
+    buf: Vec<u8>,
+    recorder: VecDeque<CycleRecord>,
+    stats: WriterStats,
+    last_cycle: Option<u64>,
+    last_stamp_ns: u64,
+    rt_drops_seen: u64,
+    paths: Vec<PathBuf>,
+}
+
+/// Epoch nanoseconds of a system time (0 before 1970).
+fn epoch_ns(t: SystemTime) -> u64 {
+    t.duration_since(UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// Flattens a TOML document into dotted keys (`controller.gains.k = 2.0`) for MCAP metadata.
+fn flatten_toml(toml_text: &str) -> Result<BTreeMap<String, String>, TelemetryError> {
+    fn walk(prefix: &str, value: &toml::Value, out: &mut BTreeMap<String, String>) {
+        match value {
+            toml::Value::Table(table) => {
+                for (k, v) in table {
+                    let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    walk(&key, v, out);
+                }
+            }
+            toml::Value::String(s) => {
+                out.insert(prefix.to_owned(), s.clone());
+            }
+            other => {
+                out.insert(prefix.to_owned(), other.to_string());
+            }
+        }
+    }
+    let table: toml::Table = toml_text
+        .parse()
+        .map_err(|e: toml::de::Error| TelemetryError::ConfigToml(e.to_string()))?;
+    let mut out = BTreeMap::new();
+    walk("", &toml::Value::Table(table), &mut out);
+    Ok(out)
+}
+
+impl SessionLogWriter {
+    /// Starts a session log in `dir` (created if missing), named by the current UTC time.
+    /// `config_toml` is the full config text, `urdf` the robot description.
+    pub fn create(dir: &Path, config_toml: &str, urdf: &str, options: LogOptions) -> Result<Self, TelemetryError> {
+        Self::create_at(dir, config_toml, urdf, options, SystemTime::now())
+    }
+
+    /// As [`Self::create`], with the session start time given (file name, and log time of the
+    /// first file's static records).
+    pub fn create_at(
+        dir: &Path,
+        config_toml: &str,
+        urdf: &str,
+        options: LogOptions,
+        start: SystemTime,
+    ) -> Result<Self, TelemetryError> {
+        options.validate()?;
+        let config_metadata = flatten_toml(config_toml)?;
+        std::fs::create_dir_all(dir).map_err(|e| TelemetryError::from_io(dir, e))?;
+        let recorder = VecDeque::with_capacity(options.flight_recorder_cycles);
+        let mut writer = Self {
+            dir: dir.to_path_buf(),
+            session_stamp: naming::utc_stamp(start),
+            next_part: 0,
+            options,
+            config_toml: config_toml.to_owned(),
+            config_metadata,
+            urdf: urdf.to_owned(),
+            segment: None,
+            stopped: false,
+            buf: Vec::with_capacity(64 * 1024),
+            recorder,
+            stats: WriterStats::default(),
+            last_cycle: None,
+            last_stamp_ns: epoch_ns(start),
+            rt_drops_seen: 0,
+            paths: Vec::new(),
+        };
+        writer.open_segment(epoch_ns(start))?;
+        Ok(writer)
+    }
+
+    /// Counters so far.
+    pub fn stats(&self) -> WriterStats {
+        self.stats
+    }
+
+    /// Every file this session has started, in order.
+    pub fn paths(&self) -> &[PathBuf] {
+        &self.paths
+    }
+
+    /// True once an error stopped the writer.
+    pub fn is_stopped(&self) -> bool {
+        self.stopped
+    }
+
+    fn open_segment(&mut self, at_ns: u64) -> Result<(), TelemetryError> {
+        let (file, path) = loop {
+            if self.next_part > 999 {
+                return Err(TelemetryError::NamesExhausted {
+                    dir: self.dir.clone(),
+                    stem: naming::file_name(&self.session_stamp, 0),
+                });
+            }
+            let path = self.dir.join(naming::file_name(&self.session_stamp, self.next_part));
+            self.next_part += 1;
+            // create_new: never overwrite a file, even one of another session started in the
+            // same second; that session's numbering simply continues.
+            match OpenOptions::new().read(true).write(true).create_new(true).open(&path) {
+                Ok(file) => break (file, path),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+                Err(e) => return Err(TelemetryError::from_io(&path, e)),
+            }
+        };
+        let (sink, extent) = Tracked::new(BufWriter::with_capacity(256 * 1024, file));
+        let statics = SessionStatics {
+            config_toml: &self.config_toml,
+            config_metadata: &self.config_metadata,
+            urdf: &self.urdf,
+            session_stamp: &self.session_stamp,
+            part: self.next_part - 1,
+        };
+        self.paths.push(path.clone());
+        self.stats.files += 1;
+        let segment = Segment::start(sink, extent, &path, &self.options, &statics, at_ns, &mut self.buf)?;
+        self.segment = Some(segment);
+        Ok(())
+    }
+
+    /// Runs `f` on the open segment; the first error stops the writer for good.
+    fn with_segment<T>(
+        &mut self,
+        f: impl FnOnce(&mut Segment<FileSink>, &mut Vec<u8>) -> Result<T, TelemetryError>,
+    ) -> Result<T, TelemetryError> {
+        let Some(segment) = self.segment.as_mut().filter(|_| !self.stopped) else {
+            return Err(TelemetryError::Stopped);
+        };
+        let result = f(segment, &mut self.buf);
+        if result.is_err() {
+            self.stop();
+        }
+        result
+    }
+
+    fn stop(&mut self) {
+        self.stopped = true;
+        // Dropping the mcap writer tries to finish the file and ignores failures; on a full
+        // disk that fails quietly, and the reader recovers the file's prefix.
+        self.segment = None;
+    }
+
+    fn rotate_if_due(&mut self, at_ns: u64) -> Result<(), TelemetryError> {
+        let Some(segment) = self.segment.as_ref() else {
+            return Err(TelemetryError::Stopped);
+        };
+        let age = at_ns.saturating_sub(segment.first_ns);
+        let due = segment.bytes() >= self.options.max_file_bytes
+            || u128::from(age) >= self.options.max_file_duration.as_nanos();
+        if !due {
+            return Ok(());
+        }
+        let finished = self.segment.take().map(Segment::finish).transpose();
+        let result = finished.and_then(|_| self.open_segment(at_ns));
+        if result.is_err() {
+            self.stop();
+        }
+        result
+    }
+
+    /// Notices records lost between the RT thread and here, and logs them as an event.
+    fn account_losses(&mut self, rec: &CycleRecord) -> Result<(), TelemetryError> {
+        let gap = match self.last_cycle {
+            Some(last) if rec.cycle > last + 1 => rec.cycle - last - 1,
+            _ => 0,
+        };
+        let rt_new = rec.timing.log_drops.saturating_sub(self.rt_drops_seen);
+        self.rt_drops_seen = self.rt_drops_seen.max(rec.timing.log_drops);
+        let lost = gap.max(rt_new);
+        if lost == 0 {
+            return Ok(());
+        }
+        self.stats.records_lost += lost;
+        let ev = Event {
+            stamp_ns: rec.stamp_ns,
+            cycle: rec.cycle,
+            kind: EventKind::RecordsLost {
+                lost,
+                total: self.stats.records_lost,
+            },
+        };
+        self.write_event(&ev)
+    }
+
+    /// Writes one cycle: the controller state always, the viewing channels and `/tf` when
+    /// their decimation is due. Rotates first if the file is full or old enough.
+    pub fn write_cycle(&mut self, rec: &CycleRecord) -> Result<(), TelemetryError> {
+        if self.stopped {
+            return Err(TelemetryError::Stopped);
+        }
+        self.rotate_if_due(rec.stamp_ns)?;
+        self.account_losses(rec)?;
+        let view = rec.cycle % u64::from(self.options.view_decimation) == 0;
+        let tf = rec.cycle % u64::from(self.options.tf_decimation) == 0;
+        let chunk_limit = self.options.chunk_duration.as_nanos();
+        self.with_segment(|seg, buf| {
+            seg.write_cycle(rec, view, tf, buf)?;
+            let chunk_age = seg.chunk_start_ns().map_or(0, |s| rec.stamp_ns.saturating_sub(s));
+            if u128::from(chunk_age) >= chunk_limit {
+                seg.flush()?;
+            }
+            Ok(())
+        })?;
+        if self.options.flight_recorder_cycles > 0 {
+            if self.recorder.len() == self.options.flight_recorder_cycles {
+                self.recorder.pop_front();
+            }
+            self.recorder.push_back(*rec);
+        }
+        self.stats.cycles += 1;
+        self.last_cycle = Some(rec.cycle);
+        self.last_stamp_ns = self.last_stamp_ns.max(rec.stamp_ns);
+        Ok(())
+    }
+
+    /// Writes an event on `/lwr/events` and `/rosout`. A fault also writes the flight-recorder
+    /// dump (the last [`LogOptions::flight_recorder_cycles`] cycles) and closes the chunk, so
+    /// the fault survives a crash that follows it.
+    pub fn write_event(&mut self, ev: &Event) -> Result<(), TelemetryError> {
+        let Some(seg) = self.segment.as_mut().filter(|_| !self.stopped) else {
+            return Err(TelemetryError::Stopped);
+        };
+        let (buf, recorder) = (&mut self.buf, &self.recorder);
+        let result = seg.write_event(ev, buf).and_then(|()| match ev.kind {
+            EventKind::Fault { flags } => {
+                seg.write_flight_recorder(ev, flags, recorder.iter(), buf)?;
+                seg.flush()
+            }
+            _ => Ok(()),
+        });
+        if result.is_err() {
+            self.stop();
+        }
+        result?;
+        self.stats.events += 1;
+        self.last_stamp_ns = self.last_stamp_ns.max(ev.stamp_ns);
+        Ok(())
+    }
+
+    /// Records a new config (after a reload): `/lwr/config`, a `config` metadata record and a
+    /// `config-NNN.toml` attachment, stamped with the latest log time seen. Later files start
+    /// with this config.
+    pub fn config_changed(&mut self, config_toml: &str) -> Result<(), TelemetryError> {
+        let mut meta = flatten_toml(config_toml)?;
+        self.stats.config_changes += 1;
+        let change = self.stats.config_changes;
+        let at = self.last_stamp_ns;
+        meta.insert("session".into(), self.session_stamp.clone());
+        meta.insert("change".into(), change.to_string());
+        meta.insert("toml".into(), config_toml.to_owned());
+        self.with_segment(|seg, buf| {
+            seg.write_config(at, change, config_toml, buf)?;
+            seg.write_metadata("config", meta)?;
+            seg.attach(at, &format!("config-{change:03}.toml"), "application/toml", config_toml)?;
+            seg.write_notice(
+                at,
+                schemas::LOG_INFO,
+                &format!("config snapshot {change} ({} bytes)", config_toml.len()),
+                buf,
+            )
+        })?;
+        self.config_metadata = flatten_toml(config_toml)?;
+        self.config_toml = config_toml.to_owned();
+        Ok(())
+    }
+
+    /// Closes the open chunk and flushes to the OS now.
+    pub fn flush(&mut self) -> Result<(), TelemetryError> {
+        self.with_segment(|seg, _| seg.flush())
+    }
+
+    /// Finishes the current file (summary, footer) and returns every file of the session.
+    pub fn finish(mut self) -> Result<Vec<PathBuf>, TelemetryError> {
+        if self.stopped {
+            return Err(TelemetryError::Stopped);
+        }
+        if let Some(segment) = self.segment.take() {
+            segment.finish()?;
+        }
+        Ok(std::mem::take(&mut self.paths))
+    }
+}
+
+#[cfg(test)]
+mod tests;

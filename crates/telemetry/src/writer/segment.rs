@@ -1,0 +1,396 @@
+//! One self-contained MCAP file: schemas, channels, config metadata and attachments, static
+//! transforms and the URDF at the start; then cycles and events; summary and footer at the end.
+
+use std::collections::BTreeMap;
+use std::io::{Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions, Writer};
+
+use crate::error::TelemetryError;
+use crate::messages::{self, StampedTransform};
+use crate::record::{CycleRecord, Event};
+use crate::robot::{self, Transform};
+use crate::schemas;
+
+use super::LogOptions;
+
+/// Counts the highest byte offset written, so rotation by size needs no `stat` per cycle.
+#[derive(Debug)]
+pub(crate) struct Tracked<W> {
+    inner: W,
+    pos: u64,
+    extent: Arc<AtomicU64>,
+}
+
+impl<W> Tracked<W> {
+    pub(crate) fn new(inner: W) -> (Self, Arc<AtomicU64>) {
+        let extent = Arc::new(AtomicU64::new(0));
+        let tracked = Self {
+            inner,
+            pos: 0,
+            extent: Arc::clone(&extent),
+        };
+        (tracked, extent)
+    }
+}
+
+impl<W: Write> Write for Tracked<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.pos += n as u64;
+        self.extent.fetch_max(self.pos, Ordering::Relaxed);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<W: Seek> Seek for Tracked<W> {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.pos = self.inner.seek(to)?;
+        Ok(self.pos)
+    }
+}
+
+/// Channel ids of one file.
+#[derive(Clone, Copy, Debug)]
+struct Channels {
+    joint_states: u16,
+    joint_command: u16,
+    wrench: u16,
+    pose_measured: u16,
+    pose_reference: u16,
+    pose_desired: u16,
+    controller_state: u16,
+    events: u16,
+    flight_recorder: u16,
+    config: u16,
+    tf: u16,
+    tf_static: u16,
+    robot_description: u16,
+    rosout: u16,
+}
+
+/// QoS rosbag2 offers when playing a latched topic (transient local, reliable, keep last 1),
+/// in the YAML layout of `offered_qos_profiles` (Humble and later accept the numeric form).
+const LATCHED_QOS: &str = "- history: 1\n  depth: 1\n  reliability: 1\n  durability: 1\n  \
+deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    \
+nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    \
+nsec: 854775807\n  avoid_ros_namespace_conventions: false\n";
+
+/// What the start of every file repeats so that it opens alone.
+#[derive(Debug)]
+pub(crate) struct SessionStatics<'a> {
+    pub(crate) config_toml: &'a str,
+    pub(crate) config_metadata: &'a BTreeMap<String, String>,
+    pub(crate) urdf: &'a str,
+    pub(crate) session_stamp: &'a str,
+    pub(crate) part: u32,
+}
+
+/// One open MCAP file.
+pub(crate) struct Segment<W: Write + Seek> {
+    writer: Writer<W>,
+    path: PathBuf,
+    ch: Channels,
+    extent: Arc<AtomicU64>,
+    pub(crate) first_ns: u64,
+    chunk_start_ns: Option<u64>,
+    event_seq: u32,
+}
+
+impl<W: Write + Seek> std::fmt::Debug for Segment<W> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Segment")
+            .field("path", &self.path)
+            .field("first_ns", &self.first_ns)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<W: Write + Seek> Segment<W> {
+    /// Writes the header and every static record, then closes the first chunk so they
+    /// survive a crash right after.
+    pub(crate) fn start(
+        sink: W,
+        extent: Arc<AtomicU64>,
+        path: &Path,
+        options: &LogOptions,
+        statics: &SessionStatics<'_>,
+        start_ns: u64,
+        buf: &mut Vec<u8>,
+    ) -> Result<Self, TelemetryError> {
+        let err = |e| TelemetryError::from_mcap(path, e);
+        let mut writer = WriteOptions::new()
+            .profile("ros2")
+            .library(concat!("dq-admittance telemetry ", env!("CARGO_PKG_VERSION")))
+            .compression(Some(Compression::Zstd))
+            .compression_level(options.compression_level)
+            .compression_threads(options.compression_threads)
+            .chunk_size(Some(options.chunk_bytes))
+            .emit_message_indexes(true)
+            .create(sink)
+            .map_err(err)?;
+        let ch = register_channels(&mut writer).map_err(err)?;
+        let mut segment = Self {
+            writer,
+            path: path.to_path_buf(),
+            ch,
+            extent,
+            first_ns: start_ns,
+            chunk_start_ns: None,
+            event_seq: 0,
+        };
+        segment.write_statics(statics, start_ns, buf)?;
+        segment.flush()?;
+        Ok(segment)
+    }
+
+    pub(crate) fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Bytes written to the file so far.
+    pub(crate) fn bytes(&self) -> u64 {
+        self.extent.load(Ordering::Relaxed)
+    }
+
+    fn err(&self, e: mcap::McapError) -> TelemetryError {
+        TelemetryError::from_mcap(&self.path, e)
+    }
+
+    fn put(&mut self, channel_id: u16, sequence: u32, log_ns: u64, data: &[u8]) -> Result<(), TelemetryError> {
+        let header = MessageHeader {
+            channel_id,
+            sequence,
+            log_time: log_ns,
+            publish_time: log_ns,
+        };
+        self.chunk_start_ns.get_or_insert(log_ns);
+        self.writer
+            .write_to_known_channel(&header, data)
+            .map_err(|e| TelemetryError::from_mcap(&self.path, e))
+    }
+
+    fn write_statics(
+        &mut self,
+        statics: &SessionStatics<'_>,
+        at_ns: u64,
+        buf: &mut Vec<u8>,
+    ) -> Result<(), TelemetryError> {
+        let mut meta = statics.config_metadata.clone();
+        meta.insert("session".into(), statics.session_stamp.into());
+        meta.insert("part".into(), statics.part.to_string());
+        meta.insert("toml".into(), statics.config_toml.into());
+        self.writer
+            .write_metadata(&Metadata {
+                name: "config".into(),
+                metadata: meta,
+            })
+            .map_err(|e| self.err(e))?;
+        self.attach(at_ns, "config.toml", "application/toml", statics.config_toml)?;
+        self.attach(at_ns, "lwr4plus.urdf", "application/xml", statics.urdf)?;
+
+        let statics_tf = [
+            StampedTransform {
+                parent: robot::WORLD_FRAME,
+                child: robot::BASE_FRAME,
+                transform: Transform::IDENTITY,
+            },
+            StampedTransform {
+                parent: robot::LINK_NAMES[6],
+                child: robot::FLANGE_FRAME,
+                transform: robot::flange_origin(),
+            },
+        ];
+        messages::tf_message(buf, at_ns, &statics_tf);
+        self.put(self.ch.tf_static, 0, at_ns, buf)?;
+        messages::string(buf, statics.urdf);
+        self.put(self.ch.robot_description, 0, at_ns, buf)?;
+        messages::string(buf, statics.config_toml);
+        self.put(self.ch.config, 0, at_ns, buf)
+    }
+
+    pub(crate) fn attach(&mut self, at_ns: u64, name: &str, media_type: &str, text: &str) -> Result<(), TelemetryError> {
+        self.writer
+            .attach(&Attachment {
+                log_time: at_ns,
+                create_time: at_ns,
+                name: name.into(),
+                media_type: media_type.into(),
+                data: std::borrow::Cow::Borrowed(text.as_bytes()),
+            })
+            .map_err(|e| self.err(e))
+    }
+
+    /// Every channel of one cycle. `view` and `tf` say whether the decimated channels are due.
+    pub(crate) fn write_cycle(
+        &mut self,
+        rec: &CycleRecord,
+        view: bool,
+        tf: bool,
+        buf: &mut Vec<u8>,
+    ) -> Result<(), TelemetryError> {
+        let t = rec.stamp_ns;
+        // MCAP sequence numbers are u32; the payload carries the full u64 cycle.
+        let seq = rec.cycle as u32;
+        messages::controller_state(buf, rec);
+        self.put(self.ch.controller_state, seq, t, buf)?;
+        let out = &rec.output;
+        if view {
+            let q = rec.measured_joints();
+            let tau = rec.fri.msr_jnt_trq.map(f64::from);
+            messages::joint_state(buf, t, &robot::JOINT_NAMES, &q, &[], &tau);
+            self.put(self.ch.joint_states, seq, t, buf)?;
+            messages::joint_state(
+                buf,
+                t,
+                &robot::JOINT_NAMES,
+                &out.joint_position_command,
+                &out.joint_velocity_command,
+                &[],
+            );
+            self.put(self.ch.joint_command, seq, t, buf)?;
+            messages::wrench_stamped(buf, t, robot::REFERENCE_FRAME, &rec.sensor.wrench);
+            self.put(self.ch.wrench, seq, t, buf)?;
+            for (ch, pose) in [
+                (self.ch.pose_measured, &out.x),
+                (self.ch.pose_reference, &out.x_r),
+                (self.ch.pose_desired, &out.x_d),
+            ] {
+                messages::pose_stamped(buf, t, robot::BASE_FRAME, &Transform::from_vec8(pose));
+                self.put(ch, seq, t, buf)?;
+            }
+        }
+        if tf {
+            let joints = robot::joint_transforms(&rec.measured_joints());
+            let mut entries = [StampedTransform {
+                parent: robot::BASE_FRAME,
+                child: robot::BASE_FRAME,
+                transform: Transform::IDENTITY,
+            }; 9];
+            for (i, joint) in joints.iter().enumerate() {
+                entries[i] = StampedTransform {
+                    parent: if i == 0 { robot::BASE_FRAME } else { robot::LINK_NAMES[i - 1] },
+                    child: robot::LINK_NAMES[i],
+                    transform: *joint,
+                };
+            }
+            entries[7].child = robot::REFERENCE_FRAME;
+            entries[7].transform = Transform::from_vec8(&out.x_r);
+            entries[8].child = robot::DESIRED_FRAME;
+            entries[8].transform = Transform::from_vec8(&out.x_d);
+            messages::tf_message(buf, t, &entries);
+            self.put(self.ch.tf, seq, t, buf)?;
+        }
+        Ok(())
+    }
+
+    /// `/lwr/events` and `/rosout` for one event.
+    pub(crate) fn write_event(&mut self, ev: &Event, buf: &mut Vec<u8>) -> Result<(), TelemetryError> {
+        let seq = self.event_seq;
+        self.event_seq = self.event_seq.wrapping_add(1);
+        messages::event(buf, ev);
+        self.put(self.ch.events, seq, ev.stamp_ns, buf)?;
+        let text = format!("cycle {}: {}", ev.cycle, ev.kind);
+        messages::log(buf, ev.stamp_ns, ev.kind.log_level(), "dq_admittance", &text, "event");
+        self.put(self.ch.rosout, seq, ev.stamp_ns, buf)
+    }
+
+    /// A `/rosout` line that is not an [`Event`] (writer notices).
+    pub(crate) fn write_notice(&mut self, stamp_ns: u64, level: u8, text: &str, buf: &mut Vec<u8>) -> Result<(), TelemetryError> {
+        let seq = self.event_seq;
+        self.event_seq = self.event_seq.wrapping_add(1);
+        messages::log(buf, stamp_ns, level, "dq_admittance.telemetry", text, "notice");
+        self.put(self.ch.rosout, seq, stamp_ns, buf)
+    }
+
+    /// `/lwr/flight_recorder`.
+    pub(crate) fn write_flight_recorder<'r>(
+        &mut self,
+        ev: &Event,
+        flags: u32,
+        cycles: impl ExactSizeIterator<Item = &'r CycleRecord>,
+        buf: &mut Vec<u8>,
+    ) -> Result<(), TelemetryError> {
+        messages::flight_recorder(buf, ev.stamp_ns, ev.cycle, flags, cycles);
+        self.put(self.ch.flight_recorder, ev.cycle as u32, ev.stamp_ns, buf)
+    }
+
+    /// A new config on `/lwr/config`.
+    pub(crate) fn write_config(&mut self, at_ns: u64, sequence: u32, toml: &str, buf: &mut Vec<u8>) -> Result<(), TelemetryError> {
+        messages::string(buf, toml);
+        self.put(self.ch.config, sequence, at_ns, buf)
+    }
+
+    /// A metadata record (finishes the open chunk).
+    pub(crate) fn write_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<(), TelemetryError> {
+        self.chunk_start_ns = None;
+        self.writer
+            .write_metadata(&Metadata {
+                name: name.into(),
+                metadata: map,
+            })
+            .map_err(|e| self.err(e))
+    }
+
+    /// Log time at which the open chunk received its first message.
+    pub(crate) fn chunk_start_ns(&self) -> Option<u64> {
+        self.chunk_start_ns
+    }
+
+    /// Closes the open chunk and hands everything to the OS (a `kill -9` after this loses
+    /// nothing written so far).
+    pub(crate) fn flush(&mut self) -> Result<(), TelemetryError> {
+        self.chunk_start_ns = None;
+        self.writer.flush().map_err(|e| self.err(e))
+    }
+
+    /// Writes the summary and footer, then flushes.
+    pub(crate) fn finish(mut self) -> Result<PathBuf, TelemetryError> {
+        self.writer.finish().map_err(|e| self.err(e))?;
+        let mut sink = self.writer.into_inner();
+        sink.flush().map_err(|e| TelemetryError::from_io(&self.path, e))?;
+        Ok(self.path)
+    }
+}
+
+fn register_channels<W: Write + Seek>(w: &mut Writer<W>) -> Result<Channels, mcap::McapError> {
+    let none = BTreeMap::new();
+    let mut latched = BTreeMap::new();
+    latched.insert("offered_qos_profiles".to_owned(), LATCHED_QOS.to_owned());
+    let mut schema = |name: &str, text: String| w.add_schema(name, "ros2msg", text.as_bytes());
+    let joint_state = schema(schemas::JOINT_STATE, schemas::joint_state_definition())?;
+    let wrench = schema(schemas::WRENCH_STAMPED, schemas::wrench_stamped_definition())?;
+    let pose = schema(schemas::POSE_STAMPED, schemas::pose_stamped_definition())?;
+    let tf = schema(schemas::TF_MESSAGE, schemas::tf_message_definition())?;
+    let string = schema(schemas::STRING, schemas::string_definition())?;
+    let log = schema(schemas::LOG, schemas::log_definition())?;
+    let state = schema(schemas::CONTROLLER_STATE, schemas::controller_state_definition())?;
+    let event = schema(schemas::EVENT, schemas::event_definition())?;
+    let recorder = schema(schemas::FLIGHT_RECORDER, schemas::flight_recorder_definition())?;
+    let mut channel = |schema_id, topic: &str, meta: &BTreeMap<String, String>| {
+        w.add_channel(schema_id, topic, "cdr", meta)
+    };
+    Ok(Channels {
+        joint_states: channel(joint_state, schemas::TOPIC_JOINT_STATES, &none)?,
+        joint_command: channel(joint_state, schemas::TOPIC_JOINT_COMMAND, &none)?,
+        wrench: channel(wrench, schemas::TOPIC_WRENCH, &none)?,
+        pose_measured: channel(pose, schemas::TOPIC_POSE_MEASURED, &none)?,
+        pose_reference: channel(pose, schemas::TOPIC_POSE_REFERENCE, &none)?,
+        pose_desired: channel(pose, schemas::TOPIC_POSE_DESIRED, &none)?,
+        controller_state: channel(state, schemas::TOPIC_CONTROLLER_STATE, &none)?,
+        events: channel(event, schemas::TOPIC_EVENTS, &none)?,
+        flight_recorder: channel(recorder, schemas::TOPIC_FLIGHT_RECORDER, &none)?,
+        config: channel(string, schemas::TOPIC_CONFIG, &latched)?,
+        tf: channel(tf, schemas::TOPIC_TF, &none)?,
+        tf_static: channel(tf, schemas::TOPIC_TF_STATIC, &latched)?,
+        robot_description: channel(string, schemas::TOPIC_ROBOT_DESCRIPTION, &latched)?,
+        rosout: channel(log, schemas::TOPIC_ROSOUT, &none)?,
+    })
+}

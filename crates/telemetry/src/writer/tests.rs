@@ -1,0 +1,121 @@
+//! Failure paths of the writer that need a sink other than a plain file.
+
+use std::io::{Cursor, Seek, SeekFrom, Write};
+
+use super::*;
+use crate::record::CycleRecord;
+
+/// A sink that reports a full disk once `budget` bytes have been written.
+struct FullAfter {
+    inner: Cursor<Vec<u8>>,
+    budget: u64,
+}
+
+impl Write for FullAfter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let end = self.inner.position() + buf.len() as u64;
+        if end > self.budget {
+            return Err(std::io::Error::from(std::io::ErrorKind::StorageFull));
+        }
+        self.inner.write(buf)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Seek for FullAfter {
+    fn seek(&mut self, to: SeekFrom) -> std::io::Result<u64> {
+        self.inner.seek(to)
+    }
+}
+
+fn statics_for_test<'a>(meta: &'a BTreeMap<String, String>) -> SessionStatics<'a> {
+    SessionStatics {
+        config_toml: "a = 1\n",
+        config_metadata: meta,
+        urdf: "<robot name=\"x\"/>",
+        session_stamp: "20260101T000000Z",
+        part: 0,
+    }
+}
+
+#[test]
+fn full_disk_is_a_typed_error() {
+    let meta = BTreeMap::new();
+    let (sink, extent) = Tracked::new(FullAfter {
+        inner: Cursor::new(Vec::new()),
+        budget: 200_000,
+    });
+    let path = Path::new("/virtual/full.mcap");
+    let options = LogOptions {
+        chunk_bytes: 16 * 1024,
+        ..LogOptions::default()
+    };
+    let mut buf = Vec::new();
+    let mut segment =
+        Segment::start(sink, extent, path, &options, &statics_for_test(&meta), 0, &mut buf).unwrap();
+    let mut failure = None;
+    for cycle in 0..10_000u64 {
+        let rec = CycleRecord {
+            cycle,
+            stamp_ns: cycle * 1_000_000,
+            sample_time_s: 0.001,
+            ..CycleRecord::default()
+        };
+        if let Err(e) = segment.write_cycle(&rec, true, cycle % 10 == 0, &mut buf) {
+            failure = Some(e);
+            break;
+        }
+    }
+    let err = failure.expect("a 200 kB budget must run out within 10 000 cycles");
+    assert!(err.is_disk_full(), "{err}");
+    assert!(err.to_string().contains("/virtual/full.mcap"), "{err}");
+}
+
+#[test]
+fn dev_full_gives_disk_full() {
+    let Ok(file) = OpenOptions::new().write(true).open("/dev/full") else {
+        return; // not Linux: the FullAfter test above covers the logic
+    };
+    let meta = BTreeMap::new();
+    let (sink, extent) = Tracked::new(BufWriter::new(file));
+    let mut buf = Vec::new();
+    let err = Segment::start(
+        sink,
+        extent,
+        Path::new("/dev/full"),
+        &LogOptions::default(),
+        &statics_for_test(&meta),
+        0,
+        &mut buf,
+    )
+    .unwrap_err();
+    assert!(err.is_disk_full(), "{err}");
+}
+
+#[test]
+fn options_are_validated_by_name() {
+    let cases: [(&str, LogOptions); 4] = [
+        ("tf_decimation", LogOptions { tf_decimation: 0, ..LogOptions::default() }),
+        ("view_decimation", LogOptions { view_decimation: 0, ..LogOptions::default() }),
+        ("chunk_duration", LogOptions { chunk_duration: Duration::ZERO, ..LogOptions::default() }),
+        ("max_file_bytes", LogOptions { max_file_bytes: 10, ..LogOptions::default() }),
+    ];
+    for (name, options) in cases {
+        match options.validate() {
+            Err(TelemetryError::InvalidOption { field, .. }) => assert_eq!(field, name),
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+    LogOptions::default().validate().unwrap();
+}
+
+#[test]
+fn toml_is_flattened_to_dotted_keys() {
+    let map = flatten_toml("top = \"x\"\n[a.b]\nk = 2.5\nlist = [1, 2]\n").unwrap();
+    assert_eq!(map.get("top").map(String::as_str), Some("x"));
+    assert_eq!(map.get("a.b.k").map(String::as_str), Some("2.5"));
+    assert_eq!(map.get("a.b.list").map(String::as_str), Some("[1, 2]"));
+    assert!(matches!(flatten_toml("= broken"), Err(TelemetryError::ConfigToml(_))));
+}

@@ -1,0 +1,114 @@
+//! Files cut short (a crash, a full disk, a copy in progress) give back their readable prefix.
+
+mod common;
+
+use std::path::Path;
+use std::time::{Duration, UNIX_EPOCH};
+
+use telemetry::{LogItem, LogOptions, LogReader, SessionLogWriter, read_all};
+
+const PERIOD_NS: u64 = 1_000_000;
+
+fn cycles_of(path: &Path) -> (Vec<u64>, telemetry::RecoveryReport) {
+    let (items, report) = read_all(path).unwrap();
+    let cycles = items
+        .iter()
+        .filter_map(|i| match i {
+            LogItem::Cycle(c) => Some(c.cycle),
+            _ => None,
+        })
+        .collect();
+    (cycles, report)
+}
+
+#[test]
+fn truncated_copies_recover_their_prefix() {
+    let dir = tempfile::tempdir().unwrap();
+    let start = UNIX_EPOCH + Duration::from_secs(common::START_S);
+    let options = LogOptions {
+        chunk_bytes: 128 * 1024,
+        ..LogOptions::default()
+    };
+    let mut w = SessionLogWriter::create_at(dir.path(), common::CONFIG, &common::urdf(), options, start).unwrap();
+    let n = 5000;
+    for i in 0..n {
+        w.write_cycle(&common::cycle(i, PERIOD_NS)).unwrap();
+    }
+    let files = w.finish().unwrap();
+    let full = std::fs::read(&files[0]).unwrap();
+    let len = full.len();
+
+    let mut previous = 0usize;
+    let cuts = [0, 5, 8, 100, 2000, len / 5, len / 3, len / 2, 2 * len / 3, len - 200, len - 9, len - 1];
+    for cut in cuts {
+        let path = dir.path().join(format!("cut-{cut}.mcap"));
+        std::fs::write(&path, &full[..cut]).unwrap();
+        let (cycles, report) = cycles_of(&path);
+        assert!(!report.complete, "cut {cut}");
+        assert_eq!(report.file_bytes, cut as u64);
+        assert!(report.readable_bytes <= cut as u64, "cut {cut}: {report:?}");
+        assert!(report.stopped_by.is_some(), "cut {cut}: the reason is reported");
+        // A contiguous prefix 0..k, never a hole or garbage.
+        assert_eq!(cycles, (0..cycles.len() as u64).collect::<Vec<_>>(), "cut {cut}");
+        assert_eq!(report.cycles, cycles.len() as u64);
+        assert!(cycles.len() >= previous, "more bytes never give fewer cycles");
+        previous = cycles.len();
+        // Cutting exactly at the reported boundary recovers the same.
+        let again = dir.path().join(format!("recut-{cut}.mcap"));
+        std::fs::write(&again, &full[..report.readable_bytes as usize]).unwrap();
+        let (cycles2, report2) = cycles_of(&again);
+        assert_eq!(cycles2, cycles, "cut {cut}");
+        assert_eq!(report2.readable_bytes, report.readable_bytes);
+    }
+    // Losing only the summary (a cut inside it) keeps every cycle.
+    let (cycles, report) = cycles_of(&dir.path().join(format!("cut-{}.mcap", len - 200)));
+    assert_eq!(cycles.len() as u64, n, "{report:?}");
+    // Half the file holds a good share of the cycles (chunks are ~0.1 s here).
+    let (cycles, _) = cycles_of(&dir.path().join(format!("cut-{}.mcap", len / 2)));
+    assert!(cycles.len() as u64 > n / 3, "{}", cycles.len());
+}
+
+#[test]
+fn a_killed_writer_loses_at_most_the_open_chunk() {
+    let dir = tempfile::tempdir().unwrap();
+    let start = UNIX_EPOCH + Duration::from_secs(common::START_S);
+    // Large chunks, so only the time limit (1 s of log time) closes them.
+    let options = LogOptions {
+        chunk_bytes: 1 << 30,
+        chunk_duration: Duration::from_secs(1),
+        ..LogOptions::default()
+    };
+    let mut w = SessionLogWriter::create_at(dir.path(), common::CONFIG, &common::urdf(), options, start).unwrap();
+    let n = 4321;
+    for i in 0..n {
+        w.write_cycle(&common::cycle(i, PERIOD_NS)).unwrap();
+    }
+    let path = w.paths()[0].clone();
+    // kill -9: no destructor runs, nothing still buffered in the process reaches the file.
+    std::mem::forget(w);
+    let mut reader = LogReader::open(&path).unwrap();
+    let mut last = None;
+    for item in reader.by_ref() {
+        if let LogItem::Cycle(c) = item.unwrap() {
+            last = Some(c.cycle);
+        }
+    }
+    let report = reader.report();
+    assert!(!report.complete);
+    let last = last.expect("closed chunks are readable");
+    let lost = n - 1 - last;
+    assert!(lost <= 1000, "lost {lost} cycles, more than one chunk_duration: {report:?}");
+    assert_eq!(report.cycle_range, Some((0, last)));
+    assert!(report.lost_bytes() > 0);
+}
+
+#[test]
+fn not_an_mcap_file_reads_as_empty_with_a_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("junk.mcap");
+    std::fs::write(&path, b"this is not an MCAP file at all").unwrap();
+    let (cycles, report) = cycles_of(&path);
+    assert!(cycles.is_empty());
+    assert_eq!(report.readable_bytes, 0);
+    assert!(report.stopped_by.is_some());
+}

@@ -1,0 +1,32 @@
+//! The library's error type: everything that can be wrong in the files and flags it is given.
+//! (Protocol and model events during a run are not errors: they are [`crate::krc::Violation`]s
+//! and counters in the report.)
+
+/// A bad configuration or scenario, or a file that cannot be read.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// The file cannot be read.
+    #[error("cannot read {path}: {message}")]
+    Io {
+        /// File name.
+        path: String,
+        /// OS message.
+        message: String,
+    },
+    /// Not valid TOML, a wrong type, or an unknown key (the message names it).
+    #[error("{0}")]
+    Toml(String),
+    /// A value outside its allowed range.
+    #[error("{key}: {reason}")]
+    Invalid {
+        /// Dotted key, e.g. `timing.sample_time_s`.
+        key: &'static str,
+        /// What is required.
+        reason: &'static str,
+    },
+}
+
+/// Shorthand for [`ConfigError::Invalid`].
+pub(crate) fn invalid(key: &'static str, reason: &'static str) -> ConfigError {
+    ConfigError::Invalid { key, reason }
+}

@@ -1,0 +1,292 @@
+//! The Net F/T box around netft's [`RdtStreamer`]: the destination (source of the latest
+//! start), the output timer on a grid of `1 / comrdtrate`, the internal 7000 Hz sample index
+//! (`ft_sequence`), buffered datagrams, the sensor-dropout window and the settings the web
+//! pages change. Pure: time is an argument, samples come from the caller.
+
+use std::net::SocketAddr;
+
+use netft::emulator::{RdtStreamer, RequestEffect, SensorSample as RdtSample};
+use netft::wire::MAX_RECORDS_PER_DATAGRAM;
+use netft::{Calibration, NetFtConfig, Status};
+use serde::Serialize;
+
+use crate::error::{ConfigError, invalid};
+use crate::world::SensorSample;
+
+/// Internal sample rate of the box, Hz (`runrate`).
+pub const INTERNAL_RATE_HZ: u32 = 7000;
+
+/// Counters for the report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct NetftCounters {
+    /// Valid requests.
+    pub requests: u64,
+    /// Requests that did not parse (ignored).
+    pub malformed_requests: u64,
+    /// Start requests.
+    pub starts: u64,
+    /// Records produced (sent or lost to faults).
+    pub records: u64,
+    /// Datagrams produced.
+    pub datagrams: u64,
+    /// Records not sent because of the sensor-dropout window.
+    pub dropout_records: u64,
+    /// Records with the saturation bit.
+    pub saturated_records: u64,
+}
+
+/// A datagram ready to go.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Outgoing {
+    /// Bytes in the caller's buffer.
+    pub len: usize,
+    /// Where to.
+    pub dest: SocketAddr,
+    /// Internal sample index of its last record (fault draws use it).
+    pub index: u64,
+}
+
+/// The emulated box.
+#[derive(Debug, Clone)]
+pub struct NetFtBox {
+    streamer: RdtStreamer,
+    dest: Option<SocketAddr>,
+    rate_hz: u32,
+    buffer_size: u32,
+    /// Next record is due at `next_record / rate_hz` s.
+    next_record: u64,
+    pending: [RdtSample; MAX_RECORDS_PER_DATAGRAM],
+    n_pending: usize,
+    dropout: Option<[f64; 2]>,
+    calibration: Calibration,
+    last_sample: SensorSample,
+    counters: NetftCounters,
+}
+
+impl NetFtBox {
+    /// A box that is not streaming.
+    ///
+    /// # Errors
+    /// [`ConfigError::Invalid`] unless `rate_hz` is 1..=7000 and `buffer_size` 1..=40.
+    pub fn new(
+        calibration: Calibration,
+        rate_hz: u32,
+        buffer_size: u32,
+        dropout: Option<[f64; 2]>,
+    ) -> Result<Self, ConfigError> {
+        if !netft::config::RDT_RATE_RANGE.contains(&rate_hz) {
+            return Err(invalid("sensor.rdt_rate_hz", "must be 1..=7000"));
+        }
+        let streamer =
+            RdtStreamer::new(buffer_size as usize).map_err(|_| invalid("sensor.rdt_buffer_size", "must be 1..=40"))?;
+        Ok(Self {
+            streamer,
+            dest: None,
+            rate_hz,
+            buffer_size,
+            next_record: 0,
+            pending: [RdtSample::default(); MAX_RECORDS_PER_DATAGRAM],
+            n_pending: 0,
+            dropout,
+            calibration,
+            last_sample: SensorSample { counts: [0; 6], status: Status(0), true_load: [0.0; 6] },
+            counters: NetftCounters::default(),
+        })
+    }
+
+    /// Internal sample index at time `t` s (the small slack keeps grid times exact).
+    pub fn sample_index(t: f64) -> u64 {
+        (t.max(0.0) * f64::from(INTERNAL_RATE_HZ) + 1e-6).floor() as u64
+    }
+
+    /// Handles a request datagram from `src` at `now` s; `current` is the transducer's
+    /// reading now (what a bias captures).
+    pub fn handle_request(&mut self, now: f64, src: SocketAddr, bytes: &[u8], current: &SensorSample) {
+        self.streamer.observe(&to_rdt(current, Self::sample_index(now)));
+        match self.streamer.handle_request(bytes) {
+            Ok(effect) => {
+                self.counters.requests += 1;
+                if let RequestEffect::Started { .. } = effect {
+                    self.counters.starts += 1;
+                    self.dest = Some(src);
+                    self.n_pending = 0;
+                    self.next_record = (now * f64::from(self.rate_hz)).floor() as u64 + 1;
+                }
+            }
+            Err(_) => self.counters.malformed_requests += 1,
+        }
+    }
+
+    /// When the next record is due, s (None when not streaming).
+    pub fn next_due(&self) -> Option<f64> {
+        self.streamer.is_streaming().then(|| self.next_record as f64 / f64::from(self.rate_hz))
+    }
+
+    /// Internal sample index of the next record (exact integer arithmetic on the grid).
+    pub fn next_due_index(&self) -> u64 {
+        self.next_record * u64::from(INTERNAL_RATE_HZ) / u64::from(self.rate_hz)
+    }
+
+    /// Produces the record due now from `sample` (taken at [`Self::next_due`]); returns a
+    /// datagram when one is complete (every record in real-time mode, every
+    /// `comrdtbsiz` records in buffered mode).
+    pub fn on_record_due(&mut self, sample: &SensorSample, out: &mut [u8]) -> Option<Outgoing> {
+        let t = self.next_due()?;
+        let index = self.next_due_index();
+        self.next_record += 1;
+        let rdt = to_rdt(sample, index);
+        self.last_sample = *sample;
+        self.counters.records += 1;
+        if sample.status.is_saturated() {
+            self.counters.saturated_records += 1;
+        }
+        if crate::scenario::in_window(self.dropout, t) {
+            // The box counts on; nothing reaches the wire.
+            self.counters.dropout_records += 1;
+            let _ = self.streamer.next_record(&rdt);
+            self.n_pending = 0;
+            return None;
+        }
+        let want = self.streamer.records_per_datagram().max(1);
+        self.pending[self.n_pending] = rdt;
+        self.n_pending += 1;
+        if self.n_pending < want {
+            return None;
+        }
+        let n = self.n_pending;
+        self.n_pending = 0;
+        let len = self.streamer.emit_datagram(&self.pending[..n], out).ok()?;
+        let dest = self.dest?;
+        (len > 0).then(|| {
+            self.counters.datagrams += 1;
+            Outgoing { len, dest, index }
+        })
+    }
+
+    /// `comm.cgi?comrdtrate=N`: new output rate, Hz (1..=7000), from `now` on.
+    pub fn set_rate(&mut self, now: f64, rate_hz: u32) -> bool {
+        if !netft::config::RDT_RATE_RANGE.contains(&rate_hz) {
+            return false;
+        }
+        self.rate_hz = rate_hz;
+        self.next_record = (now * f64::from(rate_hz)).floor() as u64 + 1;
+        true
+    }
+
+    /// `comm.cgi?comrdtbsiz=N` (1..=40). Takes effect while stopped; refused while streaming
+    /// (netft's streamer fixes it at construction).
+    pub fn set_buffer_size(&mut self, size: u32) -> bool {
+        if !netft::config::RDT_BUFFER_RANGE.contains(&size) || self.streamer.is_streaming() {
+            return false;
+        }
+        match RdtStreamer::new(size as usize) {
+            Ok(s) => {
+                self.streamer = s;
+                self.buffer_size = size;
+                true
+            }
+            Err(_) => false,
+        }
+    }
+
+    /// The `netftapi2.xml` view of the box now.
+    pub fn config(&self) -> NetFtConfig {
+        let mut c = NetFtConfig::mini45_si_145_5();
+        c.calibration = self.calibration;
+        c.rdt_rate = self.rate_hz;
+        c.rdt_buffer_size = Some(self.buffer_size);
+        c.internal_rate = Some(INTERNAL_RATE_HZ);
+        c.status = Some(self.last_sample.status);
+        c
+    }
+
+    /// The device bias (counts).
+    pub fn bias(&self) -> [i32; 6] {
+        self.streamer.bias()
+    }
+
+    /// Streaming now.
+    pub fn is_streaming(&self) -> bool {
+        self.streamer.is_streaming()
+    }
+
+    /// Counters.
+    pub fn counters(&self) -> NetftCounters {
+        self.counters
+    }
+
+    /// Output rate, Hz.
+    pub fn rate_hz(&self) -> u32 {
+        self.rate_hz
+    }
+}
+
+fn to_rdt(sample: &SensorSample, index: u64) -> RdtSample {
+    RdtSample { counts: sample.counts, status: sample.status, ft_sequence: index as u32 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use netft::RdtRequest;
+    use netft::wire::RdtDatagram;
+
+    fn sample(fz: i32) -> SensorSample {
+        SensorSample { counts: [0, 0, fz, 0, 0, 0], status: Status(0), true_load: [0.0; 6] }
+    }
+
+    fn src() -> SocketAddr {
+        SocketAddr::from(([127, 0, 0, 1], 5555))
+    }
+
+    #[test]
+    fn streams_at_the_rate_with_sequences_and_sample_count() {
+        let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 1000, 1, None).unwrap();
+        assert_eq!(b.next_due(), None);
+        b.handle_request(0.0105, src(), &RdtRequest::start_realtime(5).to_bytes(), &sample(0));
+        let mut out = [0u8; 1440];
+        let mut seqs = Vec::new();
+        let mut times = Vec::new();
+        while let Some(t) = b.next_due() {
+            times.push(t);
+            let o = b.on_record_due(&sample(7), &mut out).unwrap();
+            assert_eq!(o.dest, src());
+            let d = RdtDatagram::new_checked(&out[..o.len]).unwrap();
+            let r = d.records().next().unwrap();
+            seqs.push((r.rdt_sequence, r.ft_sequence, r.counts[2]));
+        }
+        assert_eq!(times.len(), 5);
+        assert!((times[0] - 0.011).abs() < 1e-12 && (times[4] - 0.015).abs() < 1e-12, "{times:?}");
+        assert_eq!(seqs.iter().map(|s| s.0).collect::<Vec<_>>(), vec![1, 2, 3, 4, 5]);
+        assert_eq!(seqs[1].1 - seqs[0].1, 7, "ft_sequence advances 7000/1000 per record");
+        assert!(seqs.iter().all(|s| s.2 == 7));
+    }
+
+    #[test]
+    fn buffered_mode_bias_and_dropout() {
+        let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 7000, 4, Some([1.0, 2.0])).unwrap();
+        b.handle_request(0.0, src(), &RdtRequest::set_software_bias().to_bytes(), &sample(100));
+        assert_eq!(b.bias()[2], 100);
+        b.handle_request(0.0, src(), &RdtRequest::start_buffered(0).to_bytes(), &sample(100));
+        let mut out = [0u8; 1440];
+        let mut datagrams = 0;
+        for _ in 0..8 {
+            if let Some(o) = b.on_record_due(&sample(150), &mut out) {
+                datagrams += 1;
+                let d = RdtDatagram::new_checked(&out[..o.len]).unwrap();
+                assert_eq!(d.len(), 4);
+                assert!(d.records().all(|r| r.counts[2] == 50));
+            }
+        }
+        assert_eq!(datagrams, 2);
+        b.handle_request(0.0, src(), &[1, 2, 3], &sample(0));
+        assert_eq!(b.counters().malformed_requests, 1);
+        // Inside the dropout window nothing comes out.
+        assert!(b.set_rate(1.5, 1000));
+        for _ in 0..100 {
+            assert!(b.on_record_due(&sample(0), &mut out).is_none());
+        }
+        assert_eq!(b.counters().dropout_records, 100);
+        assert!(b.config().to_xml("test").contains("<comrdtrate>1000</comrdtrate>"));
+    }
+}
