@@ -10,7 +10,7 @@ use serde::Deserialize;
 use crate::error::{ConfigError, invalid};
 
 /// The whole file.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EmulatorConfig {
     /// Addresses.
@@ -27,20 +27,6 @@ pub struct EmulatorConfig {
     pub servo: ServoConfig,
     /// Net F/T box and Mini45 transducer.
     pub sensor: SensorConfig,
-}
-
-impl Default for EmulatorConfig {
-    fn default() -> Self {
-        Self {
-            network: NetworkConfig::default(),
-            timing: TimingConfig::default(),
-            krc: KrcConfig::default(),
-            krl: KrlConfig::default(),
-            robot: RobotConfig::default(),
-            servo: ServoConfig::default(),
-            sensor: SensorConfig::default(),
-        }
-    }
 }
 
 /// `[network]`: every address defaults to loopback.
@@ -307,7 +293,14 @@ impl Mini45Calibration {
     pub fn resolution(self) -> [f64; 6] {
         match self {
             Self::Si145_5 => netft::calibration::MINI45_SI_145_5_RESOLUTION,
-            Self::Si290_10 => [1.0 / 8.0, 1.0 / 8.0, 1.0 / 8.0, 1.0 / 376.0, 1.0 / 376.0, 1.0 / 752.0],
+            Self::Si290_10 => [
+                1.0 / 8.0,
+                1.0 / 8.0,
+                1.0 / 8.0,
+                1.0 / 376.0,
+                1.0 / 376.0,
+                1.0 / 752.0,
+            ],
             Self::Si580_20 => [0.25, 0.25, 0.25, 1.0 / 188.0, 1.0 / 188.0, 1.0 / 376.0],
         }
     }
@@ -393,7 +386,11 @@ fn finite_nonneg(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
 }
 
 fn finite(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
-    if values.iter().all(|v| v.is_finite()) { Ok(()) } else { Err(invalid(key, "must be finite")) }
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(invalid(key, "must be finite"))
+    }
 }
 
 fn unit_quaternion(key: &'static str, q: &[f64; 4]) -> Result<(), ConfigError> {
@@ -412,8 +409,10 @@ impl EmulatorConfig {
     /// [`ConfigError::Io`], [`ConfigError::Toml`] (with the key TOML reports) or
     /// [`ConfigError::Invalid`] naming the key.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
         Self::from_toml(&text)
     }
 
@@ -434,7 +433,10 @@ impl EmulatorConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let t = &self.timing;
         if !(0.001..=0.1).contains(&t.sample_time_s) {
-            return Err(invalid("timing.sample_time_s", "must be within 0.001..=0.1 s"));
+            return Err(invalid(
+                "timing.sample_time_s",
+                "must be within 0.001..=0.1 s",
+            ));
         }
         if !(t.lockstep_answer_timeout_s.is_finite() && t.lockstep_answer_timeout_s > 0.0) {
             return Err(invalid("timing.lockstep_answer_timeout_s", "must be > 0"));
@@ -446,9 +448,24 @@ impl EmulatorConfig {
 
         let q = &self.krc.quality;
         let levels = [
-            ("krc.quality.perfect_*", q.perfect_miss_rate, q.perfect_latency, q.perfect_jitter),
-            ("krc.quality.ok_*", q.ok_miss_rate, q.ok_latency, q.ok_jitter),
-            ("krc.quality.bad_*", q.bad_miss_rate, q.bad_latency, q.bad_jitter),
+            (
+                "krc.quality.perfect_*",
+                q.perfect_miss_rate,
+                q.perfect_latency,
+                q.perfect_jitter,
+            ),
+            (
+                "krc.quality.ok_*",
+                q.ok_miss_rate,
+                q.ok_latency,
+                q.ok_jitter,
+            ),
+            (
+                "krc.quality.bad_*",
+                q.bad_miss_rate,
+                q.bad_latency,
+                q.bad_jitter,
+            ),
         ];
         for (key, miss, lat, jit) in levels {
             finite_nonneg(key, &[miss, lat, jit])?;
@@ -457,21 +474,30 @@ impl EmulatorConfig {
             }
         }
         if q.perfect_miss_rate > q.ok_miss_rate || q.ok_miss_rate > q.bad_miss_rate {
-            return Err(invalid("krc.quality", "miss rates must grow from perfect to ok to bad"));
+            return Err(invalid(
+                "krc.quality",
+                "miss rates must grow from perfect to ok to bad",
+            ));
         }
         if q.min_packets == 0 || q.min_packets > 100 {
             return Err(invalid("krc.quality.min_packets", "must be 1..=100"));
         }
         let k = &self.krc;
         finite_nonneg("krc.mirror_tolerance_rad", &[k.mirror_tolerance_rad])?;
-        finite_nonneg("krc.position_limit_margin_rad", &[k.position_limit_margin_rad])?;
+        finite_nonneg(
+            "krc.position_limit_margin_rad",
+            &[k.position_limit_margin_rad],
+        )?;
         finite_nonneg("krc.cart_frame_tolerance", &[k.cart_frame_tolerance])?;
         if !(k.velocity_limit_scale > 0.0 && k.velocity_limit_scale <= 1.0) {
             return Err(invalid("krc.velocity_limit_scale", "must be in (0, 1]"));
         }
 
         if self.krl.strategy != 10 && self.krl.strategy != 30 {
-            return Err(invalid("krl.strategy", "must be 10 (joint position) or 30 (joint impedance)"));
+            return Err(invalid(
+                "krl.strategy",
+                "must be 10 (joint position) or 30 (joint impedance)",
+            ));
         }
         if self.krl.stanford_close_code != 30 && self.krl.stanford_close_code != 40 {
             return Err(invalid("krl.stanford_close_code", "must be 30 or 40"));
@@ -483,7 +509,10 @@ impl EmulatorConfig {
         for i in 0..7 {
             let q = r.initial_joints_deg[i].to_radians();
             if q <= limits.position_lower[i] || q >= limits.position_upper[i] {
-                return Err(invalid("robot.initial_joints_deg", "outside the joint position limits"));
+                return Err(invalid(
+                    "robot.initial_joints_deg",
+                    "outside the joint position limits",
+                ));
             }
         }
         finite("robot.tcp_translation_m", &r.tcp_translation_m)?;
@@ -537,25 +566,38 @@ mod tests {
 
     #[test]
     fn empty_file_gives_defaults() {
-        assert_eq!(EmulatorConfig::from_toml("").unwrap(), EmulatorConfig::default());
+        assert_eq!(
+            EmulatorConfig::from_toml("").unwrap(),
+            EmulatorConfig::default()
+        );
     }
 
     #[test]
     fn shipped_file_is_valid() {
         let text = include_str!("../../config/fri-emulator.toml");
         let config = EmulatorConfig::from_toml(text).unwrap();
-        assert_eq!(config, EmulatorConfig::default(), "the shipped file documents the defaults");
+        assert_eq!(
+            config,
+            EmulatorConfig::default(),
+            "the shipped file documents the defaults"
+        );
     }
 
     #[test]
     fn bad_values_name_the_key() {
         let err = EmulatorConfig::from_toml("[timing]\nsample_time_s = 0.5\n").unwrap_err();
         assert!(err.to_string().contains("timing.sample_time_s"), "{err}");
-        let err = EmulatorConfig::from_toml("[sensor]\nmount_rotation = [2.0, 0.0, 0.0, 0.0]\n").unwrap_err();
+        let err = EmulatorConfig::from_toml("[sensor]\nmount_rotation = [2.0, 0.0, 0.0, 0.0]\n")
+            .unwrap_err();
         assert!(err.to_string().contains("sensor.mount_rotation"), "{err}");
         let err = EmulatorConfig::from_toml("[krc]\nbogus = 1\n").unwrap_err();
         assert!(err.to_string().contains("bogus"), "{err}");
-        let err = EmulatorConfig::from_toml("[robot]\ninitial_joints_deg = [0, 130, 0, 0, 0, 0, 0]\n").unwrap_err();
-        assert!(err.to_string().contains("robot.initial_joints_deg"), "{err}");
+        let err =
+            EmulatorConfig::from_toml("[robot]\ninitial_joints_deg = [0, 130, 0, 0, 0, 0, 0]\n")
+                .unwrap_err();
+        assert!(
+            err.to_string().contains("robot.initial_joints_deg"),
+            "{err}"
+        );
     }
 }

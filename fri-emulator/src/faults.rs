@@ -88,6 +88,8 @@ pub struct FaultyLink {
     seed: u64,
     stream: Stream,
     queue: Vec<Slot>,
+    // Boxed so a buffer moves between the free list and the queue without copying.
+    #[allow(clippy::vec_box)]
     free: Vec<Box<[u8; MAX_DATAGRAM]>>,
     held: Option<Slot>,
     order: u64,
@@ -97,7 +99,9 @@ pub struct FaultyLink {
 impl FaultyLink {
     /// A link with its buffers allocated up front.
     pub fn new(faults: LinkFaults, protocol: Protocol, seed: u64, stream: Stream) -> Self {
-        let free = (0..LINK_CAPACITY + 1).map(|_| Box::new([0u8; MAX_DATAGRAM])).collect();
+        let free = (0..LINK_CAPACITY + 1)
+            .map(|_| Box::new([0u8; MAX_DATAGRAM]))
+            .collect();
         Self {
             faults,
             protocol,
@@ -124,7 +128,12 @@ impl FaultyLink {
         let len = bytes.len().min(MAX_DATAGRAM);
         data[..len].copy_from_slice(&bytes[..len]);
         self.order += 1;
-        Some(Slot { release, order: self.order, len, data })
+        Some(Slot {
+            release,
+            order: self.order,
+            len,
+            data,
+        })
     }
 
     fn enqueue(&mut self, slot: Slot) {
@@ -139,13 +148,22 @@ impl FaultyLink {
     /// Offers a datagram created at `now` s; `index` numbers it for the fault draws.
     pub fn offer(&mut self, now: f64, index: u64, bytes: &[u8]) {
         self.counters.offered += 1;
-        if self.faults.blackout.is_some_and(|[a, b]| now >= a && now < b) {
+        if self
+            .faults
+            .blackout
+            .is_some_and(|[a, b]| now >= a && now < b)
+        {
             self.counters.blackout += 1;
             return;
         }
         let mut draw = Draw::at(self.seed, self.stream, index);
-        let (lose, jitter, dup, reorder, corrupt) =
-            (draw.uniform(), draw.uniform(), draw.uniform(), draw.uniform(), draw.uniform());
+        let (lose, jitter, dup, reorder, corrupt) = (
+            draw.uniform(),
+            draw.uniform(),
+            draw.uniform(),
+            draw.uniform(),
+            draw.uniform(),
+        );
         let f = self.faults;
         if lose < f.loss {
             self.counters.lost += 1;
@@ -155,7 +173,9 @@ impl FaultyLink {
         if delay > 0.0 {
             self.counters.delayed += 1;
         }
-        let Some(mut slot) = self.slot(now + delay, bytes) else { return };
+        let Some(mut slot) = self.slot(now + delay, bytes) else {
+            return;
+        };
         if corrupt < f.corrupt {
             self.counters.corrupted += 1;
             slot.len = mangle(self.protocol, &mut slot.data[..], slot.len, draw.next_u64());
@@ -286,7 +306,10 @@ mod tests {
 
     #[test]
     fn loss_rate_is_the_configured_one_and_repeats_with_the_seed() {
-        let faults = LinkFaults { loss: 0.2, ..LinkFaults::default() };
+        let faults = LinkFaults {
+            loss: 0.2,
+            ..LinkFaults::default()
+        };
         let run = |seed| {
             let mut link = FaultyLink::new(faults, Protocol::Fri, seed, Stream::FriFaults);
             let mut kept = Vec::new();
@@ -306,18 +329,28 @@ mod tests {
 
     #[test]
     fn delay_duplicate_reorder_corrupt() {
-        let faults = LinkFaults { delay_s: 0.002, jitter_s: 0.001, ..LinkFaults::default() };
+        let faults = LinkFaults {
+            delay_s: 0.002,
+            jitter_s: 0.001,
+            ..LinkFaults::default()
+        };
         let mut link = FaultyLink::new(faults, Protocol::Fri, 1, Stream::FriFaults);
         link.offer(0.0, 0, &[1; 916]);
         assert!(drain(&mut link, 0.0019).is_empty());
         assert_eq!(drain(&mut link, 0.0031).len(), 1);
 
-        let dup = LinkFaults { duplicate: 1.0, ..LinkFaults::default() };
+        let dup = LinkFaults {
+            duplicate: 1.0,
+            ..LinkFaults::default()
+        };
         let mut link = FaultyLink::new(dup, Protocol::Fri, 1, Stream::FriFaults);
         link.offer(0.0, 0, &[1; 916]);
         assert_eq!(drain(&mut link, 0.0).len(), 2);
 
-        let re = LinkFaults { reorder: 1.0, ..LinkFaults::default() };
+        let re = LinkFaults {
+            reorder: 1.0,
+            ..LinkFaults::default()
+        };
         let mut link = FaultyLink::new(re, Protocol::Fri, 1, Stream::FriFaults);
         link.offer(0.0, 0, &[1; 4]);
         assert!(drain(&mut link, 0.0).is_empty(), "held back");
@@ -325,7 +358,10 @@ mod tests {
         let got = drain(&mut link, 1.0);
         assert_eq!(got, vec![vec![2; 4], vec![1; 4]]);
 
-        let bad = LinkFaults { corrupt: 1.0, ..LinkFaults::default() };
+        let bad = LinkFaults {
+            corrupt: 1.0,
+            ..LinkFaults::default()
+        };
         let mut link = FaultyLink::new(bad, Protocol::Fri, 1, Stream::FriFaults);
         let mut msr = [0u8; 916];
         msr[4..6].copy_from_slice(&916u16.to_le_bytes());
@@ -334,7 +370,10 @@ mod tests {
             link.offer(0.0, k, &msr);
         }
         for d in drain(&mut link, 0.0) {
-            assert!(fri::Measurement::parse(&d).is_err(), "corruption must be detectable");
+            assert!(
+                fri::Measurement::parse(&d).is_err(),
+                "corruption must be detectable"
+            );
         }
         let mut link = FaultyLink::new(bad, Protocol::Rdt, 1, Stream::NetftFaults);
         for k in 0..50 {
@@ -345,7 +384,10 @@ mod tests {
 
     #[test]
     fn blackout_drops_everything_in_the_window() {
-        let faults = LinkFaults { blackout: Some([1.0, 2.0]), ..LinkFaults::default() };
+        let faults = LinkFaults {
+            blackout: Some([1.0, 2.0]),
+            ..LinkFaults::default()
+        };
         let mut link = FaultyLink::new(faults, Protocol::Fri, 1, Stream::FriFaults);
         for k in 0..30u64 {
             link.offer(k as f64 * 0.1, k, &[0; 8]);

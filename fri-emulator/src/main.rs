@@ -74,7 +74,12 @@ fn settings(cli: Cli) -> anyhow::Result<RunSettings> {
     t.duration_s = cli.duration.unwrap_or(t.duration_s);
     t.seed = cli.seed.unwrap_or(t.seed);
     config.validate()?;
-    Ok(RunSettings { config, scenario, report: cli.report, quiet: cli.quiet })
+    Ok(RunSettings {
+        config,
+        scenario,
+        report: cli.report,
+        quiet: cli.quiet,
+    })
 }
 
 fn main() -> ExitCode {

@@ -77,8 +77,8 @@ impl NetFtBox {
         if !netft::config::RDT_RATE_RANGE.contains(&rate_hz) {
             return Err(invalid("sensor.rdt_rate_hz", "must be 1..=7000"));
         }
-        let streamer =
-            RdtStreamer::new(buffer_size as usize).map_err(|_| invalid("sensor.rdt_buffer_size", "must be 1..=40"))?;
+        let streamer = RdtStreamer::new(buffer_size as usize)
+            .map_err(|_| invalid("sensor.rdt_buffer_size", "must be 1..=40"))?;
         Ok(Self {
             streamer,
             dest: None,
@@ -89,7 +89,11 @@ impl NetFtBox {
             n_pending: 0,
             dropout,
             calibration,
-            last_sample: SensorSample { counts: [0; 6], status: Status(0), true_load: [0.0; 6] },
+            last_sample: SensorSample {
+                counts: [0; 6],
+                status: Status(0),
+                true_load: [0.0; 6],
+            },
             counters: NetftCounters::default(),
         })
     }
@@ -101,8 +105,15 @@ impl NetFtBox {
 
     /// Handles a request datagram from `src` at `now` s; `current` is the transducer's
     /// reading now (what a bias captures).
-    pub fn handle_request(&mut self, now: f64, src: SocketAddr, bytes: &[u8], current: &SensorSample) {
-        self.streamer.observe(&to_rdt(current, Self::sample_index(now)));
+    pub fn handle_request(
+        &mut self,
+        now: f64,
+        src: SocketAddr,
+        bytes: &[u8],
+        current: &SensorSample,
+    ) {
+        self.streamer
+            .observe(&to_rdt(current, Self::sample_index(now)));
         match self.streamer.handle_request(bytes) {
             Ok(effect) => {
                 self.counters.requests += 1;
@@ -119,7 +130,9 @@ impl NetFtBox {
 
     /// When the next record is due, s (None when not streaming).
     pub fn next_due(&self) -> Option<f64> {
-        self.streamer.is_streaming().then(|| self.next_record as f64 / f64::from(self.rate_hz))
+        self.streamer
+            .is_streaming()
+            .then(|| self.next_record as f64 / f64::from(self.rate_hz))
     }
 
     /// Internal sample index of the next record (exact integer arithmetic on the grid).
@@ -222,7 +235,11 @@ impl NetFtBox {
 }
 
 fn to_rdt(sample: &SensorSample, index: u64) -> RdtSample {
-    RdtSample { counts: sample.counts, status: sample.status, ft_sequence: index as u32 }
+    RdtSample {
+        counts: sample.counts,
+        status: sample.status,
+        ft_sequence: index as u32,
+    }
 }
 
 #[cfg(test)]
@@ -232,7 +249,11 @@ mod tests {
     use netft::wire::RdtDatagram;
 
     fn sample(fz: i32) -> SensorSample {
-        SensorSample { counts: [0, 0, fz, 0, 0, 0], status: Status(0), true_load: [0.0; 6] }
+        SensorSample {
+            counts: [0, 0, fz, 0, 0, 0],
+            status: Status(0),
+            true_load: [0.0; 6],
+        }
     }
 
     fn src() -> SocketAddr {
@@ -243,7 +264,12 @@ mod tests {
     fn streams_at_the_rate_with_sequences_and_sample_count() {
         let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 1000, 1, None).unwrap();
         assert_eq!(b.next_due(), None);
-        b.handle_request(0.0105, src(), &RdtRequest::start_realtime(5).to_bytes(), &sample(0));
+        b.handle_request(
+            0.0105,
+            src(),
+            &RdtRequest::start_realtime(5).to_bytes(),
+            &sample(0),
+        );
         let mut out = [0u8; 1440];
         let mut seqs = Vec::new();
         let mut times = Vec::new();
@@ -256,18 +282,39 @@ mod tests {
             seqs.push((r.rdt_sequence, r.ft_sequence, r.counts[2]));
         }
         assert_eq!(times.len(), 5);
-        assert!((times[0] - 0.011).abs() < 1e-12 && (times[4] - 0.015).abs() < 1e-12, "{times:?}");
-        assert_eq!(seqs.iter().map(|s| s.0).collect::<Vec<_>>(), vec![1, 2, 3, 4, 5]);
-        assert_eq!(seqs[1].1 - seqs[0].1, 7, "ft_sequence advances 7000/1000 per record");
+        assert!(
+            (times[0] - 0.011).abs() < 1e-12 && (times[4] - 0.015).abs() < 1e-12,
+            "{times:?}"
+        );
+        assert_eq!(
+            seqs.iter().map(|s| s.0).collect::<Vec<_>>(),
+            vec![1, 2, 3, 4, 5]
+        );
+        assert_eq!(
+            seqs[1].1 - seqs[0].1,
+            7,
+            "ft_sequence advances 7000/1000 per record"
+        );
         assert!(seqs.iter().all(|s| s.2 == 7));
     }
 
     #[test]
     fn buffered_mode_bias_and_dropout() {
-        let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 7000, 4, Some([1.0, 2.0])).unwrap();
-        b.handle_request(0.0, src(), &RdtRequest::set_software_bias().to_bytes(), &sample(100));
+        let mut b =
+            NetFtBox::new(Calibration::mini45_si_145_5(), 7000, 4, Some([1.0, 2.0])).unwrap();
+        b.handle_request(
+            0.0,
+            src(),
+            &RdtRequest::set_software_bias().to_bytes(),
+            &sample(100),
+        );
         assert_eq!(b.bias()[2], 100);
-        b.handle_request(0.0, src(), &RdtRequest::start_buffered(0).to_bytes(), &sample(100));
+        b.handle_request(
+            0.0,
+            src(),
+            &RdtRequest::start_buffered(0).to_bytes(),
+            &sample(100),
+        );
         let mut out = [0u8; 1440];
         let mut datagrams = 0;
         for _ in 0..8 {
@@ -287,6 +334,10 @@ mod tests {
             assert!(b.on_record_due(&sample(0), &mut out).is_none());
         }
         assert_eq!(b.counters().dropout_records, 100);
-        assert!(b.config().to_xml("test").contains("<comrdtrate>1000</comrdtrate>"));
+        assert!(
+            b.config()
+                .to_xml("test")
+                .contains("<comrdtrate>1000</comrdtrate>")
+        );
     }
 }

@@ -115,7 +115,9 @@ mod tests {
 
     #[test]
     fn chance_rate() {
-        let hits = (0..50_000).filter(|&k| Draw::at(1, Stream::FriFaults, k).chance(0.1)).count();
+        let hits = (0..50_000)
+            .filter(|&k| Draw::at(1, Stream::FriFaults, k).chance(0.1))
+            .count();
         assert!((4600..5400).contains(&hits), "{hits}");
         assert!(!(0..1000).any(|k| Draw::at(1, Stream::FriFaults, k).chance(0.0)));
         assert!((0..1000).all(|k| Draw::at(1, Stream::FriFaults, k).chance(1.0)));

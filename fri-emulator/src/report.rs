@@ -203,14 +203,29 @@ pub fn quality_name(q: FriQuality) -> &'static str {
 /// Converts a KRC event for the report (and the log line).
 pub fn report_event(e: &KrcEvent) -> ReportEvent {
     match *e {
-        KrcEvent::StateChanged { time_s, from, to, quality } => ReportEvent {
+        KrcEvent::StateChanged {
+            time_s,
+            from,
+            to,
+            quality,
+        } => ReportEvent {
             t: time_s,
             kind: "state",
-            message: format!("{} -> {} (quality {})", state_name(from), state_name(to), quality_name(quality)),
+            message: format!(
+                "{} -> {} (quality {})",
+                state_name(from),
+                state_name(to),
+                quality_name(quality)
+            ),
             violation: None,
             fallback: false,
         },
-        KrcEvent::Violation { time_s, violation, fallback, refused_start } => {
+        KrcEvent::Violation {
+            time_s,
+            violation,
+            fallback,
+            refused_start,
+        } => {
             let what = if fallback {
                 "; fallback to monitor mode"
             } else if refused_start {
@@ -226,9 +241,13 @@ pub fn report_event(e: &KrcEvent) -> ReportEvent {
                 fallback,
             }
         }
-        KrcEvent::Closed { time_s } => {
-            ReportEvent { t: time_s, kind: "closed", message: "friClose".into(), violation: None, fallback: false }
-        }
+        KrcEvent::Closed { time_s } => ReportEvent {
+            t: time_s,
+            kind: "closed",
+            message: "friClose".into(),
+            violation: None,
+            fallback: false,
+        },
     }
 }
 

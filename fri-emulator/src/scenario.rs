@@ -144,11 +144,19 @@ pub struct Faults {
 }
 
 fn probability(key: &'static str, p: f64) -> Result<(), ConfigError> {
-    if (0.0..=1.0).contains(&p) { Ok(()) } else { Err(invalid(key, "must be a probability in 0..=1")) }
+    if (0.0..=1.0).contains(&p) {
+        Ok(())
+    } else {
+        Err(invalid(key, "must be a probability in 0..=1"))
+    }
 }
 
 fn nonneg(key: &'static str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v >= 0.0 { Ok(()) } else { Err(invalid(key, "must be finite and >= 0")) }
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(key, "must be finite and >= 0"))
+    }
 }
 
 fn window(key: &'static str, w: Option<[f64; 2]>) -> Result<(), ConfigError> {
@@ -161,7 +169,11 @@ fn window(key: &'static str, w: Option<[f64; 2]>) -> Result<(), ConfigError> {
 }
 
 fn finite3(key: &'static str, v: &[f64; 3]) -> Result<(), ConfigError> {
-    if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(invalid(key, "must be finite")) }
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(invalid(key, "must be finite"))
+    }
 }
 
 impl Scenario {
@@ -170,8 +182,10 @@ impl Scenario {
     /// # Errors
     /// [`ConfigError`] naming the file problem or the key.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ConfigError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
         Self::from_toml(&text)
     }
 
@@ -180,7 +194,8 @@ impl Scenario {
     /// # Errors
     /// [`ConfigError`] naming the key.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let mut scenario: Self = toml::from_str(text).map_err(|e| ConfigError::Toml(e.to_string()))?;
+        let mut scenario: Self =
+            toml::from_str(text).map_err(|e| ConfigError::Toml(e.to_string()))?;
         scenario.validate()?;
         if let Some(wall) = scenario.world.wall.as_mut() {
             let n = wall.normal;
@@ -202,10 +217,16 @@ impl Scenario {
             nonneg("world.wrench.start_s", seg.start_s)?;
             nonneg("world.wrench.ramp_s", seg.ramp_s)?;
             if !(seg.end_s.is_finite() && seg.end_s > seg.start_s) {
-                return Err(invalid("world.wrench.end_s", "must be finite and > start_s"));
+                return Err(invalid(
+                    "world.wrench.end_s",
+                    "must be finite and > start_s",
+                ));
             }
             if 2.0 * seg.ramp_s > seg.end_s - seg.start_s {
-                return Err(invalid("world.wrench.ramp_s", "two ramps must fit between start_s and end_s"));
+                return Err(invalid(
+                    "world.wrench.ramp_s",
+                    "two ramps must fit between start_s and end_s",
+                ));
             }
             finite3("world.wrench.force_n", &seg.force_n)?;
             finite3("world.wrench.torque_nm", &seg.torque_nm)?;
@@ -223,12 +244,18 @@ impl Scenario {
                 nonneg("world.spring.max_force_n", f)?;
             }
             if s.waypoints.is_empty() {
-                return Err(invalid("world.spring.waypoints", "needs at least one [t, dx, dy, dz] row"));
+                return Err(invalid(
+                    "world.spring.waypoints",
+                    "needs at least one [t, dx, dy, dz] row",
+                ));
             }
             let mut last_t = f64::NEG_INFINITY;
             for row in &s.waypoints {
                 if !row.iter().all(|x| x.is_finite()) || row[0] < last_t {
-                    return Err(invalid("world.spring.waypoints", "rows must be finite with non-decreasing t"));
+                    return Err(invalid(
+                        "world.spring.waypoints",
+                        "rows must be finite with non-decreasing t",
+                    ));
                 }
                 last_t = row[0];
             }
@@ -298,7 +325,11 @@ mod tests {
                 count += 1;
             }
         }
-        assert!(count >= 5, "expected the shipped scenarios in {}", dir.display());
+        assert!(
+            count >= 5,
+            "expected the shipped scenarios in {}",
+            dir.display()
+        );
     }
 
     #[test]
@@ -307,7 +338,8 @@ mod tests {
         assert!(err.to_string().contains("faults.fri_loss_rate"), "{err}");
         let err = Scenario::from_toml("[faults]\nsensor_dropout = [2.0, 1.0]\n").unwrap_err();
         assert!(err.to_string().contains("faults.sensor_dropout"), "{err}");
-        let err = Scenario::from_toml("[[world.wrench]]\nstart_s = 1\nend_s = 2\nramp_s = 0.6\n").unwrap_err();
+        let err = Scenario::from_toml("[[world.wrench]]\nstart_s = 1\nend_s = 2\nramp_s = 0.6\n")
+            .unwrap_err();
         assert!(err.to_string().contains("world.wrench.ramp_s"), "{err}");
         let err = Scenario::from_toml("[faults]\nfri_lossrate = 0.1\n").unwrap_err();
         assert!(err.to_string().contains("fri_lossrate"), "{err}");

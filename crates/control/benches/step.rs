@@ -3,8 +3,8 @@
 use std::hint::black_box;
 
 use control::{
-    Admittance, ControlInput, Controller, DampedInverse, Gains, InnerState, Kinematics, Reference, Wrench,
-    inner_step,
+    Admittance, ControlInput, Controller, DampedInverse, Gains, InnerState, Kinematics, Reference,
+    Wrench, inner_step,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
 use dq::{DualQuaternion, Quaternion, Vector3, Vector6, Vector7, q8, q8_dot};
@@ -32,7 +32,13 @@ fn bench(c: &mut Criterion) {
     };
     // Warm up into a moving state so q̇ ≠ 0.
     for _ in 0..50 {
-        let out = ctl.step(&ControlInput { q_measured: ctl.q_cmd(), ..input }, &gains);
+        let out = ctl.step(
+            &ControlInput {
+                q_measured: ctl.q_cmd(),
+                ..input
+            },
+            &gains,
+        );
         black_box(out);
     }
     let moving = ctl;
@@ -40,7 +46,13 @@ fn bench(c: &mut Criterion) {
     c.bench_function("full_step", |b| {
         b.iter(|| {
             let mut k = moving;
-            black_box(k.step(black_box(&ControlInput { q_measured: q_now, ..input }), &gains))
+            black_box(k.step(
+                black_box(&ControlInput {
+                    q_measured: q_now,
+                    ..input
+                }),
+                &gains,
+            ))
         })
     });
 
@@ -49,28 +61,45 @@ fn bench(c: &mut Criterion) {
     c.bench_function("outer_step", |b| {
         b.iter(|| {
             let mut o: Admittance = outer;
-            black_box(o.step(black_box(&x_d), &input.wrench_base, &gains, 0.005).ok())
+            black_box(
+                o.step(black_box(&x_d), &input.wrench_base, &gains, 0.005)
+                    .ok(),
+            )
         })
     });
 
     let robot = *moving.robot();
     let qv = Vector7::from(q_now);
     let qd = Vector7::from(moving.qdot_cmd());
-    c.bench_function("fk_jacobians", |b| b.iter(|| black_box(robot.fk_jacobians(black_box(&qv), black_box(&qd)))));
+    c.bench_function("fk_jacobians", |b| {
+        b.iter(|| black_box(robot.fk_jacobians(black_box(&qv), black_box(&qd))))
+    });
 
     let (x, j, j_dot) = robot.fk_jacobians(&qv, &qd);
     let mut o = outer;
-    let step = o.step(&x_d, &input.wrench_base, &gains, 0.005).expect("finite");
-    let reference = Reference { x: step.x_r, x_dot: step.x_r_dot, x_ddot: step.x_r_ddot };
+    let step = o
+        .step(&x_d, &input.wrench_base, &gains, 0.005)
+        .expect("finite");
+    let reference = Reference {
+        x: step.x_r,
+        x_dot: step.x_r_dot,
+        x_ddot: step.x_r_ddot,
+    };
     let kin = Kinematics { x, j, j_dot };
-    let state = InnerState { q_cmd: qv, q_dot: qd, singular_direction: Vector6::repeat(1.0 / 6f64.sqrt()) };
+    let state = InnerState {
+        q_cmd: qv,
+        q_dot: qd,
+        singular_direction: Vector6::repeat(1.0 / 6f64.sqrt()),
+    };
     c.bench_function("inner_step", |b| {
         b.iter(|| black_box(inner_step(black_box(&state), &kin, &reference, &gains, 0.005).ok()))
     });
 
     let a = (x.conj() * step.x_r).short_way();
     let ydot = Vector6::new(0.01, -0.02, 0.03, 0.001, 0.002, -0.001);
-    c.bench_function("q8_and_q8_dot", |b| b.iter(|| black_box((q8(black_box(&a)), q8_dot(black_box(&a), &ydot)))));
+    c.bench_function("q8_and_q8_dot", |b| {
+        b.iter(|| black_box((q8(black_box(&a)), q8_dot(black_box(&a), &ydot))))
+    });
 
     let n6 = control::q8_pinv(&a).expect("Q8 full rank") * (step.x_r.haminus8() * dq::c8() * j);
     let spec = gains.spec().singularity;

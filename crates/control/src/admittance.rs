@@ -68,7 +68,10 @@ pub struct OuterStep {
 impl Admittance {
     /// At rest at `x_r`.
     pub fn at_rest(x_r: DualQuaternion) -> Self {
-        Self { x_r, zeta: Vector6::zeros() }
+        Self {
+            x_r,
+            zeta: Vector6::zeros(),
+        }
     }
 
     /// The log, representative and stored energy of the current state for desired pose `x_d`.
@@ -89,7 +92,9 @@ impl Admittance {
         gains: &Gains,
         dt: f64,
     ) -> Result<OuterStep, ControlFault> {
-        let fault = ControlFault::Numerical { stage: Stage::Admittance };
+        let fault = ControlFault::Numerical {
+            stage: Stage::Admittance,
+        };
         let x_dr = self.x_r.conj() * *x_d;
         let (a, y, switched) = representative(&x_dr, gains);
         let energy = energy_of(&a, &y, &self.zeta, gains);
@@ -163,11 +168,18 @@ pub fn energy_of(a: &DualQuaternion, y: &Vector6, zeta: &Vector6, gains: &Gains)
         AdmittanceLaw::AcLog => stiffness::aclog_potential(a, y, gains),
         AdmittanceLaw::AcIm => stiffness::acim_potential(a, gains),
     };
-    Energy { kinetic, potential, total: kinetic + potential }
+    Energy {
+        kinetic,
+        potential,
+        total: kinetic + potential,
+    }
 }
 
 fn split(v: &Vector6) -> (Vector3, Vector3) {
-    (Vector3::new(v[0], v[1], v[2]), Vector3::new(v[3], v[4], v[5]))
+    (
+        Vector3::new(v[0], v[1], v[2]),
+        Vector3::new(v[3], v[4], v[5]),
+    )
 }
 
 fn normalized(r: &Quaternion) -> Quaternion {
@@ -184,7 +196,11 @@ fn pose_derivatives(
     omega_dot: &Vector3,
     v_dot: &Vector3,
 ) -> (DualQuaternion, DualQuaternion) {
-    let (w, vq, pq) = (Quaternion::pure(omega), Quaternion::pure(v), Quaternion::pure(p));
+    let (w, vq, pq) = (
+        Quaternion::pure(omega),
+        Quaternion::pure(v),
+        Quaternion::pure(p),
+    );
     let r_dot = (w * *r).scale(0.5);
     let r_ddot = (Quaternion::pure(omega_dot) * *r + w * r_dot).scale(0.5);
     let x_dot = DualQuaternion::new(r_dot, (vq * *r + pq * r_dot).scale(0.5));

@@ -92,7 +92,11 @@ impl Controller {
     ///
     /// # Errors
     /// [`ControlFault::NonFiniteInput`] / [`ControlFault::NotUnit`] for bad `q` or `x_d`.
-    pub fn new(robot: Lwr4, q_measured: [f64; 7], x_d: Option<DualQuaternion>) -> Result<Self, ControlFault> {
+    pub fn new(
+        robot: Lwr4,
+        q_measured: [f64; 7],
+        x_d: Option<DualQuaternion>,
+    ) -> Result<Self, ControlFault> {
         let q = Vector7::from(q_measured);
         check_joints(&q)?;
         let x = robot.fk(&q);
@@ -118,14 +122,24 @@ impl Controller {
             flags: Flags::default(),
             fault: None,
         };
-        Ok(Self { robot, x_d, outer: Admittance::at_rest(x), inner: InnerState::at_rest(q), last })
+        Ok(Self {
+            robot,
+            x_d,
+            outer: Admittance::at_rest(x),
+            inner: InnerState::at_rest(q),
+            last,
+        })
     }
 
     /// Bumpless restart at `q_measured` (see [`Controller::new`]); keeps the robot model.
     ///
     /// # Errors
     /// As [`Controller::new`]; the state is unchanged on error.
-    pub fn reset(&mut self, q_measured: [f64; 7], x_d: Option<DualQuaternion>) -> Result<(), ControlFault> {
+    pub fn reset(
+        &mut self,
+        q_measured: [f64; 7],
+        x_d: Option<DualQuaternion>,
+    ) -> Result<(), ControlFault> {
         *self = Self::new(self.robot, q_measured, x_d)?;
         Ok(())
     }
@@ -148,18 +162,29 @@ impl Controller {
                 self.last = out;
                 out
             }
-            Err(fault) => ControlOutput { fault: Some(fault), ..self.last },
+            Err(fault) => ControlOutput {
+                fault: Some(fault),
+                ..self.last
+            },
         }
     }
 
-    fn try_step(&mut self, input: &ControlInput, gains: &Gains) -> Result<ControlOutput, ControlFault> {
+    fn try_step(
+        &mut self,
+        input: &ControlInput,
+        gains: &Gains,
+    ) -> Result<ControlOutput, ControlFault> {
         let q = Vector7::from(input.q_measured);
         check_joints(&q)?;
         if !input.wrench_base.force.iter().all(|v| v.is_finite()) {
-            return Err(ControlFault::NonFiniteInput { field: InputField::Force });
+            return Err(ControlFault::NonFiniteInput {
+                field: InputField::Force,
+            });
         }
         if !input.wrench_base.torque.iter().all(|v| v.is_finite()) {
-            return Err(ControlFault::NonFiniteInput { field: InputField::Torque });
+            return Err(ControlFault::NonFiniteInput {
+                field: InputField::Torque,
+            });
         }
         let dt = input.dt;
         if !(dt.is_finite() && dt > 0.0) {
@@ -170,10 +195,16 @@ impl Controller {
         let o = outer.step(&self.x_d, &input.wrench_base, gains, dt)?;
         let (x, j, j_dot) = self.robot.fk_jacobians(&q, &self.inner.q_dot);
         if !(x.is_finite() && j.iter().chain(j_dot.iter()).all(|v| v.is_finite())) {
-            return Err(ControlFault::Numerical { stage: Stage::Kinematics });
+            return Err(ControlFault::Numerical {
+                stage: Stage::Kinematics,
+            });
         }
         let kin = Kinematics { x, j, j_dot };
-        let reference = Reference { x: o.x_r, x_dot: o.x_r_dot, x_ddot: o.x_r_ddot };
+        let reference = Reference {
+            x: o.x_r,
+            x_dot: o.x_r_dot,
+            x_ddot: o.x_r_ddot,
+        };
         let (inner, i) = inner_step(&self.inner, &kin, &reference, gains, dt)?;
         self.outer = outer;
         self.inner = inner;
@@ -243,16 +274,22 @@ fn check_joints(q: &Vector7) -> Result<(), ControlFault> {
     if q.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(ControlFault::NonFiniteInput { field: InputField::JointPosition })
+        Err(ControlFault::NonFiniteInput {
+            field: InputField::JointPosition,
+        })
     }
 }
 
 fn check_pose(x: &DualQuaternion) -> Result<DualQuaternion, ControlFault> {
     if !x.is_finite() {
-        return Err(ControlFault::NonFiniteInput { field: InputField::DesiredPose });
+        return Err(ControlFault::NonFiniteInput {
+            field: InputField::DesiredPose,
+        });
     }
     if !x.is_unit(POSE_UNIT_TOLERANCE) {
-        return Err(ControlFault::NotUnit { field: InputField::DesiredPose });
+        return Err(ControlFault::NotUnit {
+            field: InputField::DesiredPose,
+        });
     }
     Ok(*x)
 }

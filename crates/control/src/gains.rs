@@ -96,7 +96,12 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Self { law: AdmittanceLaw::AcLog, outer_switching: true, inner_switching: true, dissipation: Dissipation::NullSpace }
+        Self {
+            law: AdmittanceLaw::AcLog,
+            outer_switching: true,
+            inner_switching: true,
+            dissipation: Dissipation::NullSpace,
+        }
     }
 }
 
@@ -128,9 +133,19 @@ impl GainSpec {
                 k_p: Matrix3::identity() * 80.0,
                 k_phi: Matrix3::identity() * 80.0,
             },
-            inner: InnerSpec { k_p: Matrix6::identity() * 25.0, k_d: Matrix6::identity() * 10.0, k_dis: 1.0 },
-            limits: LimitSpec { joint_velocity: Vector7::repeat(0.2), joint_acceleration: Vector7::repeat(5.0) },
-            singularity: SingularitySpec { threshold: 0.02, max_damping: 0.05 },
+            inner: InnerSpec {
+                k_p: Matrix6::identity() * 25.0,
+                k_d: Matrix6::identity() * 10.0,
+                k_dis: 1.0,
+            },
+            limits: LimitSpec {
+                joint_velocity: Vector7::repeat(0.2),
+                joint_acceleration: Vector7::repeat(5.0),
+            },
+            singularity: SingularitySpec {
+                threshold: 0.02,
+                max_damping: 0.05,
+            },
             options: Options::default(),
         }
     }
@@ -173,8 +188,10 @@ impl Gains {
         check_positive("singularity.threshold", s.singularity.threshold)?;
         check_non_negative("singularity.max_damping", s.singularity.max_damping)?;
         let mut m_d = Matrix6::zeros();
-        m_d.fixed_view_mut::<3, 3>(0, 0).copy_from(&s.admittance.inertia);
-        m_d.fixed_view_mut::<3, 3>(3, 3).copy_from(&(Matrix3::identity() * s.admittance.mass));
+        m_d.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&s.admittance.inertia);
+        m_d.fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(Matrix3::identity() * s.admittance.mass));
         Ok(Self { spec: s, m_d })
     }
 
@@ -215,14 +232,22 @@ fn check_positive(field: &'static str, value: f64) -> Result<(), GainError> {
     if !value.is_finite() {
         return Err(GainError::NotFinite { matrix: field });
     }
-    if value > 0.0 { Ok(()) } else { Err(GainError::NotPositive { field, value }) }
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(GainError::NotPositive { field, value })
+    }
 }
 
 fn check_non_negative(field: &'static str, value: f64) -> Result<(), GainError> {
     if !value.is_finite() {
         return Err(GainError::NotFinite { matrix: field });
     }
-    if value >= 0.0 { Ok(()) } else { Err(GainError::Negative { field, value }) }
+    if value >= 0.0 {
+        Ok(())
+    } else {
+        Err(GainError::Negative { field, value })
+    }
 }
 
 /// Checks a square matrix is finite, symmetric and positive definite; returns it symmetrised.
@@ -258,34 +283,63 @@ mod tests {
     fn each_bad_matrix_is_named() {
         let mut s = GainSpec::paper();
         s.admittance.k_p[(0, 1)] = 5.0;
-        assert!(matches!(Gains::new(s), Err(GainError::NotSymmetric { matrix: "K_p", .. })));
+        assert!(matches!(
+            Gains::new(s),
+            Err(GainError::NotSymmetric { matrix: "K_p", .. })
+        ));
         let mut s = GainSpec::paper();
         s.admittance.k_phi[(2, 2)] = -1.0;
-        assert_eq!(Gains::new(s), Err(GainError::NotPositiveDefinite { matrix: "K_phi" }));
+        assert_eq!(
+            Gains::new(s),
+            Err(GainError::NotPositiveDefinite { matrix: "K_phi" })
+        );
         let mut s = GainSpec::paper();
         s.admittance.damping[(3, 3)] = f64::NAN;
         assert_eq!(Gains::new(s), Err(GainError::NotFinite { matrix: "B_d" }));
         let mut s = GainSpec::paper();
         s.admittance.inertia = Matrix3::zeros();
-        assert_eq!(Gains::new(s), Err(GainError::NotPositiveDefinite { matrix: "inertia" }));
+        assert_eq!(
+            Gains::new(s),
+            Err(GainError::NotPositiveDefinite { matrix: "inertia" })
+        );
         let mut s = GainSpec::paper();
         s.inner.k_d = -s.inner.k_d;
-        assert_eq!(Gains::new(s), Err(GainError::NotPositiveDefinite { matrix: "K_D" }));
+        assert_eq!(
+            Gains::new(s),
+            Err(GainError::NotPositiveDefinite { matrix: "K_D" })
+        );
         let mut s = GainSpec::paper();
         s.inner.k_p[(5, 0)] = f64::INFINITY;
         assert_eq!(Gains::new(s), Err(GainError::NotFinite { matrix: "K_P" }));
         let mut s = GainSpec::paper();
         s.admittance.mass = 0.0;
-        assert!(matches!(Gains::new(s), Err(GainError::NotPositive { field: "mass", .. })));
+        assert!(matches!(
+            Gains::new(s),
+            Err(GainError::NotPositive { field: "mass", .. })
+        ));
         let mut s = GainSpec::paper();
         s.inner.k_dis = -1.0;
-        assert!(matches!(Gains::new(s), Err(GainError::Negative { field: "k_dis", .. })));
+        assert!(matches!(
+            Gains::new(s),
+            Err(GainError::Negative { field: "k_dis", .. })
+        ));
         let mut s = GainSpec::paper();
         s.limits.joint_velocity[3] = 0.0;
-        assert!(matches!(Gains::new(s), Err(GainError::NotPositive { field: "joint_velocity", .. })));
+        assert!(matches!(
+            Gains::new(s),
+            Err(GainError::NotPositive {
+                field: "joint_velocity",
+                ..
+            })
+        ));
         let mut s = GainSpec::paper();
         s.singularity.threshold = f64::NAN;
-        assert!(matches!(Gains::new(s), Err(GainError::NotFinite { matrix: "singularity.threshold" })));
+        assert!(matches!(
+            Gains::new(s),
+            Err(GainError::NotFinite {
+                matrix: "singularity.threshold"
+            })
+        ));
     }
 
     #[test]

@@ -34,7 +34,11 @@ pub struct InnerState {
 impl InnerState {
     /// At rest at `q` (bumpless start).
     pub fn at_rest(q: Vector7) -> Self {
-        Self { q_cmd: q, q_dot: Vector7::zeros(), singular_direction: Vector6::repeat(1.0 / 6f64.sqrt()) }
+        Self {
+            q_cmd: q,
+            q_dot: Vector7::zeros(),
+            singular_direction: Vector6::repeat(1.0 / 6f64.sqrt()),
+        }
     }
 }
 
@@ -99,7 +103,9 @@ pub fn inner_step(
     gains: &Gains,
     dt: f64,
 ) -> Result<(InnerState, InnerStep), ControlFault> {
-    let fault = ControlFault::Numerical { stage: Stage::InnerLoop };
+    let fault = ControlFault::Numerical {
+        stage: Stage::InnerLoop,
+    };
     let spec = gains.spec();
     let q_dot = state.q_dot;
     let x = kin.x;
@@ -120,7 +126,9 @@ pub fn inner_step(
 
     let inner = &spec.inner;
     let a_y = -(inner.k_d * y_tilde_dot) - inner.k_p * y_tilde;
-    let drift = x.conj() * reference.x_ddot + (x_dot.conj() * reference.x_dot).scale(2.0) + jdot_qdot.conj() * reference.x;
+    let drift = x.conj() * reference.x_ddot
+        + (x_dot.conj() * reference.x_dot).scale(2.0)
+        + jdot_qdot.conj() * reference.x;
     let z: Vector8 = q8_dot(&a, &y_tilde_dot) * y_tilde_dot - drift.vec8() * sigma;
 
     // N = σ H⁻8(x_r) C8 J: column i is σ vec8(J_i* x_r).
@@ -136,16 +144,28 @@ pub fn inner_step(
     };
     let u_raw = u_nom + u_dis;
     let (u, acceleration_limited) = scale_into(&u_raw, &spec.limits.joint_acceleration);
-    let (q_dot_next, velocity_saturated) = scale_into(&(q_dot + u * dt), &spec.limits.joint_velocity);
+    let (q_dot_next, velocity_saturated) =
+        scale_into(&(q_dot + u * dt), &spec.limits.joint_velocity);
     let q_cmd = state.q_cmd + q_dot_next * dt;
 
-    if !(u.iter().all(|v| v.is_finite()) && y_tilde.iter().chain(y_tilde_dot.iter()).all(|v| v.is_finite())) {
+    if !(u.iter().all(|v| v.is_finite())
+        && y_tilde
+            .iter()
+            .chain(y_tilde_dot.iter())
+            .all(|v| v.is_finite()))
+    {
         return Err(fault);
     }
     if !(q_cmd.iter().chain(q_dot_next.iter()).all(|v| v.is_finite())) {
-        return Err(ControlFault::Numerical { stage: Stage::Command });
+        return Err(ControlFault::Numerical {
+            stage: Stage::Command,
+        });
     }
-    let next = InnerState { q_cmd, q_dot: q_dot_next, singular_direction: direction };
+    let next = InnerState {
+        q_cmd,
+        q_dot: q_dot_next,
+        singular_direction: direction,
+    };
     let out = InnerStep {
         y_tilde,
         y_tilde_dot,
@@ -170,7 +190,11 @@ fn scale_into(v: &Vector7, limit: &Vector7) -> (Vector7, bool) {
             factor = factor.min(l / x.abs());
         }
     }
-    if factor < 1.0 { (v * factor, true) } else { (*v, false) }
+    if factor < 1.0 {
+        (v * factor, true)
+    } else {
+        (*v, false)
+    }
 }
 
 /// `Q8⁺ = (Q8ᵀ Q8)⁻¹ Q8ᵀ` of `a` (for tests and logs).

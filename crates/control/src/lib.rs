@@ -27,8 +27,8 @@ pub use admittance::{Admittance, Energy, OuterStep, energy_of, representative};
 pub use controller::{ControlInput, ControlOutput, Controller, Flags, POSE_UNIT_TOLERANCE};
 pub use error::{ControlFault, GainError, InputField, Stage};
 pub use gains::{
-    AdmittanceLaw, AdmittanceSpec, Dissipation, GainSpec, Gains, InnerSpec, LimitSpec, Options, SYMMETRY_TOLERANCE,
-    SingularitySpec,
+    AdmittanceLaw, AdmittanceSpec, Dissipation, GainSpec, Gains, InnerSpec, LimitSpec, Options,
+    SYMMETRY_TOLERANCE, SingularitySpec,
 };
 pub use inner::{InnerState, InnerStep, Kinematics, Reference, inner_step, q8_pinv};
 pub use pinv::{DampedInverse, Matrix6x7};

@@ -40,7 +40,12 @@ impl DampedInverse {
             0.0
         };
         let chol = Cholesky::new(gram + Matrix6::identity() * lambda_sq)?;
-        Some(Self { n6: *n6, chol, sigma_min, lambda_sq })
+        Some(Self {
+            n6: *n6,
+            chol,
+            sigma_min,
+            lambda_sq,
+        })
     }
 
     /// `N6^# b`.
@@ -56,7 +61,11 @@ impl DampedInverse {
 
 /// `σ_min = sqrt(λ_min(G))` by inverse iteration on the Cholesky factor of `G`, with the
 /// Rayleigh quotient of the final direction (an upper bound that converges quickly).
-fn smallest_singular_value(chol: &Cholesky<f64, U6>, gram: &Matrix6, direction: &mut Vector6) -> f64 {
+fn smallest_singular_value(
+    chol: &Cholesky<f64, U6>,
+    gram: &Matrix6,
+    direction: &mut Vector6,
+) -> f64 {
     let mut v = *direction;
     let norm = v.norm();
     if !(norm.is_finite() && norm > 0.0) {

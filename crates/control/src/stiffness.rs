@@ -30,9 +30,12 @@ pub fn stiffness_matrix(a: &DualQuaternion, gains: &Gains) -> Matrix6 {
     let s = &gains.spec().admittance;
     let (r, p) = (a.p, a.translation());
     let mut k = Matrix6::zeros();
-    k.fixed_view_mut::<3, 3>(0, 0).copy_from(&k_phi_prime(&r, &s.k_phi));
-    k.fixed_view_mut::<3, 3>(0, 3).copy_from(&k_p_double_prime(&r, &p, &s.k_p));
-    k.fixed_view_mut::<3, 3>(3, 3).copy_from(&(k_p_prime(&r, &s.k_p) * 2.0));
+    k.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&k_phi_prime(&r, &s.k_phi));
+    k.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&k_p_double_prime(&r, &p, &s.k_p));
+    k.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(k_p_prime(&r, &s.k_p) * 2.0));
     k
 }
 
@@ -42,9 +45,12 @@ pub fn acim_stiffness_matrix(a: &DualQuaternion, gains: &Gains) -> Matrix6 {
     let (r, p) = (a.p, a.translation());
     let e_prime = Matrix3::identity() * r.w - cross_matrix(&r.vec3());
     let mut k = Matrix6::zeros();
-    k.fixed_view_mut::<3, 3>(0, 0).copy_from(&(e_prime.transpose() * s.k_phi * 2.0));
-    k.fixed_view_mut::<3, 3>(0, 3).copy_from(&(k_p_double_prime(&r, &p, &s.k_p) * 0.5));
-    k.fixed_view_mut::<3, 3>(3, 3).copy_from(&k_p_prime(&r, &s.k_p));
+    k.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(e_prime.transpose() * s.k_phi * 2.0));
+    k.fixed_view_mut::<3, 3>(0, 3)
+        .copy_from(&(k_p_double_prime(&r, &p, &s.k_p) * 0.5));
+    k.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&k_p_prime(&r, &s.k_p));
     k
 }
 
@@ -59,14 +65,22 @@ pub fn w_inv_transpose_times(r: &Quaternion, w: &Vector3) -> Vector3 {
     let c = r.w;
     let (h, n, theta) = if s == 0.0 {
         let h = if c < 0.0 { core::f64::consts::PI } else { 0.0 };
-        (h, Vector3::new(0.0, 0.0, 1.0), if c < 0.0 { 0.0 } else { 1.0 })
+        (
+            h,
+            Vector3::new(0.0, 0.0, 1.0),
+            if c < 0.0 { 0.0 } else { 1.0 },
+        )
     } else {
         let h = s.atan2(c);
         (h, r.vec3() / s, s / h)
     };
     let along = n * n.dot(w);
     let across = w - along;
-    let across_term = if across.iter().all(|&x| x == 0.0) { Vector3::zeros() } else { across * (c / theta) };
+    let across_term = if across.iter().all(|&x| x == 0.0) {
+        Vector3::zeros()
+    } else {
+        across * (c / theta)
+    };
     (across_term + along + (n * h).cross(w)) * 0.5
 }
 
@@ -81,7 +95,14 @@ pub fn aclog_stiffness_wrench(a: &DualQuaternion, y: &Vector6, gains: &Gains) ->
     let rk = rot * (s.k_p * (rot.transpose() * y_p));
     let rotational = w_inv_transpose_times(&r, &(s.k_phi * y_phi)) * 4.0 + (-p).cross(&rk);
     let translational = s.k_p * y_p + rk;
-    Vector6::new(rotational.x, rotational.y, rotational.z, translational.x, translational.y, translational.z)
+    Vector6::new(
+        rotational.x,
+        rotational.y,
+        rotational.z,
+        translational.x,
+        translational.y,
+        translational.z,
+    )
 }
 
 /// `K_d'' h` of ACIm (eq. 25), `h = [Im r; p]`, without forming `K_d''`.
@@ -96,7 +117,14 @@ pub fn acim_stiffness_wrench(a: &DualQuaternion, gains: &Gains) -> Vector6 {
     // E'ᵀ w = Re(r) w + Im(r) × w.
     let rotational = (k_eps * r.w + eps.cross(&k_eps)) * 2.0 + (-p).cross(&rk) * 0.5;
     let translational = (s.k_p * p + rk) * 0.5;
-    Vector6::new(rotational.x, rotational.y, rotational.z, translational.x, translational.y, translational.z)
+    Vector6::new(
+        rotational.x,
+        rotational.y,
+        rotational.z,
+        translational.x,
+        translational.y,
+        translational.z,
+    )
 }
 
 /// Potential energy (J) of ACLog, eq. 7: `yᵀ K_d y`, `K_d = 2 diag(K_φ, K_p')`.

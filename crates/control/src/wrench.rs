@@ -15,7 +15,10 @@ pub struct Wrench {
 
 impl Wrench {
     /// No wrench.
-    pub const ZERO: Self = Self { force: Vector3::new(0.0, 0.0, 0.0), torque: Vector3::new(0.0, 0.0, 0.0) };
+    pub const ZERO: Self = Self {
+        force: Vector3::new(0.0, 0.0, 0.0),
+        torque: Vector3::new(0.0, 0.0, 0.0),
+    };
 
     /// The wrench `(force, torque)`.
     pub fn new(force: Vector3, torque: Vector3) -> Self {
@@ -24,18 +27,31 @@ impl Wrench {
 
     /// True when every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.force.iter().chain(self.torque.iter()).all(|x| x.is_finite())
+        self.force
+            .iter()
+            .chain(self.torque.iter())
+            .all(|x| x.is_finite())
     }
 
     /// The same wrench with components in the frame rotated by `r` from the current one:
     /// `r* f r` and `r* τ r` (paper eq. 14: `ς^r = r_r* ς r_r`).
     pub fn expressed_in(&self, r: &Quaternion) -> Self {
         let rt = r.rotation_matrix().transpose();
-        Self { force: rt * self.force, torque: rt * self.torque }
+        Self {
+            force: rt * self.force,
+            torque: rt * self.torque,
+        }
     }
 
     /// `I# vec6(ς) = [τ; f]`, the ordering that lines up with `ζ = [ω; v]`.
     pub fn i_sharp(&self) -> Vector6 {
-        Vector6::new(self.torque.x, self.torque.y, self.torque.z, self.force.x, self.force.y, self.force.z)
+        Vector6::new(
+            self.torque.x,
+            self.torque.y,
+            self.torque.z,
+            self.force.x,
+            self.force.y,
+            self.force.z,
+        )
     }
 }

@@ -46,11 +46,26 @@ fn ten_thousand_cycles_allocate_nothing() {
     let mut acc = 0.0;
     for k in 0..10_000 {
         let t = k as f64 * DT;
-        let w = Wrench::new(Vector3::new((0.5 * t).sin() * 4.0, 1.0, -2.0), Vector3::new(0.0, 0.1, 0.0));
-        let out = c.step(&ControlInput { q_measured: c.q_cmd(), wrench_base: w, dt: DT }, &gains);
+        let w = Wrench::new(
+            Vector3::new((0.5 * t).sin() * 4.0, 1.0, -2.0),
+            Vector3::new(0.0, 0.1, 0.0),
+        );
+        let out = c.step(
+            &ControlInput {
+                q_measured: c.q_cmd(),
+                wrench_base: w,
+                dt: DT,
+            },
+            &gains,
+        );
         acc += out.energy.total;
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     assert!(acc.is_finite());
-    assert_eq!(after - before, 0, "{} allocations in 10 000 cycles", after - before);
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in 10 000 cycles",
+        after - before
+    );
 }

@@ -9,7 +9,11 @@ use control::{AdmittanceLaw, Gains, Options, Wrench};
 use dq::{DualQuaternion, Vector3};
 
 fn options(law: AdmittanceLaw, outer_switching: bool) -> Options {
-    Options { law, outer_switching, ..Options::default() }
+    Options {
+        law,
+        outer_switching,
+        ..Options::default()
+    }
 }
 
 /// Free motion under ACLog, closed loop on the arm: the error `e = 2 vec6(log x_d^r)` follows
@@ -34,7 +38,10 @@ fn free_motion_follows_the_desired_linear_dynamics() {
     for k in 0..7000 {
         let out = sim.step();
         let t = k as f64 * DT;
-        let (er, et) = (linear_mode(1.5, 300.0, 80.0, e0_rot, t), linear_mode(1.5, 300.0, 80.0, e0_tr, t));
+        let (er, et) = (
+            linear_mode(1.5, 300.0, 80.0, e0_rot, t),
+            linear_mode(1.5, 300.0, 80.0, e0_tr, t),
+        );
         let desired = (er * er + et * et).sqrt();
         let actual = error_norm(&out.y_dr);
         worst = worst.max((desired - actual).abs());
@@ -46,8 +53,14 @@ fn free_motion_follows_the_desired_linear_dynamics() {
         }
         assert!(out.fault.is_none());
     }
-    eprintln!("free motion: e0 {e0:.4}, outer discrepancy {worst:e}, end-effector discrepancy {worst_ee:e}");
-    assert!(worst <= 5e-4 * e0, "discrepancy {worst:e} > bound {:e}", 5e-4 * e0);
+    eprintln!(
+        "free motion: e0 {e0:.4}, outer discrepancy {worst:e}, end-effector discrepancy {worst_ee:e}"
+    );
+    assert!(
+        worst <= 5e-4 * e0,
+        "discrepancy {worst:e} > bound {:e}",
+        5e-4 * e0
+    );
     // Exponential decay: the log of the norm falls at the slow rate λ₁ = -0.26702 /s.
     for w in log_tail.windows(2) {
         let rate = (w[1].1 / w[0].1).ln() / (w[1].0 - w[0].0);
@@ -77,9 +90,15 @@ fn final_error_after(law: AdmittanceLaw, x_dr: DualQuaternion, seconds: f64) -> 
 fn case1_acim_is_trapped_at_pi_while_aclog_converges() {
     let x_dr = about_k(core::f64::consts::FRAC_PI_2);
     let (start, end, _) = final_error_after(AdmittanceLaw::AcIm, x_dr, 35.0);
-    assert!((end - start).abs() < 1e-6 * start, "ACIm moved: {start} -> {end}");
+    assert!(
+        (end - start).abs() < 1e-6 * start,
+        "ACIm moved: {start} -> {end}"
+    );
     let (start, end, ee) = final_error_after(AdmittanceLaw::AcLog, x_dr, 35.0);
-    assert!(end < 1e-3 * start, "ACLog did not converge: {start} -> {end}");
+    assert!(
+        end < 1e-3 * start,
+        "ACLog did not converge: {start} -> {end}"
+    );
     assert!(ee < 1e-2, "end-effector error {ee}");
 }
 
@@ -100,7 +119,12 @@ fn case3_minus_one_nothing_moves() {
         let mut sim = arm_loop(gains, -DualQuaternion::ONE, |_, _| Wrench::ZERO);
         for _ in 0..2000 {
             let out = sim.step();
-            let moved = out.q_cmd.iter().zip(Q0.iter()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let moved = out
+                .q_cmd
+                .iter()
+                .zip(Q0.iter())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(moved < 1e-12, "{law:?} moved {moved}");
             assert!(error_norm(&out.y_dr) < 1e-12);
         }
@@ -115,12 +139,19 @@ fn case4_short_way() {
     for _ in 0..7000 {
         body.step(&Wrench::ZERO, &gains, DT).expect("finite");
     }
-    assert!(body.rotation_travelled < 1.0 + 1e-3, "travelled {}", body.rotation_travelled);
+    assert!(
+        body.rotation_travelled < 1.0 + 1e-3,
+        "travelled {}",
+        body.rotation_travelled
+    );
     assert!((body.pose().conj() * x_dr).switched_log().vec6().norm() < 1e-3);
     // On the arm too: ACLog and ACIm both decay and the end-effector reaches x_d.
     for law in [AdmittanceLaw::AcLog, AdmittanceLaw::AcIm] {
         let (start, end, ee) = final_error_after(law, x_dr, 35.0);
-        assert!((start - 1.0).abs() < 0.01 && end < 2e-3, "{law:?}: {start} -> {end}");
+        assert!(
+            (start - 1.0).abs() < 0.01 && end < 2e-3,
+            "{law:?}: {start} -> {end}"
+        );
         assert!(ee < 1e-2);
     }
 }
@@ -128,25 +159,46 @@ fn case4_short_way() {
 #[test]
 fn fig2_unwinding_with_and_without_switching() {
     let x_d1 = about_k(core::f64::consts::PI + 0.1);
-    let x_d2 = -DualQuaternion::ONE * DualQuaternion::from_translation(&Vector3::new(0.3, 0.0, 0.0));
+    let x_d2 =
+        -DualQuaternion::ONE * DualQuaternion::from_translation(&Vector3::new(0.3, 0.0, 0.0));
     let run = |x_dr: DualQuaternion, switching: bool| {
         let gains = Gains::paper().with_options(options(AdmittanceLaw::AcLog, switching));
         let mut body = FreeBody::with_displacement(x_dr);
         for _ in 0..10_000 {
-            body.step(&WrenchProfile::Zero.at(0.0), &gains, DT).expect("finite");
+            body.step(&WrenchProfile::Zero.at(0.0), &gains, DT)
+                .expect("finite");
         }
         let residual = (body.pose().conj() * x_dr).switched_log().vec6().norm();
-        (body.rotation_travelled, body.translation_travelled, residual)
+        (
+            body.rotation_travelled,
+            body.translation_travelled,
+            residual,
+        )
     };
     for (x, sw) in [(x_d1, true), (x_d1, false), (x_d2, true), (x_d2, false)] {
-        eprintln!("fig2 switching={sw}: (rotation, translation, residual) = {:?}", run(x, sw));
+        eprintln!(
+            "fig2 switching={sw}: (rotation, translation, residual) = {:?}",
+            run(x, sw)
+        );
     }
     let (rot, _, res) = run(x_d1, true);
-    assert!((rot - 0.2).abs() < 2e-3 && res < 1e-4, "switched x_d1: {rot} {res}");
+    assert!(
+        (rot - 0.2).abs() < 2e-3 && res < 1e-4,
+        "switched x_d1: {rot} {res}"
+    );
     let (rot, _, res) = run(x_d1, false);
-    assert!((rot - (2.0 * core::f64::consts::PI - 0.2)).abs() < 2e-2 && res < 1e-4, "unswitched x_d1: {rot}");
+    assert!(
+        (rot - (2.0 * core::f64::consts::PI - 0.2)).abs() < 2e-2 && res < 1e-4,
+        "unswitched x_d1: {rot}"
+    );
     let (rot, tr, res) = run(x_d2, true);
-    assert!(rot < 1e-9 && (tr - 0.3).abs() < 1e-3 && res < 1e-4, "switched x_d2: {rot} {tr}");
+    assert!(
+        rot < 1e-9 && (tr - 0.3).abs() < 1e-3 && res < 1e-4,
+        "switched x_d2: {rot} {tr}"
+    );
     let (rot, tr, res) = run(x_d2, false);
-    assert!((rot - 2.0 * core::f64::consts::PI).abs() < 2e-2 && res < 1e-4, "unswitched x_d2: {rot} {tr}");
+    assert!(
+        (rot - 2.0 * core::f64::consts::PI).abs() < 2e-2 && res < 1e-4,
+        "unswitched x_d2: {rot} {tr}"
+    );
 }

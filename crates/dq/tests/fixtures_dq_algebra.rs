@@ -106,7 +106,7 @@ impl Report {
         let mut failed = Vec::new();
         for (q, (err, case, n)) in &self.max {
             println!("{q:<34} {n:>6} {err:>12.3e}  {case}");
-            if !(*err <= TOL) {
+            if err.is_nan() || *err > TOL {
                 failed.push(*q);
             }
         }

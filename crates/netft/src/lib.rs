@@ -40,3 +40,6 @@ pub use status::{Status, StatusClass};
 pub use units::{AngleUnit, ForceUnit, LengthUnit, TorqueUnit};
 pub use wire::{Command, RdtDatagram, RdtRecord, RdtRequest};
 pub use wrench::Wrench;
+
+/// Re-export of the linear-algebra crate used in public signatures (`Rotation3`).
+pub use nalgebra;

@@ -276,7 +276,14 @@ fn saturation_status_bit_is_a_latched_fault() {
     saturated.status = Status::SATURATED_WORD;
     let fault = ConditionFault::Saturated { status: 0x8002_0000 };
     assert_eq!(conditioner.step(Some(&saturated), &identity, DT), Err(fault));
-    assert_eq!(conditioner.step(Some(&record(2, &Wrench::zero())), &identity, DT), Err(fault));
+    conditioner.clear_fault();
+    // The rejected sample is not held: nothing to output until a good one arrives.
+    assert_eq!(conditioner.step(None, &identity, DT), Err(ConditionFault::NoSample));
+    let mut again = record(2, &Wrench::zero());
+    again.status = Status::SATURATED_WORD;
+    assert_eq!(conditioner.step(Some(&again), &identity, DT), Err(fault));
+    // Latched: a good sample does not clear it.
+    assert_eq!(conditioner.step(Some(&record(6, &Wrench::zero())), &identity, DT), Err(fault));
     conditioner.clear_fault();
     assert!(conditioner.step(Some(&record(3, &Wrench::zero())), &identity, DT).is_ok());
     // A monitor latch alone is a warning, other bits a device error.

@@ -37,15 +37,21 @@ pub fn spawn_http(
     view: Arc<Mutex<HttpView>>,
     tx: SyncSender<Incoming>,
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
-    std::thread::Builder::new().name("http".into()).spawn(move || {
-        for stream in listener.incoming().flatten() {
-            // A client that misbehaves only loses its own connection.
-            let _ = serve(stream, &view, &tx);
-        }
-    })
+    std::thread::Builder::new()
+        .name("http".into())
+        .spawn(move || {
+            for stream in listener.incoming().flatten() {
+                // A client that misbehaves only loses its own connection.
+                let _ = serve(stream, &view, &tx);
+            }
+        })
 }
 
-fn serve(mut stream: TcpStream, view: &Mutex<HttpView>, tx: &SyncSender<Incoming>) -> std::io::Result<()> {
+fn serve(
+    mut stream: TcpStream,
+    view: &Mutex<HttpView>,
+    tx: &SyncSender<Incoming>,
+) -> std::io::Result<()> {
     stream.set_read_timeout(Some(Duration::from_secs(2)))?;
     let mut buf = [0u8; 4096];
     let mut len = 0;
@@ -55,7 +61,9 @@ fn serve(mut stream: TcpStream, view: &Mutex<HttpView>, tx: &SyncSender<Incoming
             break;
         }
         len += n;
-        if buf[..len].windows(4).any(|w| w == b"\r\n\r\n") || buf[..len].windows(2).any(|w| w == b"\n\n") {
+        if buf[..len].windows(4).any(|w| w == b"\r\n\r\n")
+            || buf[..len].windows(2).any(|w| w == b"\n\n")
+        {
             break;
         }
     }
@@ -80,7 +88,8 @@ fn reply(code: u16, reason: &str, content_type: &str, body: &str) -> String {
 }
 
 fn redirect() -> String {
-    "HTTP/1.0 302 Found\r\nLocation: /\r\nContent-Length: 0\r\nConnection: close\r\n\r\n".to_string()
+    "HTTP/1.0 302 Found\r\nLocation: /\r\nContent-Length: 0\r\nConnection: close\r\n\r\n"
+        .to_string()
 }
 
 fn route(path: &str, query: &str, view: &Mutex<HttpView>, tx: &SyncSender<Incoming>) -> String {
@@ -89,7 +98,12 @@ fn route(path: &str, query: &str, view: &Mutex<HttpView>, tx: &SyncSender<Incomi
         Err(poisoned) => poisoned.into_inner().clone(),
     };
     match path {
-        "/netftapi2.xml" => reply(200, "OK", "text/xml", &snapshot.config.to_xml(&snapshot.product)),
+        "/netftapi2.xml" => reply(
+            200,
+            "OK",
+            "text/xml",
+            &snapshot.config.to_xml(&snapshot.product),
+        ),
         "/netftcalapi.xml" => {
             let c = &snapshot.config.calibration;
             let body = format!(
@@ -103,7 +117,9 @@ fn route(path: &str, query: &str, view: &Mutex<HttpView>, tx: &SyncSender<Incomi
         }
         "/comm.cgi" => {
             for (key, value) in query.split('&').filter_map(|kv| kv.split_once('=')) {
-                let Ok(n) = value.parse::<u32>() else { continue };
+                let Ok(n) = value.parse::<u32>() else {
+                    continue;
+                };
                 let change = match key {
                     "comrdtrate" => HttpChange::Rate(n),
                     "comrdtbsiz" => HttpChange::BufferSize(n),

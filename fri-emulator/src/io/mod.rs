@@ -58,7 +58,10 @@ pub struct Bound {
 impl Bound {
     /// The machine-readable first line on stdout.
     pub fn ready_line(&self) -> String {
-        format!("ready fri={} netft={} http={}", self.fri, self.netft, self.http)
+        format!(
+            "ready fri={} netft={} http={}",
+            self.fri, self.netft, self.http
+        )
     }
 }
 
@@ -73,14 +76,31 @@ struct Sockets {
 
 fn bind(config: &EmulatorConfig) -> anyhow::Result<(Sockets, Bound)> {
     let n = &config.network;
-    let fri = UdpSocket::bind(n.fri_bind).with_context(|| format!("binding --fri-bind {}", n.fri_bind))?;
-    let netft = UdpSocket::bind(n.netft_bind).with_context(|| format!("binding --netft-bind {}", n.netft_bind))?;
-    let http = TcpListener::bind(n.http_bind).with_context(|| format!("binding --http-bind {}", n.http_bind))?;
-    let fri_foreign = UdpSocket::bind(SocketAddr::new(n.fri_bind.ip(), 0)).context("binding the foreign FRI socket")?;
-    let netft_foreign =
-        UdpSocket::bind(SocketAddr::new(n.netft_bind.ip(), 0)).context("binding the foreign Net F/T socket")?;
-    let bound = Bound { fri: fri.local_addr()?, netft: netft.local_addr()?, http: http.local_addr()? };
-    Ok((Sockets { fri, fri_foreign, netft, netft_foreign, http }, bound))
+    let fri = UdpSocket::bind(n.fri_bind)
+        .with_context(|| format!("binding --fri-bind {}", n.fri_bind))?;
+    let netft = UdpSocket::bind(n.netft_bind)
+        .with_context(|| format!("binding --netft-bind {}", n.netft_bind))?;
+    let http = TcpListener::bind(n.http_bind)
+        .with_context(|| format!("binding --http-bind {}", n.http_bind))?;
+    let fri_foreign = UdpSocket::bind(SocketAddr::new(n.fri_bind.ip(), 0))
+        .context("binding the foreign FRI socket")?;
+    let netft_foreign = UdpSocket::bind(SocketAddr::new(n.netft_bind.ip(), 0))
+        .context("binding the foreign Net F/T socket")?;
+    let bound = Bound {
+        fri: fri.local_addr()?,
+        netft: netft.local_addr()?,
+        http: http.local_addr()?,
+    };
+    Ok((
+        Sockets {
+            fri,
+            fri_foreign,
+            netft,
+            netft_foreign,
+            http,
+        },
+        bound,
+    ))
 }
 
 /// Binds, prints the ready line, runs until the duration, a signal (`stop`) or friClose,
@@ -94,11 +114,14 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
     let lockstep = config.timing.lockstep;
 
     let mut realtime_ok = false;
-    let fifo = (!lockstep && config.timing.realtime_priority > 0).then_some(config.timing.realtime_priority);
+    let fifo = (!lockstep && config.timing.realtime_priority > 0)
+        .then_some(config.timing.realtime_priority);
     if let Some(p) = fifo {
         match realtime::set_fifo(p) {
             Ok(()) => realtime_ok = true,
-            Err(e) => eprintln!("fri-emulator: warning: SCHED_FIFO {p} not permitted ({e}); running without it"),
+            Err(e) => eprintln!(
+                "fri-emulator: warning: SCHED_FIFO {p} not permitted ({e}); running without it"
+            ),
         }
     }
     let rx_priority = if realtime_ok { fifo } else { None };
@@ -107,8 +130,20 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
     let mut model = Model::new(&config, &settings.scenario, bound)?;
     model.set_quiet_events(settings.quiet);
     let view = Arc::new(Mutex::new(model.http_view()));
-    spawn_receiver(Port::Fri, sockets.fri.try_clone()?, tx.clone(), stop.clone(), rx_priority)?;
-    spawn_receiver(Port::Netft, sockets.netft.try_clone()?, tx.clone(), stop.clone(), None)?;
+    spawn_receiver(
+        Port::Fri,
+        sockets.fri.try_clone()?,
+        tx.clone(),
+        stop.clone(),
+        rx_priority,
+    )?;
+    spawn_receiver(
+        Port::Netft,
+        sockets.netft.try_clone()?,
+        tx.clone(),
+        stop.clone(),
+        None,
+    )?;
     http::spawn_http(sockets.http, view.clone(), tx)?;
 
     println!("{}", bound.ready_line());
@@ -138,8 +173,22 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
         if model.closed() {
             break "krl_closed";
         }
-        let now = if lockstep { sim_now } else { start.elapsed().as_secs_f64() };
-        if duration.is_some_and(|d| model.next_cycle_time() >= d && now >= model.next_cycle_time()) {
+        // Whatever arrived before this instant is taken in before the cycle that follows it.
+        while let Ok(incoming) = rx.try_recv() {
+            let t = if lockstep {
+                sim_now
+            } else {
+                start.elapsed().as_secs_f64()
+            };
+            model.handle_incoming(incoming, t, start, &out);
+        }
+        let now = if lockstep {
+            sim_now
+        } else {
+            start.elapsed().as_secs_f64()
+        };
+        if duration.is_some_and(|d| model.next_cycle_time() >= d && now >= model.next_cycle_time())
+        {
             break "duration";
         }
         let awaiting = model.process_due(now, &out);
@@ -209,7 +258,8 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
     }
     if let Some(path) = &settings.report {
         let text = serde_json::to_string_pretty(&report)?;
-        std::fs::write(path, text).with_context(|| format!("writing the report {}", path.display()))?;
+        std::fs::write(path, text)
+            .with_context(|| format!("writing the report {}", path.display()))?;
     }
     Ok(report)
 }

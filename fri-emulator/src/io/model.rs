@@ -17,8 +17,8 @@ use crate::krc::{Krc, KrcEvent};
 use crate::netft_box::NetFtBox;
 use crate::random::{Draw, Stream};
 use crate::report::{
-    ArmSummary, FaultSummary, FriSummary, MAX_REPORT_EVENTS, QualityTime, Report, ReportEvent, RunInfo, StateTime,
-    quality_name, report_event, state_name, status_line,
+    ArmSummary, FaultSummary, FriSummary, MAX_REPORT_EVENTS, QualityTime, Report, ReportEvent,
+    RunInfo, StateTime, quality_name, report_event, state_name, status_line,
 };
 use crate::scenario::{Faults, Scenario};
 use crate::world::World;
@@ -114,12 +114,21 @@ impl Model {
     ///
     /// # Errors
     /// A Net F/T setting out of range (the config is validated, so only on a bug).
-    pub(crate) fn new(config: &EmulatorConfig, scenario: &Scenario, _bound: Bound) -> anyhow::Result<Self> {
+    pub(crate) fn new(
+        config: &EmulatorConfig,
+        scenario: &Scenario,
+        _bound: Bound,
+    ) -> anyhow::Result<Self> {
         let world = World::new(config, scenario);
         let q0 = world.state().q;
         let krc = Krc::new(config, *world.kinematics(), q0);
         let s = &config.sensor;
-        let netft = NetFtBox::new(world.sensor().calibration(), s.rdt_rate_hz, s.rdt_buffer_size, scenario.faults.sensor_dropout)?;
+        let netft = NetFtBox::new(
+            world.sensor().calibration(),
+            s.rdt_rate_hz,
+            s.rdt_buffer_size,
+            scenario.faults.sensor_dropout,
+        )?;
         let seed = config.timing.seed;
         let initial_tcp = world.state().tcp.translation().into();
         Ok(Self {
@@ -133,8 +142,18 @@ impl Model {
             krc,
             netft,
             netft_dest: None,
-            fri_link: FaultyLink::new(link_faults(&scenario.faults, true), Protocol::Fri, seed, Stream::FriFaults),
-            netft_link: FaultyLink::new(link_faults(&scenario.faults, false), Protocol::Rdt, seed, Stream::NetftFaults),
+            fri_link: FaultyLink::new(
+                link_faults(&scenario.faults, true),
+                Protocol::Fri,
+                seed,
+                Stream::FriFaults,
+            ),
+            netft_link: FaultyLink::new(
+                link_faults(&scenario.faults, false),
+                Protocol::Rdt,
+                seed,
+                Stream::NetftFaults,
+            ),
             msr_buf: [0; 916],
             msr_len: 0,
             tx_buf: [0; MAX_DATAGRAM],
@@ -165,10 +184,14 @@ impl Model {
 
     /// The earliest pending event, s.
     pub(crate) fn next_event_time(&self) -> f64 {
-        [self.netft.next_due(), self.fri_link.next_release(), self.netft_link.next_release()]
-            .into_iter()
-            .flatten()
-            .fold(self.next_cycle, f64::min)
+        [
+            self.netft.next_due(),
+            self.fri_link.next_release(),
+            self.netft_link.next_release(),
+        ]
+        .into_iter()
+        .flatten()
+        .fold(self.next_cycle, f64::min)
     }
 
     /// The latest measurement has its answer.
@@ -220,7 +243,10 @@ impl Model {
         self.state_time.add(self.krc.state(), self.sample_time);
         self.quality_time.add(self.krc.quality(), self.sample_time);
         self.last_cycle_time = t;
-        if let Some(len) = self.krc.build_measurement(t, self.world.state(), &mut self.msr_buf) {
+        if let Some(len) = self
+            .krc
+            .build_measurement(t, self.world.state(), &mut self.msr_buf)
+        {
             self.msr_len = len;
             self.fri_link.offer(t, self.cycle, &self.msr_buf[..len]);
             self.inject_fri_extras(out);
@@ -246,7 +272,8 @@ impl Model {
             let seq = u16::from_le_bytes([fake[0], fake[1]]).wrapping_add(1);
             fake[0..2].copy_from_slice(&seq.to_le_bytes());
             let off = field::DATA_MSR_JNT_POS;
-            let q = f32::from_le_bytes([fake[off], fake[off + 1], fake[off + 2], fake[off + 3]]) + 0.1;
+            let q =
+                f32::from_le_bytes([fake[off], fake[off + 1], fake[off + 2], fake[off + 3]]) + 0.1;
             fake[off..off + 4].copy_from_slice(&q.to_le_bytes());
             let _ = out.fri_foreign.send_to(&fake[..self.msr_len], self.remote);
             self.extra.fri_foreign += 1;
@@ -261,7 +288,9 @@ impl Model {
     fn emit_record(&mut self, t: f64, out: &Out<'_>) {
         let index = self.netft.next_due_index();
         let sample = self.world.sensor_sample(t, index);
-        let Some(o) = self.netft.on_record_due(&sample, &mut self.rdt_buf) else { return };
+        let Some(o) = self.netft.on_record_due(&sample, &mut self.rdt_buf) else {
+            return;
+        };
         self.netft_dest = Some(o.dest);
         self.netft_link.offer(t, o.index, &self.rdt_buf[..o.len]);
         let f = &self.faults;
@@ -275,7 +304,8 @@ impl Model {
             // rdt_sequence + 1000 and +50 N on Fz (big-endian i32 at 20..24).
             let seq = u32::from_be_bytes([fake[0], fake[1], fake[2], fake[3]]).wrapping_add(1000);
             fake[0..4].copy_from_slice(&seq.to_be_bytes());
-            let fz = i32::from_be_bytes([fake[20], fake[21], fake[22], fake[23]]).saturating_add(50_000_000);
+            let fz = i32::from_be_bytes([fake[20], fake[21], fake[22], fake[23]])
+                .saturating_add(50_000_000);
             fake[20..24].copy_from_slice(&fz.to_be_bytes());
             let _ = out.netft_foreign.send_to(&fake[..o.len], o.dest);
             self.extra.netft_foreign += 1;
@@ -289,9 +319,19 @@ impl Model {
 
     /// Takes in one incoming item. `sim_now` is the lockstep time; in real time the
     /// receive thread's stamp is used (`start` is the run's time origin).
-    pub(crate) fn handle_incoming(&mut self, incoming: Incoming, sim_now: f64, start: Instant, _out: &Out<'_>) {
+    pub(crate) fn handle_incoming(
+        &mut self,
+        incoming: Incoming,
+        sim_now: f64,
+        start: Instant,
+        _out: &Out<'_>,
+    ) {
         let stamp = |d: &Datagram| {
-            if self.lockstep { sim_now } else { d.at.saturating_duration_since(start).as_secs_f64() }
+            if self.lockstep {
+                sim_now
+            } else {
+                d.at.saturating_duration_since(start).as_secs_f64()
+            }
         };
         match incoming {
             Incoming::Datagram(d) => {
@@ -307,13 +347,19 @@ impl Model {
                 }
             }
             Incoming::Http(change) => {
-                let t = if self.lockstep { sim_now } else { start.elapsed().as_secs_f64() };
+                let t = if self.lockstep {
+                    sim_now
+                } else {
+                    start.elapsed().as_secs_f64()
+                };
                 let applied = match change {
                     HttpChange::Rate(r) => self.netft.set_rate(t, r),
                     HttpChange::BufferSize(b) => self.netft.set_buffer_size(b),
                 };
                 if !applied {
-                    eprintln!("fri-emulator: web setting {change:?} refused (out of range, or buffer size while streaming)");
+                    eprintln!(
+                        "fri-emulator: web setting {change:?} refused (out of range, or buffer size while streaming)"
+                    );
                 }
                 self.view_dirty = true;
             }
@@ -325,13 +371,18 @@ impl Model {
             self.extra.foreign_datagrams += 1;
             if !self.warned_foreign {
                 self.warned_foreign = true;
-                eprintln!("fri-emulator: ignoring FRI datagrams from {from} (the remote is {})", self.remote);
+                eprintln!(
+                    "fri-emulator: ignoring FRI datagrams from {from} (the remote is {})",
+                    self.remote
+                );
             }
             return;
         }
         self.rx_answers += 1;
         let p = self.faults.fri_answer_loss_rate;
-        if p > 0.0 && Draw::at(self.seed, Stream::FriFaults, ANSWER_DRAWS + self.rx_answers).chance(p) {
+        if p > 0.0
+            && Draw::at(self.seed, Stream::FriFaults, ANSWER_DRAWS + self.rx_answers).chance(p)
+        {
             self.extra.answers_dropped += 1;
             return;
         }
@@ -376,7 +427,10 @@ impl Model {
 
     /// The web server's view.
     pub(crate) fn http_view(&self) -> HttpView {
-        HttpView { config: self.netft.config(), product: "fri-emulator Net F/T (Mini45 emulation)".into() }
+        HttpView {
+            config: self.netft.config(),
+            product: "fri-emulator Net F/T (Mini45 emulation)".into(),
+        }
     }
 
     /// True once after a change the web view should show at once.
@@ -385,7 +439,13 @@ impl Model {
     }
 
     /// The report.
-    pub(crate) fn report(&self, end: &'static str, lockstep: bool, wall: f64, realtime_ok: bool) -> Report {
+    pub(crate) fn report(
+        &self,
+        end: &'static str,
+        lockstep: bool,
+        wall: f64,
+        realtime_ok: bool,
+    ) -> Report {
         let stats = self.krc.stats();
         let arm = self.world.state();
         let mut violations = self.violations.clone();

@@ -58,25 +58,33 @@ pub fn spawn_receiver(
     fifo_priority: Option<u8>,
 ) -> std::io::Result<JoinHandle<()>> {
     socket.set_read_timeout(Some(Duration::from_millis(100)))?;
-    std::thread::Builder::new().name(format!("{port:?}-rx").to_lowercase()).spawn(move || {
-        if let Some(p) = fifo_priority {
-            // The cycle thread already warned if this is not permitted.
-            let _ = super::realtime::set_fifo(p);
-        }
-        let mut buf = [0u8; RX_MAX];
-        while !stop.load(Ordering::Relaxed) {
-            match socket.recv_from(&mut buf) {
-                Ok((len, from)) => {
-                    let at = Instant::now();
-                    let len = len.min(RX_MAX);
-                    let mut data = [0u8; RX_MAX];
-                    data[..len].copy_from_slice(&buf[..len]);
-                    // A full channel means the cycle thread is hopelessly behind: drop.
-                    let _ = tx.try_send(Incoming::Datagram(Datagram { at, from, len, data, port }));
-                }
-                // Timeouts, and ICMP errors some kernels report on UDP: keep listening.
-                Err(_) => continue,
+    std::thread::Builder::new()
+        .name(format!("{port:?}-rx").to_lowercase())
+        .spawn(move || {
+            if let Some(p) = fifo_priority {
+                // The cycle thread already warned if this is not permitted.
+                let _ = super::realtime::set_fifo(p);
             }
-        }
-    })
+            let mut buf = [0u8; RX_MAX];
+            while !stop.load(Ordering::Relaxed) {
+                match socket.recv_from(&mut buf) {
+                    Ok((len, from)) => {
+                        let at = Instant::now();
+                        let len = len.min(RX_MAX);
+                        let mut data = [0u8; RX_MAX];
+                        data[..len].copy_from_slice(&buf[..len]);
+                        // A full channel means the cycle thread is hopelessly behind: drop.
+                        let _ = tx.try_send(Incoming::Datagram(Datagram {
+                            at,
+                            from,
+                            len,
+                            data,
+                            port,
+                        }));
+                    }
+                    // Timeouts, and ICMP errors some kernels report on UDP: keep listening.
+                    Err(_) => continue,
+                }
+            }
+        })
 }

@@ -94,15 +94,27 @@ impl fmt::Display for Violation {
                 "FRI interpolation error: jntPos does not mirror cmdJntPos + cmdJntPosFriOffset ({error_rad:.3e} rad)"
             ),
             Self::FlagsChanged { active, received } => {
-                write!(f, "cmdFlags changed during cmd mode (0x{active:04x} -> 0x{received:04x})")
+                write!(
+                    f,
+                    "cmdFlags changed during cmd mode (0x{active:04x} -> 0x{received:04x})"
+                )
             }
             Self::UnsupportedFlags { bits } => write!(f, "cmdFlags 0x{bits:04x} not supported"),
             Self::MissingJointPosition => f.write_str("cmdFlags lack FRI_CMD_JNTPOS"),
             Self::NonFinite { joint } => write!(f, "jntPos[{}] is not finite", names[joint.min(6)]),
             Self::PositionLimit { joint, value } => {
-                write!(f, "joint {} position limit: {:.4} rad commanded", names[joint.min(6)], value)
+                write!(
+                    f,
+                    "joint {} position limit: {:.4} rad commanded",
+                    names[joint.min(6)],
+                    value
+                )
             }
-            Self::VelocityLimit { joint, velocity, limit } => write!(
+            Self::VelocityLimit {
+                joint,
+                velocity,
+                limit,
+            } => write!(
                 f,
                 "joint {} velocity limit: {:.3} rad/s commanded, limit {:.3} rad/s",
                 names[joint.min(6)],
@@ -111,8 +123,12 @@ impl fmt::Display for Violation {
             ),
             Self::CartPosInvalid => f.write_str("cmd.cartPos not properly initialized"),
             Self::AnswersStopped { misses } => write!(f, "{misses} consecutive answers missing"),
-            Self::QualityUnacceptable => f.write_str("communication quality UNACCEPTABLE in command mode"),
-            Self::StartAtUnacceptableQuality => f.write_str("friStart refused: quality UNACCEPTABLE"),
+            Self::QualityUnacceptable => {
+                f.write_str("communication quality UNACCEPTABLE in command mode")
+            }
+            Self::StartAtUnacceptableQuality => {
+                f.write_str("friStart refused: quality UNACCEPTABLE")
+            }
             Self::NoAnswerYet => f.write_str("friStart refused: no answer received yet"),
         }
     }
@@ -165,7 +181,12 @@ pub struct EventQueue {
 
 impl Default for EventQueue {
     fn default() -> Self {
-        Self { items: [None; EVENT_CAPACITY], head: 0, len: 0, dropped: 0 }
+        Self {
+            items: [None; EVENT_CAPACITY],
+            head: 0,
+            len: 0,
+            dropped: 0,
+        }
     }
 }
 
@@ -219,7 +240,11 @@ mod tests {
 
     #[test]
     fn messages_name_the_joint() {
-        let v = Violation::VelocityLimit { joint: 2, velocity: 5.0, limit: 2.79 };
+        let v = Violation::VelocityLimit {
+            joint: 2,
+            velocity: 5.0,
+            limit: 2.79,
+        };
         assert!(v.to_string().contains("E1"));
         assert_eq!(v.kind(), "velocity_limit");
     }

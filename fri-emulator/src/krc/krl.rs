@@ -69,7 +69,12 @@ impl KrlProgram {
 
     /// One KRL pass, before the measurement is built. `request` is the `$FRI_FRM_*` block of
     /// the last command received in time (None if there is none yet).
-    pub fn step(&mut self, state: FriState, quality: FriQuality, request: Option<&KrlData>) -> KrlCall {
+    pub fn step(
+        &mut self,
+        state: FriState,
+        quality: FriQuality,
+        request: Option<&KrlData>,
+    ) -> KrlCall {
         match self.kind {
             KrlProgramKind::Auto => {
                 if state != FriState::Monitor || self.halted {
@@ -91,22 +96,36 @@ impl KrlProgram {
                 if self.state_word == STANFORD_KRL_CLOSED {
                     return KrlCall::None;
                 }
-                let Some(krl) = request else { return KrlCall::None };
+                let Some(krl) = request else {
+                    return KrlCall::None;
+                };
                 let word = krl.int[STANFORD_REQUEST_SLOT];
                 if word == self.close_code {
                     self.state_word = STANFORD_KRL_CLOSED;
                     return KrlCall::Close;
                 }
                 match word {
-                    STANFORD_REQUEST_START if state == FriState::Monitor && self.state_word != STANFORD_KRL_STARTED => {
-                        if let Some(s) = ControlStrategy::from_krl_code(krl.int[STANFORD_STRATEGY_SLOT]) {
+                    STANFORD_REQUEST_START
+                        if state == FriState::Monitor
+                            && self.state_word != STANFORD_KRL_STARTED =>
+                    {
+                        if let Some(s) =
+                            ControlStrategy::from_krl_code(krl.int[STANFORD_STRATEGY_SLOT])
+                        {
                             self.strategy = s;
                         }
                         KrlCall::Start(self.strategy)
                     }
-                    STANFORD_REQUEST_STOP if self.state_word != STANFORD_KRL_STOPPED || state == FriState::Command => {
+                    STANFORD_REQUEST_STOP
+                        if self.state_word != STANFORD_KRL_STOPPED
+                            || state == FriState::Command =>
+                    {
                         self.state_word = STANFORD_KRL_STOPPED;
-                        if state == FriState::Command { KrlCall::Stop } else { KrlCall::None }
+                        if state == FriState::Command {
+                            KrlCall::Stop
+                        } else {
+                            KrlCall::None
+                        }
                     }
                     _ => KrlCall::None,
                 }
@@ -149,14 +168,20 @@ mod tests {
 
     #[test]
     fn auto_starts_after_n_perfect_cycles_and_halts_after_fallback() {
-        let cfg = KrlConfig { start_after_perfect_cycles: 3, ..KrlConfig::default() };
+        let cfg = KrlConfig {
+            start_after_perfect_cycles: 3,
+            ..KrlConfig::default()
+        };
         let mut p = KrlProgram::new(&cfg);
         let mon = FriState::Monitor;
         assert_eq!(p.step(mon, FriQuality::Perfect, None), KrlCall::None);
         assert_eq!(p.step(mon, FriQuality::Ok, None), KrlCall::None);
         assert_eq!(p.step(mon, FriQuality::Perfect, None), KrlCall::None);
         assert_eq!(p.step(mon, FriQuality::Perfect, None), KrlCall::None);
-        assert_eq!(p.step(mon, FriQuality::Perfect, None), KrlCall::Start(ControlStrategy::JointPosition));
+        assert_eq!(
+            p.step(mon, FriQuality::Perfect, None),
+            KrlCall::Start(ControlStrategy::JointPosition)
+        );
         p.on_fallback();
         for _ in 0..10 {
             assert_eq!(p.step(mon, FriQuality::Perfect, None), KrlCall::None);
@@ -165,7 +190,10 @@ mod tests {
 
     #[test]
     fn stanford_handshake() {
-        let cfg = KrlConfig { convention: KrlProgramKind::Stanford, ..KrlConfig::default() };
+        let cfg = KrlConfig {
+            convention: KrlProgramKind::Stanford,
+            ..KrlConfig::default()
+        };
         let mut p = KrlProgram::new(&cfg);
         let mut out = KrlData::default();
         p.write(&mut out);
@@ -179,13 +207,22 @@ mod tests {
             KrlCall::Start(ControlStrategy::JointImpedance)
         );
         p.start_result(true);
-        assert_eq!(p.step(FriState::Command, FriQuality::Perfect, Some(&req)), KrlCall::None);
+        assert_eq!(
+            p.step(FriState::Command, FriQuality::Perfect, Some(&req)),
+            KrlCall::None
+        );
         req.int[STANFORD_REQUEST_SLOT] = STANFORD_REQUEST_STOP;
-        assert_eq!(p.step(FriState::Command, FriQuality::Perfect, Some(&req)), KrlCall::Stop);
+        assert_eq!(
+            p.step(FriState::Command, FriQuality::Perfect, Some(&req)),
+            KrlCall::Stop
+        );
         p.write(&mut out);
         assert_eq!(out.int[STANFORD_KRL_STATE_SLOT], STANFORD_KRL_STOPPED);
         req.int[STANFORD_REQUEST_SLOT] = 40;
-        assert_eq!(p.step(FriState::Monitor, FriQuality::Perfect, Some(&req)), KrlCall::Close);
+        assert_eq!(
+            p.step(FriState::Monitor, FriQuality::Perfect, Some(&req)),
+            KrlCall::Close
+        );
         assert!(p.closed());
     }
 }

@@ -17,7 +17,9 @@ pub mod krl;
 pub mod stats;
 
 use dq::{DualQuaternion, Vector7};
-use fri::geometry::{frame_from_parts, frame_is_rigid, jacobian_xyz_to_wire, mass_matrix_to_wire, xyz_to_zyx};
+use fri::geometry::{
+    frame_from_parts, frame_is_rigid, jacobian_xyz_to_wire, mass_matrix_to_wire, xyz_to_zyx,
+};
 use fri::session::mirroring_error;
 use fri::{
     CmdFlags, Command, FriError, FriQuality, FriState, InterfaceState, KrcSequencer, KrlData,
@@ -204,7 +206,9 @@ impl Krc {
                     // Bridged by holding the last command, up to the limit.
                     self.consecutive_misses += 1;
                     if self.consecutive_misses > self.s.max_misses {
-                        self.fall_back(Violation::AnswersStopped { misses: self.consecutive_misses });
+                        self.fall_back(Violation::AnswersStopped {
+                            misses: self.consecutive_misses,
+                        });
                     }
                 }
             }
@@ -237,7 +241,12 @@ impl Krc {
 
     fn set_state(&mut self, to: FriState) {
         if to != self.state {
-            self.events.push(KrcEvent::StateChanged { time_s: self.now, from: self.state, to, quality: self.quality });
+            self.events.push(KrcEvent::StateChanged {
+                time_s: self.now,
+                from: self.state,
+                to,
+                quality: self.quality,
+            });
             self.state = to;
         }
     }
@@ -253,7 +262,9 @@ impl Krc {
             } else if !flags.contains(CmdFlags::JNTPOS) {
                 Some(Violation::MissingJointPosition)
             } else if !self.mirror_ok {
-                Some(Violation::MirrorMismatch { error_rad: mirroring_error(&self.msr, &answer) })
+                Some(Violation::MirrorMismatch {
+                    error_rad: mirroring_error(&self.msr, &answer),
+                })
             } else {
                 None
             }
@@ -262,7 +273,12 @@ impl Krc {
         };
         if let Some(violation) = refusal {
             self.counters.refused_starts += 1;
-            self.events.push(KrcEvent::Violation { time_s: self.now, violation, fallback: false, refused_start: true });
+            self.events.push(KrcEvent::Violation {
+                time_s: self.now,
+                violation,
+                fallback: false,
+                refused_start: true,
+            });
             return false;
         }
         self.active_flags = self.last_answer.map(|a| a.cmd.flags);
@@ -289,7 +305,12 @@ impl Krc {
     }
 
     fn fall_back(&mut self, violation: Violation) {
-        self.events.push(KrcEvent::Violation { time_s: self.now, violation, fallback: true, refused_start: false });
+        self.events.push(KrcEvent::Violation {
+            time_s: self.now,
+            violation,
+            fallback: true,
+            refused_start: false,
+        });
         self.counters.fallbacks += 1;
         self.leave_command_mode();
         self.krl.on_fallback();
@@ -314,7 +335,9 @@ impl Krc {
             arm.contact.torque.y,
             arm.contact.torque.z,
         ];
-        let frame = |x: &DualQuaternion| frame_from_parts(&x.rotation().rotation_matrix(), &x.translation());
+        let frame = |x: &DualQuaternion| {
+            frame_from_parts(&x.rotation().rotation_matrix(), &x.translation())
+        };
         let tcp_frame = frame(&arm.tcp);
         let cmd_frame = frame(&self.kin.fk(&self.krl_command));
         let target_frame = frame(&self.kin.fk(&self.target));
@@ -356,7 +379,12 @@ impl Krc {
         };
         let len = self.msr.emit(out).ok()?;
         self.counters.measurements += 1;
-        self.outstanding = Some(Outstanding { seq: head.send_seq_count, sent_at: now, answered: false, latency: 0.0 });
+        self.outstanding = Some(Outstanding {
+            seq: head.send_seq_count,
+            sent_at: now,
+            answered: false,
+            latency: 0.0,
+        });
         Some(len)
     }
 
@@ -433,9 +461,14 @@ impl Krc {
         if let Some(active) = self.active_flags
             && active != flags
         {
-            return Err(Violation::FlagsChanged { active: active.bits(), received: flags.bits() });
+            return Err(Violation::FlagsChanged {
+                active: active.bits(),
+                received: flags.bits(),
+            });
         }
-        if flags.contains(CmdFlags::CARTPOS) && !frame_is_rigid(&cmd.cmd.cart_pos, self.s.cart_tolerance) {
+        if flags.contains(CmdFlags::CARTPOS)
+            && !frame_is_rigid(&cmd.cmd.cart_pos, self.s.cart_tolerance)
+        {
             return Err(Violation::CartPosInvalid);
         }
         let mut q = Vector7::zeros();
@@ -451,7 +484,11 @@ impl Krc {
             // f32 rounding of the command is far below any limit; a tiny slack avoids
             // flagging a command exactly at the limit.
             if velocity.abs() > self.s.velocity[joint] * (1.0 + 1e-6) {
-                return Err(Violation::VelocityLimit { joint, velocity, limit: self.s.velocity[joint] });
+                return Err(Violation::VelocityLimit {
+                    joint,
+                    velocity,
+                    limit: self.s.velocity[joint],
+                });
             }
             q[joint] = v;
         }

@@ -26,7 +26,12 @@ pub struct AnswerWindow {
 
 impl Default for AnswerWindow {
     fn default() -> Self {
-        Self { entries: [Entry::default(); WINDOW], len: 0, next: 0, miss_counter: 0 }
+        Self {
+            entries: [Entry::default(); WINDOW],
+            len: 0,
+            next: 0,
+            miss_counter: 0,
+        }
     }
 }
 
@@ -50,7 +55,10 @@ pub struct WindowStats {
 impl AnswerWindow {
     /// Records the outcome of one measurement: answered in time (with its latency, s) or not.
     pub fn push(&mut self, answered: bool, latency_s: f64) {
-        self.entries[self.next] = Entry { answered, latency_s: if answered { latency_s } else { 0.0 } };
+        self.entries[self.next] = Entry {
+            answered,
+            latency_s: if answered { latency_s } else { 0.0 },
+        };
         self.next = (self.next + 1) % WINDOW;
         self.len = (self.len + 1).min(WINDOW);
         if !answered {
@@ -65,19 +73,30 @@ impl AnswerWindow {
         let (answer_rate, latency_s) = if answered == 0 {
             (0.0, 0.0)
         } else {
-            let sum: f64 = live.iter().filter(|e| e.answered).map(|e| e.latency_s).sum();
+            let sum: f64 = live
+                .iter()
+                .filter(|e| e.answered)
+                .map(|e| e.latency_s)
+                .sum();
             (answered as f64 / self.len as f64, sum / answered as f64)
         };
         let jitter_s = if answered == 0 {
             0.0
         } else {
-            live.iter().filter(|e| e.answered).map(|e| (e.latency_s - latency_s).abs()).sum::<f64>()
+            live.iter()
+                .filter(|e| e.answered)
+                .map(|e| (e.latency_s - latency_s).abs())
+                .sum::<f64>()
                 / answered as f64
         };
         WindowStats {
             packets: self.len,
             answer_rate,
-            miss_rate: if self.len == 0 { 0.0 } else { 1.0 - answer_rate },
+            miss_rate: if self.len == 0 {
+                0.0
+            } else {
+                1.0 - answer_rate
+            },
             latency_s,
             jitter_s,
             miss_counter: self.miss_counter,

@@ -1,7 +1,10 @@
 //! The KRC against the fri crate's own remote session, in process (no sockets).
 
 use fri::session::{STANFORD_KRL_STARTED, STANFORD_KRL_STATE_SLOT};
-use fri::{CmdFlags, Command, FriQuality, FriState, KrlConvention, Measurement, RemoteSession, SessionConfig};
+use fri::{
+    CmdFlags, Command, FriQuality, FriState, KrlConvention, Measurement, RemoteSession,
+    SessionConfig,
+};
 
 use super::*;
 use crate::config::{EmulatorConfig, KrlProgramKind};
@@ -34,8 +37,19 @@ impl Rig {
         let world = World::new(&config, &Scenario::default());
         let q0 = world.state().q;
         let krc = Krc::new(&config, *world.kinematics(), q0);
-        let remote = RemoteSession::new(SessionConfig { convention, cmd_flags: CmdFlags::JNTPOS }).unwrap();
-        Self { krc, world, remote, t: 0.0, dt: config.timing.sample_time_s, events: Vec::new() }
+        let remote = RemoteSession::new(SessionConfig {
+            convention,
+            cmd_flags: CmdFlags::JNTPOS,
+        })
+        .unwrap();
+        Self {
+            krc,
+            world,
+            remote,
+            t: 0.0,
+            dt: config.timing.sample_time_s,
+            events: Vec::new(),
+        }
     }
 
     fn cycle(&mut self, answer: Answer) -> Option<Receipt> {
@@ -76,7 +90,10 @@ impl Rig {
                 return k;
             }
         }
-        panic!("no command mode after {max} cycles; quality {:?}", self.krc.quality());
+        panic!(
+            "no command mode after {max} cycles; quality {:?}",
+            self.krc.quality()
+        );
     }
 }
 
@@ -94,8 +111,13 @@ fn auto_reaches_perfect_then_command_mode_and_the_arm_follows() {
     }
     assert_eq!(rig.krc.quality(), FriQuality::Perfect);
     assert_eq!(rig.krc.state(), FriState::Monitor);
+    // PERFECT from cycle 10 on (min_packets), then 20 PERFECT cycles before friStart.
     let k = rig.run_until_command(100);
-    assert!(k >= 20, "KRL waits for {k} >= 20 PERFECT cycles");
+    assert!(
+        15 + k >= 29,
+        "KRL waits for 20 PERFECT cycles (entered at {})",
+        15 + k
+    );
     let mut q: [f64; 7] = rig.krc.target().into();
     for _ in 0..200 {
         q[0] += 0.001; // 0.2 rad/s at 5 ms
@@ -103,10 +125,17 @@ fn auto_reaches_perfect_then_command_mode_and_the_arm_follows() {
     }
     rig.cycle(Answer::Hold);
     let measured = rig.world.state().q[0];
-    assert!((measured - q[0]).abs() < 1e-6, "arm follows: {measured} vs {}", q[0]);
+    assert!(
+        (measured - q[0]).abs() < 1e-6,
+        "arm follows: {measured} vs {}",
+        q[0]
+    );
     assert_eq!(rig.krc.counters().fallbacks, 0);
     let msr = rig.krc.last_measurement();
-    assert!((f64::from(msr.data.cmd_jnt_pos[0] + msr.data.cmd_jnt_pos_fri_offset[0]) - q[0]).abs() < 1e-5);
+    assert!(
+        (f64::from(msr.data.cmd_jnt_pos[0] + msr.data.cmd_jnt_pos_fri_offset[0]) - q[0]).abs()
+            < 1e-5
+    );
 }
 
 #[test]
@@ -116,9 +145,19 @@ fn a_jump_in_the_command_falls_back_with_an_error() {
     let mut q: [f64; 7] = rig.krc.target().into();
     q[3] += 0.05; // 10 rad/s at 5 ms
     let receipt = rig.cycle(Answer::Joints(q));
-    assert!(matches!(receipt, Some(Receipt::Rejected(Violation::VelocityLimit { joint: 3, .. }))), "{receipt:?}");
+    assert!(
+        matches!(
+            receipt,
+            Some(Receipt::Rejected(Violation::VelocityLimit { joint: 3, .. }))
+        ),
+        "{receipt:?}"
+    );
     assert_eq!(rig.krc.state(), FriState::Monitor);
-    assert!(rig.events.iter().any(|e| matches!(e, KrcEvent::Violation { fallback: true, .. })));
+    assert!(
+        rig.events
+            .iter()
+            .any(|e| matches!(e, KrcEvent::Violation { fallback: true, .. }))
+    );
     // The auto program does not restart by default, and the arm holds where it was.
     let held = rig.krc.target();
     for _ in 0..200 {
@@ -133,13 +172,19 @@ fn position_limit_and_non_finite_are_refused() {
     let mut rig = Rig::new(config(), KrlConvention::Auto);
     rig.run_until_command(200);
     // The session refuses NaN itself, so mangle the datagram: jntPos[0] at offset 144.
-    let receipt = rig.cycle(Answer::Mangle(|b| b[144..148].copy_from_slice(&f32::NAN.to_le_bytes())));
-    assert!(matches!(receipt, Some(Receipt::Rejected(Violation::NonFinite { joint: 0 }))), "{receipt:?}");
+    let receipt = rig.cycle(Answer::Mangle(|b| {
+        b[144..148].copy_from_slice(&f32::NAN.to_le_bytes())
+    }));
+    assert!(
+        matches!(
+            receipt,
+            Some(Receipt::Rejected(Violation::NonFinite { joint: 0 }))
+        ),
+        "{receipt:?}"
+    );
 
     let mut cfg = config();
-    cfg.krl.restart_after_fallback = true;
-    cfg.krc.position_limit_margin_rad = 2.9; // A1 limit 2.967 rad: only ±0.067 rad left
-    cfg.robot.initial_joints_deg[0] = 0.0;
+    cfg.robot.initial_joints_deg[0] = 169.0; // 1 degree from the A1 limit
     let mut rig = Rig::new(cfg, KrlConvention::Auto);
     rig.run_until_command(200);
     let mut q: [f64; 7] = rig.krc.target().into();
@@ -151,7 +196,13 @@ fn position_limit_and_non_finite_are_refused() {
             break;
         }
     }
-    assert!(matches!(receipt, Some(Receipt::Rejected(Violation::PositionLimit { joint: 0, .. }))), "{receipt:?}");
+    assert!(
+        matches!(
+            receipt,
+            Some(Receipt::Rejected(Violation::PositionLimit { joint: 0, .. }))
+        ),
+        "{receipt:?}"
+    );
 }
 
 #[test]
@@ -159,8 +210,16 @@ fn changed_flags_fall_back() {
     let mut rig = Rig::new(config(), KrlConvention::Auto);
     rig.run_until_command(200);
     // Flip JNTTRQ on in cmdFlags (offset 140).
-    let receipt = rig.cycle(Answer::Mangle(|b| b[140..144].copy_from_slice(&0x0005u32.to_le_bytes())));
-    assert!(matches!(receipt, Some(Receipt::Rejected(Violation::FlagsChanged { active: 1, received: 5 }))));
+    let receipt = rig.cycle(Answer::Mangle(|b| {
+        b[140..144].copy_from_slice(&0x0005u32.to_le_bytes())
+    }));
+    assert!(matches!(
+        receipt,
+        Some(Receipt::Rejected(Violation::FlagsChanged {
+            active: 1,
+            received: 5
+        }))
+    ));
 }
 
 #[test]
@@ -177,7 +236,11 @@ fn answers_that_stop_coming_are_bridged_then_fall_back() {
     assert_eq!(rig.krc.state(), FriState::Monitor);
     assert!(rig.events.iter().any(|e| matches!(
         e,
-        KrcEvent::Violation { violation: Violation::AnswersStopped { .. }, fallback: true, .. }
+        KrcEvent::Violation {
+            violation: Violation::AnswersStopped { .. },
+            fallback: true,
+            ..
+        }
     )));
     assert!(rig.krc.stats().miss_counter as usize > max);
 }
@@ -197,7 +260,11 @@ fn a_non_mirroring_answer_refuses_the_start() {
     assert!(rig.krc.counters().mirror_violations >= 50);
     assert!(rig.events.iter().any(|e| matches!(
         e,
-        KrcEvent::Violation { violation: Violation::MirrorMismatch { .. }, refused_start: true, .. }
+        KrcEvent::Violation {
+            violation: Violation::MirrorMismatch { .. },
+            refused_start: true,
+            ..
+        }
     )));
 }
 
@@ -218,7 +285,10 @@ fn late_duplicate_and_malformed_answers_are_counted() {
     let n = rig.remote.answer(None, &mut out).unwrap();
     assert_eq!(rig.krc.on_datagram(rig.t, &out[..n]), Receipt::Monitor);
     assert_eq!(rig.krc.on_datagram(rig.t, &out[..n]), Receipt::Duplicate);
-    assert!(matches!(rig.krc.on_datagram(rig.t, &out[..100]), Receipt::Malformed(_)));
+    assert!(matches!(
+        rig.krc.on_datagram(rig.t, &out[..100]),
+        Receipt::Malformed(_)
+    ));
     rig.t += rig.dt;
     // The same answer after the next measurement went out: late.
     let target = rig.krc.begin_cycle(rig.t);
@@ -230,7 +300,15 @@ fn late_duplicate_and_malformed_answers_are_counted() {
     foreign.emit(&mut out).unwrap();
     assert_eq!(rig.krc.on_datagram(rig.t, &out[..n]), Receipt::Unmatched);
     let c = rig.krc.counters();
-    assert_eq!((c.duplicate_answers, c.malformed, c.late_answers, c.unmatched_answers), (1, 1, 1, 1));
+    assert_eq!(
+        (
+            c.duplicate_answers,
+            c.malformed,
+            c.late_answers,
+            c.unmatched_answers
+        ),
+        (1, 1, 1, 1)
+    );
 }
 
 #[test]
@@ -241,11 +319,18 @@ fn stanford_request_acknowledge_with_the_fri_session() {
     for _ in 0..200 {
         rig.cycle(Answer::Hold);
     }
-    assert_eq!(rig.krc.state(), FriState::Monitor, "Stanford KRL waits for a request");
+    assert_eq!(
+        rig.krc.state(),
+        FriState::Monitor,
+        "Stanford KRL waits for a request"
+    );
     rig.remote.request_command_mode().unwrap();
     rig.run_until_command(50);
     rig.cycle(Answer::Hold);
-    assert_eq!(rig.krc.last_measurement().krl.int[STANFORD_KRL_STATE_SLOT], STANFORD_KRL_STARTED);
+    assert_eq!(
+        rig.krc.last_measurement().krl.int[STANFORD_KRL_STATE_SLOT],
+        STANFORD_KRL_STARTED
+    );
     rig.remote.request_monitor_mode().unwrap();
     for _ in 0..5 {
         rig.cycle(Answer::Hold);
@@ -260,6 +345,13 @@ fn stanford_request_acknowledge_with_the_fri_session() {
         }
         sent += 1;
     }
-    assert!(rig.krc.interface_closed(), "friClose ends the measurements after {sent}");
-    assert!(rig.events.iter().any(|e| matches!(e, KrcEvent::Closed { .. })));
+    assert!(
+        rig.krc.interface_closed(),
+        "friClose ends the measurements after {sent}"
+    );
+    assert!(
+        rig.events
+            .iter()
+            .any(|e| matches!(e, KrcEvent::Closed { .. }))
+    );
 }

@@ -42,8 +42,7 @@ fn add_point_mass(
     g: &mut Vector7,
 ) {
     let mut jv = SMatrix::<f64, 3, 7>::zeros();
-    for j in 0..=last.min(6) {
-        let (r, o) = frames[j];
+    for (j, (r, o)) in frames.iter().enumerate().take(last.min(6) + 1) {
         let axis = r.column(2).into_owned();
         jv.set_column(j, &axis.cross(&(point - o)));
     }
@@ -53,7 +52,12 @@ fn add_point_mass(
 
 /// Gravity holding torques (Nm) and the mass matrix at `q`, with a tool of `tool_mass` kg
 /// whose centre of mass is at `tool_com` (base frame, m).
-pub fn gravity_and_mass(q: &Vector7, tool_mass: f64, tool_com: &Vector3, gravity: &Vector3) -> (Vector7, MassMatrix) {
+pub fn gravity_and_mass(
+    q: &Vector7,
+    tool_mass: f64,
+    tool_com: &Vector3,
+    gravity: &Vector3,
+) -> (Vector7, MassMatrix) {
     let frames = dh_frames(q);
     let mut m = MassMatrix::from_diagonal(&Vector7::from(ROTOR_INERTIA_KGM2));
     let mut g = Vector7::zeros();
@@ -74,7 +78,7 @@ mod tests {
 
     #[test]
     fn frames_match_kinematics() {
-        let q = Vector7::new(0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7);
+        let q = Vector7::from([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]);
         let wrist = dh_frames(&q)[7].1;
         let expected = Lwr4::dqrobotics().fk(&q).translation();
         assert!((wrist - expected).amax() < 1e-12, "{wrist} vs {expected}");
@@ -86,7 +90,7 @@ mod tests {
         let (g, m) = gravity_and_mass(&Vector7::zeros(), 0.0, &Vector3::zeros(), &gz);
         assert!(g.amax() < 1e-9, "{g}");
         assert!((m - m.transpose()).amax() < 1e-12);
-        let q = Vector7::new(0.0, 0.5, 0.0, -1.0, 0.0, 0.7, 0.0);
+        let q = Vector7::from([0.0, 0.5, 0.0, -1.0, 0.0, 0.7, 0.0]);
         let (g, m) = gravity_and_mass(&q, 0.5, &Vector3::new(0.3, 0.0, 0.8), &gz);
         assert!(m.cholesky().is_some());
         // A2 tilted forward: it must hold the arm up; A1 (vertical axis) carries nothing.

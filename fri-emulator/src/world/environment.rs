@@ -27,7 +27,10 @@ pub struct Contact {
 impl Contact {
     /// No contact.
     pub fn zero() -> Self {
-        Self { force: Vector3::zeros(), torque: Vector3::zeros() }
+        Self {
+            force: Vector3::zeros(),
+            torque: Vector3::zeros(),
+        }
     }
 }
 
@@ -67,12 +70,19 @@ fn waypoint_offset(rows: &[[f64; 4]], t: f64) -> Vector3 {
 impl Environment {
     /// From the scenario and the TCP position at start-up.
     pub fn new(world: &WorldScenario, origin: Vector3) -> Self {
-        Self { segments: world.wrench.clone(), spring: world.spring.clone(), wall: world.wall.clone(), origin }
+        Self {
+            segments: world.wrench.clone(),
+            spring: world.spring.clone(),
+            wall: world.wall.clone(),
+            origin,
+        }
     }
 
     /// The spring's target position at `t` (base frame, m), if a spring is configured.
     pub fn spring_target(&self, t: f64) -> Option<Vector3> {
-        self.spring.as_ref().map(|s| self.origin + waypoint_offset(&s.waypoints, t))
+        self.spring
+            .as_ref()
+            .map(|s| self.origin + waypoint_offset(&s.waypoints, t))
     }
 
     /// The contact wrench at time `t` s with the TCP at `p` (m) moving at `v` (m/s).
@@ -118,7 +128,13 @@ mod tests {
     use super::*;
 
     fn seg() -> WrenchSegment {
-        WrenchSegment { start_s: 1.0, end_s: 3.0, ramp_s: 0.5, force_n: [10.0, 0.0, 0.0], torque_nm: [0.0, 0.0, 1.0] }
+        WrenchSegment {
+            start_s: 1.0,
+            end_s: 3.0,
+            ramp_s: 0.5,
+            force_n: [10.0, 0.0, 0.0],
+            torque_nm: [0.0, 0.0, 1.0],
+        }
     }
 
     #[test]
@@ -140,7 +156,11 @@ mod tests {
                 start_s: 0.0,
                 end_s: None,
                 max_force_n: Some(5.0),
-                waypoints: vec![[0.0, 0.0, 0.0, 0.0], [1.0, 0.02, 0.0, 0.0], [2.0, 0.2, 0.0, 0.0]],
+                waypoints: vec![
+                    [0.0, 0.0, 0.0, 0.0],
+                    [1.0, 0.02, 0.0, 0.0],
+                    [2.0, 0.2, 0.0, 0.0],
+                ],
             }),
             wall: Some(WallScenario {
                 offset_m: [0.0, 0.0, -0.01],
@@ -154,9 +174,14 @@ mod tests {
         let c = env.contact(0.5, &p, &Vector3::zeros());
         assert!((c.force.x - 1.0).abs() < 1e-12, "{}", c.force);
         let c = env.contact(2.0, &p, &Vector3::zeros());
-        assert!((c.force.x - 15.0).abs() < 1e-9, "spring capped at 5 N plus the 10 N segment: {}", c.force);
+        assert!(
+            (c.force.x - 15.0).abs() < 1e-9,
+            "spring capped at 5 N plus the 10 N segment: {}",
+            c.force
+        );
         let below = Vector3::new(0.5, 0.0, 0.485);
         let c = env.contact(0.0, &below, &Vector3::zeros());
-        assert!((c.force.z - 5.0).abs() < 1e-9, "{}", c.force);
+        // Wall 1000 N/m x 5 mm, plus the spring pulling back up to its target 15 mm above.
+        assert!((c.force.z - 6.5).abs() < 1e-9, "{}", c.force);
     }
 }

@@ -115,7 +115,10 @@ impl World {
                 ext_joint_torque: Vector7::zeros(),
                 gravity_torque: Vector7::zeros(),
                 mass_matrix: MassMatrix::identity(),
-                sensor_pose: SensorPose { rotation: dq::Matrix3::identity(), origin: Vector3::zeros() },
+                sensor_pose: SensorPose {
+                    rotation: dq::Matrix3::identity(),
+                    origin: Vector3::zeros(),
+                },
             },
         };
         world.update_state();
@@ -154,13 +157,21 @@ impl World {
         };
         let ext_joint_torque = jacobian.transpose() * wrench + Vector7::from(torque_noise);
         let encoder: [f64; 8] = normals(self.seed, Stream::Encoder, self.cycle);
-        let q_measured = q + Vector7::from(core::array::from_fn(|i| encoder[i] * self.encoder_noise));
+        let q_measured =
+            q + Vector7::from(core::array::from_fn(|i| encoder[i] * self.encoder_noise));
         let sensor_frame = tcp * self.tcp_offset.conj() * self.mount;
         let rotation = sensor_frame.rotation().rotation_matrix();
-        let sensor_pose = SensorPose { rotation, origin: sensor_frame.translation() };
+        let sensor_pose = SensorPose {
+            rotation,
+            origin: sensor_frame.translation(),
+        };
         let tool_com = sensor_pose.origin + rotation * self.tool_com_sensor;
-        let (gravity_torque, mass_matrix) =
-            dynamics::gravity_and_mass(&q, self.tool_mass, &tool_com, &Vector3::from(sensor::GRAVITY));
+        let (gravity_torque, mass_matrix) = dynamics::gravity_and_mass(
+            &q,
+            self.tool_mass,
+            &tool_com,
+            &Vector3::from(sensor::GRAVITY),
+        );
         self.state = ArmState {
             q,
             q_dot,
@@ -182,8 +193,11 @@ impl World {
         let s = &self.state;
         let p = s.tcp.translation();
         let contact = self.env.contact(t, &p, &s.tcp_velocity);
-        let load = self.sensor.load(&s.sensor_pose, &p, &contact.force, &contact.torque);
-        self.sensor.sample(&load, t, index, in_window(self.saturation, t))
+        let load = self
+            .sensor
+            .load(&s.sensor_pose, &p, &contact.force, &contact.torque);
+        self.sensor
+            .sample(&load, t, index, in_window(self.saturation, t))
     }
 
     /// State after the last step.
@@ -223,7 +237,8 @@ mod tests {
     #[test]
     fn same_seed_same_run() {
         let cfg = EmulatorConfig::default();
-        let sc = scenario("[[world.wrench]]\nstart_s = 0.0\nend_s = 1.0\nforce_n = [5.0, 0.0, 0.0]\n");
+        let sc =
+            scenario("[[world.wrench]]\nstart_s = 0.0\nend_s = 1.0\nforce_n = [5.0, 0.0, 0.0]\n");
         let run = || {
             let mut w = World::new(&cfg, &sc);
             let mut target = w.state().q;
@@ -245,7 +260,9 @@ mod tests {
         cfg.sensor.force_noise_n = [0.0; 3];
         cfg.sensor.torque_noise_nm = [0.0; 3];
         cfg.sensor.quantise = false;
-        let sc = scenario("[[world.wrench]]\nstart_s = 0.0\nend_s = 10.0\nforce_n = [0.0, 0.0, -10.0]\n");
+        let sc = scenario(
+            "[[world.wrench]]\nstart_s = 0.0\nend_s = 10.0\nforce_n = [0.0, 0.0, -10.0]\n",
+        );
         let mut w = World::new(&cfg, &sc);
         let q = w.state().q;
         let s = *w.step(0.005, &q);

@@ -67,7 +67,10 @@ impl SensorModel {
             noise: [f[0], f[1], f[2], t[0], t[1], t[2]],
             offset: [fo[0], fo[1], fo[2], to[0], to[1], to[2]],
             drift_per_s: config.force_drift_n_per_min.map(|d| d / 60.0),
-            tool: ToolLoad { mass: config.tool_mass_kg, centre_of_mass: Vector3::from(config.tool_com_m) },
+            tool: ToolLoad {
+                mass: config.tool_mass_kg,
+                centre_of_mass: Vector3::from(config.tool_com_m),
+            },
             quantise: config.quantise,
             seed,
         }
@@ -80,8 +83,16 @@ impl SensorModel {
 
     /// The noise-free load on the sensor (sensor frame, about its origin): tool gravity plus
     /// the contact wrench `force`/`torque` (base frame, about the point `tcp`).
-    pub fn load(&self, pose: &SensorPose, tcp: &Vector3, force: &Vector3, torque: &Vector3) -> Wrench {
-        let gravity = self.tool.gravity_wrench(&pose.rotation, &Vector3::from(GRAVITY));
+    pub fn load(
+        &self,
+        pose: &SensorPose,
+        tcp: &Vector3,
+        force: &Vector3,
+        torque: &Vector3,
+    ) -> Wrench {
+        let gravity = self
+            .tool
+            .gravity_wrench(&pose.rotation, &Vector3::from(GRAVITY));
         let torque_at_sensor = torque + (tcp - pose.origin).cross(force);
         Wrench {
             force: gravity.force + pose.rotation.tr_mul(force),
@@ -91,14 +102,25 @@ impl SensorModel {
 
     /// The sample at time `t` s, `index` on the internal sample grid (noise is a function of
     /// the index). `force_saturation` rails the output as saturated whatever the load.
-    pub fn sample(&self, load: &Wrench, t: f64, index: u64, force_saturation: bool) -> SensorSample {
+    pub fn sample(
+        &self,
+        load: &Wrench,
+        t: f64,
+        index: u64,
+        force_saturation: bool,
+    ) -> SensorSample {
         let true_load = load.to_array();
         let noise: [f64; 6] = normals(self.seed, Stream::Sensor, index);
         let mut values = [0.0; 6];
         let mut saturated = force_saturation;
         for axis in 0..6 {
-            let drift = if axis < 3 { self.drift_per_s[axis] * t } else { 0.0 };
-            let mut v = true_load[axis] + self.offset[axis] + drift + noise[axis] * self.noise[axis];
+            let drift = if axis < 3 {
+                self.drift_per_s[axis] * t
+            } else {
+                0.0
+            };
+            let mut v =
+                true_load[axis] + self.offset[axis] + drift + noise[axis] * self.noise[axis];
             if force_saturation {
                 // A railed gauge: the axis sits at its limit with the sign of the load.
                 v = self.limit[axis] * if true_load[axis] < 0.0 { -1.0 } else { 1.0 };
@@ -111,9 +133,19 @@ impl SensorModel {
             }
             values[axis] = v;
         }
-        let counts = self.calibration.wrench_to_counts(&Wrench::from_array(values));
-        let status = if saturated { Status::SATURATED_WORD } else { Status(0) };
-        SensorSample { counts, status, true_load }
+        let counts = self
+            .calibration
+            .wrench_to_counts(&Wrench::from_array(values));
+        let status = if saturated {
+            Status::SATURATED_WORD
+        } else {
+            Status(0)
+        };
+        SensorSample {
+            counts,
+            status,
+            true_load,
+        }
     }
 }
 
@@ -131,34 +163,66 @@ mod tests {
     }
 
     fn level() -> SensorPose {
-        SensorPose { rotation: Matrix3::identity(), origin: Vector3::new(0.0, 0.0, 1.0) }
+        SensorPose {
+            rotation: Matrix3::identity(),
+            origin: Vector3::new(0.0, 0.0, 1.0),
+        }
     }
 
     #[test]
     fn tool_gravity_and_lever_arm() {
-        let cfg = SensorConfig { tool_mass_kg: 0.5, tool_com_m: [0.0, 0.0, 0.1], ..quiet() };
+        let cfg = SensorConfig {
+            tool_mass_kg: 0.5,
+            tool_com_m: [0.0, 0.0, 0.1],
+            ..quiet()
+        };
         let model = SensorModel::new(&cfg, 1);
         // Sensor z up: gravity is -z in the sensor frame, no torque (CoM on the axis).
-        let w = model.load(&level(), &Vector3::new(0.0, 0.0, 1.1), &Vector3::zeros(), &Vector3::zeros());
+        let w = model.load(
+            &level(),
+            &Vector3::new(0.0, 0.0, 1.1),
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+        );
         assert!((w.force.z + 0.5 * 9.81).abs() < 1e-12);
         assert!(w.torque.norm() < 1e-12);
         // Sensor flipped about x: gravity is +z in S.
-        let flipped = SensorPose { rotation: Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)), ..level() };
-        let w = model.load(&flipped, &Vector3::zeros(), &Vector3::zeros(), &Vector3::zeros());
+        let flipped = SensorPose {
+            rotation: Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, -1.0)),
+            ..level()
+        };
+        let w = model.load(
+            &flipped,
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+        );
         assert!((w.force.z - 0.5 * 9.81).abs() < 1e-12);
         // A 10 N x force 0.1 m above the sensor gives +1 Nm about y at the sensor.
         let model = SensorModel::new(&quiet(), 1);
-        let w = model.load(&level(), &Vector3::new(0.0, 0.0, 1.1), &Vector3::new(10.0, 0.0, 0.0), &Vector3::zeros());
+        let w = model.load(
+            &level(),
+            &Vector3::new(0.0, 0.0, 1.1),
+            &Vector3::new(10.0, 0.0, 0.0),
+            &Vector3::zeros(),
+        );
         assert!((w.torque.y - 1.0).abs() < 1e-12, "{}", w.torque);
     }
 
     #[test]
     fn counts_quantisation_and_saturation() {
-        let cfg = SensorConfig { quantise: true, ..quiet() };
+        let cfg = SensorConfig {
+            quantise: true,
+            ..quiet()
+        };
         let model = SensorModel::new(&cfg, 1);
         let w = Wrench::from_array([1.03, 0.0, -2.0, 0.0, 0.0, 0.0]);
         let s = model.sample(&w, 0.0, 0, false);
-        assert_eq!(s.counts[0], 1_000_000, "1.03 N rounds to 16/16 N: {:?}", s.counts);
+        assert_eq!(
+            s.counts[0], 1_000_000,
+            "1.03 N rounds to 16/16 N: {:?}",
+            s.counts
+        );
         assert_eq!(s.counts[2], -2_000_000);
         assert_eq!(s.status, Status(0));
         let big = Wrench::from_array([200.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
@@ -171,7 +235,10 @@ mod tests {
 
     #[test]
     fn noise_has_the_configured_sigma() {
-        let cfg = SensorConfig { quantise: false, ..SensorConfig::default() };
+        let cfg = SensorConfig {
+            quantise: false,
+            ..SensorConfig::default()
+        };
         let model = SensorModel::new(&cfg, 9);
         let n = 5000;
         let mut sq = [0.0; 6];

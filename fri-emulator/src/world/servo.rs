@@ -70,7 +70,10 @@ mod tests {
 
     #[test]
     fn delay_reaches_target_in_one_step() {
-        let cfg = ServoConfig { model: ServoModelKind::Delay, ..ServoConfig::default() };
+        let cfg = ServoConfig {
+            model: ServoModelKind::Delay,
+            ..ServoConfig::default()
+        };
         let mut s = Servo::new(&cfg, Vector7::zeros());
         let target = Vector7::repeat(0.01);
         s.step(0.005, &target);
@@ -80,7 +83,11 @@ mod tests {
 
     #[test]
     fn second_order_settles_without_overshoot_when_critically_damped() {
-        let cfg = ServoConfig { model: ServoModelKind::SecondOrder, bandwidth_hz: 10.0, damping_ratio: 1.0 };
+        let cfg = ServoConfig {
+            model: ServoModelKind::SecondOrder,
+            bandwidth_hz: 10.0,
+            damping_ratio: 1.0,
+        };
         let mut s = Servo::new(&cfg, Vector7::zeros());
         let target = Vector7::repeat(0.1);
         let mut max: f64 = 0.0;

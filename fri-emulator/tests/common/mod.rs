@@ -29,8 +29,14 @@ pub struct Emulator {
 
 /// A unique temp path for this test.
 pub fn temp_path(tag: &str, ext: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
-    std::env::temp_dir().join(format!("fri-emulator-{tag}-{}-{nanos}.{ext}", std::process::id()))
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos();
+    std::env::temp_dir().join(format!(
+        "fri-emulator-{tag}-{}-{nanos}.{ext}",
+        std::process::id()
+    ))
 }
 
 fn parse_ready(line: &str) -> Ready {
@@ -49,20 +55,33 @@ fn parse_ready(line: &str) -> Ready {
             other => panic!("unknown key {other}"),
         }
     }
-    Ready { fri: fri.unwrap(), netft: netft.unwrap(), http: http.unwrap() }
+    Ready {
+        fri: fri.unwrap(),
+        netft: netft.unwrap(),
+        http: http.unwrap(),
+    }
 }
 
 /// Starts the emulator in lockstep (unless `realtime`) towards a fresh remote socket.
 pub fn start(tag: &str, args: &[&str], scenario: Option<&str>, realtime: bool) -> Emulator {
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
-    socket.set_read_timeout(Some(Duration::from_millis(500))).unwrap();
+    socket
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
     let remote = socket.local_addr().unwrap().to_string();
     let report = temp_path(tag, "json");
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_fri-emulator"));
-    cmd.args(["--remote", &remote, "--fri-bind", "127.0.0.1:0", "--netft-bind", "127.0.0.1:0"])
-        .args(["--http-bind", "127.0.0.1:0", "--quiet", "--report"])
-        .arg(&report)
-        .args(args);
+    cmd.args([
+        "--remote",
+        &remote,
+        "--fri-bind",
+        "127.0.0.1:0",
+        "--netft-bind",
+        "127.0.0.1:0",
+    ])
+    .args(["--http-bind", "127.0.0.1:0", "--quiet", "--report"])
+    .arg(&report)
+    .args(args);
     if !realtime {
         cmd.arg("--lockstep");
     }
@@ -71,17 +90,30 @@ pub fn start(tag: &str, args: &[&str], scenario: Option<&str>, realtime: bool) -
         std::fs::write(&path, text).unwrap();
         cmd.arg("--scenario").arg(path);
     }
-    let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::inherit()).spawn().unwrap();
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
     let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
     let ready = parse_ready(line.trim());
-    Emulator { child, ready, report, socket }
+    Emulator {
+        child,
+        ready,
+        report,
+        socket,
+    }
 }
 
 /// What the remote saw.
 #[derive(Debug, Default)]
 pub struct Seen {
     pub measurements: u64,
+    pub foreign: u64,
+    pub malformed: u64,
     pub perfect: bool,
     pub command_cycles: u64,
     pub first_command_cycle: Option<u64>,
@@ -94,7 +126,11 @@ pub struct Seen {
 /// Answers every measurement until the emulator exits. `command(k, q_entry)` gives the joint
 /// command for command-mode cycle k (1 on entry) from the joints at entry.
 pub fn serve(emu: &mut Emulator, mut command: impl FnMut(u64, &[f64; 7]) -> [f64; 7]) -> Seen {
-    let mut session = RemoteSession::new(SessionConfig { cmd_flags: CmdFlags::JNTPOS, ..SessionConfig::default() }).unwrap();
+    let mut session = RemoteSession::new(SessionConfig {
+        cmd_flags: CmdFlags::JNTPOS,
+        ..SessionConfig::default()
+    })
+    .unwrap();
     let mut seen = Seen::default();
     let mut buf = [0u8; 2048];
     let mut out = [0u8; 376];
@@ -105,8 +141,15 @@ pub fn serve(emu: &mut Emulator, mut command: impl FnMut(u64, &[f64; 7]) -> [f64
         assert!(Instant::now() < deadline, "emulator did not finish");
         match emu.socket.recv_from(&mut buf) {
             Ok((n, from)) => {
-                assert_eq!(from, emu.ready.fri, "measurements come from the KRC socket");
-                let Ok(msr) = Measurement::parse(&buf[..n]) else { continue };
+                if from != emu.ready.fri {
+                    // A foreign source (the foreign-datagram fault): ignored, as the daemon must.
+                    seen.foreign += 1;
+                    continue;
+                }
+                let Ok(msr) = Measurement::parse(&buf[..n]) else {
+                    seen.malformed += 1;
+                    continue;
+                };
                 seen.measurements += 1;
                 let status = session.on_measurement(&msr);
                 if status.stale {
@@ -128,7 +171,8 @@ pub fn serve(emu: &mut Emulator, mut command: impl FnMut(u64, &[f64; 7]) -> [f64
                 if status.entered_command_mode {
                     entry = msr.commanded_joint_positions();
                 }
-                let q = (status.mode == fri::Mode::Command).then(|| command(status.command_cycles, &entry));
+                let q = (status.mode == fri::Mode::Command)
+                    .then(|| command(status.command_cycles, &entry));
                 let len = session.answer(q.as_ref(), &mut out).unwrap();
                 emu.socket.send_to(&out[..len], from).unwrap();
                 prev_cmd = q;

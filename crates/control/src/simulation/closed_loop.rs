@@ -28,14 +28,25 @@ pub struct ClosedLoop<W> {
 impl<W: FnMut(f64, &DualQuaternion) -> Wrench> ClosedLoop<W> {
     /// A loop starting at `t = 0`.
     pub fn new(controller: Controller, plant: Lwr4Plant, gains: Gains, dt: f64, wrench: W) -> Self {
-        Self { controller, plant, gains, dt, t: 0.0, wrench }
+        Self {
+            controller,
+            plant,
+            gains,
+            dt,
+            t: 0.0,
+            wrench,
+        }
     }
 
     /// One cycle.
     pub fn step(&mut self) -> ControlOutput {
         let x = self.controller.robot().fk(&self.plant.q);
         let wrench_base = (self.wrench)(self.t, &x);
-        let input = ControlInput { q_measured: self.plant.measured(), wrench_base, dt: self.dt };
+        let input = ControlInput {
+            q_measured: self.plant.measured(),
+            wrench_base,
+            dt: self.dt,
+        };
         let out = self.controller.step(&input, &self.gains);
         self.plant.step(&Vector7::from(out.q_cmd), self.dt);
         self.t += self.dt;

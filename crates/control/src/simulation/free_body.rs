@@ -24,7 +24,12 @@ pub struct FreeBody {
 impl FreeBody {
     /// At rest at `x` with target `x_d`.
     pub fn new(x: DualQuaternion, x_d: DualQuaternion) -> Self {
-        Self { admittance: Admittance::at_rest(x), x_d, rotation_travelled: 0.0, translation_travelled: 0.0 }
+        Self {
+            admittance: Admittance::at_rest(x),
+            x_d,
+            rotation_travelled: 0.0,
+            translation_travelled: 0.0,
+        }
     }
 
     /// At rest at the origin with displacement `x_d^r` to the target (`x_d = x_d^r`).
@@ -41,7 +46,12 @@ impl FreeBody {
     ///
     /// # Errors
     /// As [`Admittance::step`].
-    pub fn step(&mut self, wrench: &Wrench, gains: &Gains, dt: f64) -> Result<OuterStep, ControlFault> {
+    pub fn step(
+        &mut self,
+        wrench: &Wrench,
+        gains: &Gains,
+        dt: f64,
+    ) -> Result<OuterStep, ControlFault> {
         let before = self.admittance.x_r;
         let out = self.admittance.step(&self.x_d, wrench, gains, dt)?;
         let delta = before.conj() * out.x_r;

@@ -14,7 +14,12 @@ pub const Q0: [f64; 7] = [0.1, 0.6, -0.2, -1.2, 0.3, 0.8, 0.2];
 
 /// `cos(a) + k sin(a)` (a rotation of `2a` about z).
 pub fn about_k(half_angle: f64) -> DualQuaternion {
-    DualQuaternion::from_rotation(Quaternion::new(half_angle.cos(), 0.0, 0.0, half_angle.sin()))
+    DualQuaternion::from_rotation(Quaternion::new(
+        half_angle.cos(),
+        0.0,
+        0.0,
+        half_angle.sin(),
+    ))
 }
 
 /// A pose from axis, angle (rad) and translation (m).
@@ -35,7 +40,13 @@ pub fn arm_loop(
     let robot = Lwr4::with_flange();
     let x0 = robot.fk(&Vector7::from(Q0));
     let controller = Controller::new(robot, Q0, Some(x0 * x_dr)).expect("valid start");
-    ClosedLoop::new(controller, Lwr4Plant::new(Vector7::from(Q0), ServoModel::Ideal), gains, DT, wrench)
+    ClosedLoop::new(
+        controller,
+        Lwr4Plant::new(Vector7::from(Q0), ServoModel::Ideal),
+        gains,
+        DT,
+        wrench,
+    )
 }
 
 /// `‖2 vec6(log(short_way(x_r* x_d)))‖` style error: the paper's `e = 2 vec6(log x_d^r)`.

@@ -24,11 +24,15 @@ enum Command {
     /// Read joint vectors from stdin and print the LWR4+ pose, pose Jacobian (and its
     /// derivative) as one JSON object per line.
     Kinematics(kinematics::KinematicsArgs),
+    /// Reproduce the paper's section IV-A and IV-D in simulation: ACLog against ACIm on random
+    /// desired poses (Wilcoxon rank-sum tests), the four special cases and the unwinding cases.
+    Experiment(dq_admittance::experiment::ExperimentArgs),
 }
 
 /// Runs the chosen subcommand and maps its outcome to the process exit status.
 pub(crate) fn run(cli: Cli) -> ExitCode {
     match cli.command {
         Command::Kinematics(args) => kinematics::run(&args),
+        Command::Experiment(args) => dq_admittance::experiment::run_cli(&args),
     }
 }

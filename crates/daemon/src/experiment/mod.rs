@@ -146,6 +146,24 @@ impl ExperimentArgs {
     }
 }
 
+/// Exit status for bad arguments (clap's own status for them).
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit status for a failed run or unwritable output.
+pub const EXIT_FAILURE: u8 = 1;
+
+/// The CLI entry point: [`run`], with the error printed on stderr and mapped to the exit
+/// status (2 for a bad argument, 1 otherwise).
+pub fn run_cli(args: &ExperimentArgs) -> std::process::ExitCode {
+    match run(args) {
+        Ok(_) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("dq-admittance experiment: {error}");
+            let status = if matches!(error, ExperimentError::InvalidParameter { .. }) { EXIT_BAD_INPUT } else { EXIT_FAILURE };
+            std::process::ExitCode::from(status)
+        }
+    }
+}
+
 /// Runs the whole experiment, prints the table, writes the JSON and plots when asked, and
 /// returns the report.
 ///

@@ -71,7 +71,29 @@ impl BoxStats {
     }
 }
 
-/// Draws one panel of a two-group box plot (ACLog at x = 1, ACIm at x = 2).
+/// A tick label without trailing zeros: plain decimals for moderate magnitudes, else
+/// scientific notation.
+pub(super) fn tick_label(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return "0".to_string();
+    }
+    let a = v.abs();
+    if (1e-2..1e4).contains(&a) {
+        let text = format!("{v:.3}");
+        let text = text.trim_end_matches('0').trim_end_matches('.');
+        if text == "-0" { "0".to_string() } else { text.to_string() }
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+/// When the values span more than this ratio (all positive), the panel uses a log10 axis.
+const LOG_AXIS_RATIO: f64 = 100.0;
+
+/// Draws one panel of a two-group box plot (ACLog at x = 1, ACIm at x = 2). Box statistics
+/// are computed on the values; with a log axis they are drawn at log10 of those statistics
+/// (quantiles commute with the monotone map up to interpolation, which is what R's
+/// `boxplot(log = "y")` shows as well).
 pub(super) fn draw_box_panel(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
     title: &str,
@@ -84,15 +106,19 @@ pub(super) fn draw_box_panel(
     let all = aclog.iter().chain(acim).copied();
     let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
-    let pad = if hi > lo { 0.08 * (hi - lo) } else { 0.5 * hi.abs().max(1e-12) };
-    // Non-negative metrics keep a zero floor.
-    let y_low = if lo >= 0.0 { (lo - pad).max(0.0) } else { lo - pad };
-    let y_range = y_low..(hi + pad);
+    let log_axis = lo > 0.0 && hi / lo > LOG_AXIS_RATIO;
+    let map = |v: f64| if log_axis { v.log10() } else { v };
+    let (lo_m, hi_m) = (map(lo), map(hi));
+    let pad = if hi_m > lo_m { 0.08 * (hi_m - lo_m) } else { 0.5 * hi_m.abs().max(1e-12) };
+    // Non-negative metrics on a linear axis keep a zero floor.
+    let y_low = if !log_axis && lo >= 0.0 { (lo_m - pad).max(0.0) } else { lo_m - pad };
+    let y_range = y_low..(hi_m + pad);
+    let caption = if log_axis { format!("{title} (log axis)") } else { title.to_string() };
     let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 18))
+        .caption(caption, ("sans-serif", 18))
         .margin(10)
         .x_label_area_size(30)
-        .y_label_area_size(75)
+        .y_label_area_size(70)
         .build_cartesian_2d(0.4_f64..2.6_f64, y_range)
         .map_err(&err)?;
     let x_names = |x: &f64| match x.round() as i64 {
@@ -100,37 +126,37 @@ pub(super) fn draw_box_panel(
         2 if (x - 2.0).abs() < 1e-9 => "ACIm".to_string(),
         _ => String::new(),
     };
+    let y_names = |v: &f64| if log_axis { tick_label(10f64.powf(*v)) } else { tick_label(*v) };
     chart
         .configure_mesh()
         .disable_x_mesh()
         .x_labels(5)
         .x_label_formatter(&x_names)
-        .y_label_formatter(&|v| format!("{v:.3e}"))
+        .y_label_formatter(&y_names)
         .y_desc(y_label)
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(&err)?;
     for (x, values, color) in [(1.0, aclog, ACLOG_COLOR), (2.0, acim, ACIM_COLOR)] {
         let Some(stats) = BoxStats::of(values) else { continue };
+        let (q1, median, q3) = (map(stats.q1), map(stats.median), map(stats.q3));
+        let (w_lo, w_hi) = (map(stats.whisker_low), map(stats.whisker_high));
         let half = 0.22;
         chart
-            .draw_series(std::iter::once(Rectangle::new(
-                [(x - half, stats.q1), (x + half, stats.q3)],
-                color.mix(0.25).filled(),
-            )))
+            .draw_series(std::iter::once(Rectangle::new([(x - half, q1), (x + half, q3)], color.mix(0.25).filled())))
             .map_err(&err)?;
         let stroke = color.stroke_width(2);
         let lines = [
-            vec![(x - half, stats.q1), (x + half, stats.q1), (x + half, stats.q3), (x - half, stats.q3), (x - half, stats.q1)],
-            vec![(x - half, stats.median), (x + half, stats.median)],
-            vec![(x, stats.q3), (x, stats.whisker_high)],
-            vec![(x, stats.q1), (x, stats.whisker_low)],
-            vec![(x - half / 2.0, stats.whisker_high), (x + half / 2.0, stats.whisker_high)],
-            vec![(x - half / 2.0, stats.whisker_low), (x + half / 2.0, stats.whisker_low)],
+            vec![(x - half, q1), (x + half, q1), (x + half, q3), (x - half, q3), (x - half, q1)],
+            vec![(x - half, median), (x + half, median)],
+            vec![(x, q3), (x, w_hi)],
+            vec![(x, q1), (x, w_lo)],
+            vec![(x - half / 2.0, w_hi), (x + half / 2.0, w_hi)],
+            vec![(x - half / 2.0, w_lo), (x + half / 2.0, w_lo)],
         ];
         chart.draw_series(lines.into_iter().map(|l| PathElement::new(l, stroke))).map_err(&err)?;
         chart
-            .draw_series(stats.outliers.iter().map(|&v| Circle::new((x, v), 3, color.stroke_width(1))))
+            .draw_series(stats.outliers.iter().map(|&v| Circle::new((x, map(v)), 3, color.stroke_width(1))))
             .map_err(&err)?;
     }
     Ok(())
@@ -149,5 +175,14 @@ mod tests {
         assert_eq!((s.whisker_low, s.whisker_high), (1.0, 9.0));
         assert_eq!(s.outliers, vec![30.0]);
         assert!(BoxStats::of(&[]).is_none());
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick_label(0.5), "0.5");
+        assert_eq!(tick_label(-0.0), "0");
+        assert_eq!(tick_label(-0.0001), "-1.0e-4");
+        assert_eq!(tick_label(20.0), "20");
+        assert_eq!(tick_label(1.3e-3), "1.3e-3");
     }
 }

@@ -7,7 +7,7 @@ use dq::{DualQuaternion, Vector3};
 use plotters::prelude::*;
 
 use super::ExperimentError;
-use super::plot_helpers::{ACIM_COLOR, ACLOG_COLOR, draw_box_panel, ensure_font, plot_error};
+use super::plot_helpers::{ACIM_COLOR, ACLOG_COLOR, draw_box_panel, ensure_font, plot_error, tick_label};
 use super::report::ExperimentReport;
 use super::runs::ErrorSeries;
 use super::special_cases::CaseTraces;
@@ -116,6 +116,8 @@ fn special_cases_figure(path: &Path, traces: &[CaseTraces]) -> Result<(), Experi
             .configure_mesh()
             .x_desc("t (s)")
             .y_desc("‖e‖")
+            .x_label_formatter(&|v| tick_label(*v))
+            .y_label_formatter(&|v| tick_label(*v))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(&err)?;
@@ -198,6 +200,8 @@ fn unwinding_figure(path: &Path, cases: &[UnwindingPaths]) -> Result<(), Experim
             .configure_mesh()
             .x_desc("x (m)")
             .y_desc("y (m)")
+            .x_label_formatter(&|v| tick_label(*v))
+            .y_label_formatter(&|v| tick_label(*v))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(&err)?;

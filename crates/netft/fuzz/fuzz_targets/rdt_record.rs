@@ -18,7 +18,7 @@ fuzz_target!(|data: &[u8]| {
             assert_eq!(&record.to_bytes()[..], chunk);
             let _ = conditioner.step(
                 Some(&record),
-                &nalgebra::Rotation3::identity(),
+                &netft::nalgebra::Rotation3::identity(),
                 0.001,
             );
         }

@@ -223,10 +223,13 @@ impl WrenchConditioner {
                 self.cycles_without_sample = 0;
                 self.stats.new_samples += 1;
                 let raw = self.config.calibration.counts_to_wrench(&record.counts);
-                self.last_raw = Some(raw);
                 if let Err(fault) = self.check_sample(record, &raw) {
+                    // A rejected sample is never held: after clear_fault the next output
+                    // needs a good sample.
+                    self.last_raw = None;
                     return Err(self.latch(fault));
                 }
+                self.last_raw = Some(raw);
                 Some(raw)
             }
             None => {

@@ -151,10 +151,6 @@ impl<W: Write + Seek> Segment<W> {
         Ok(segment)
     }
 
-    pub(crate) fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// Bytes written to the file so far.
     pub(crate) fn bytes(&self) -> u64 {
         self.extent.load(Ordering::Relaxed)

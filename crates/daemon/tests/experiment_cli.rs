@@ -1,0 +1,143 @@
+//! `dq-admittance experiment` end to end on a short configuration (5 poses, 6 s runs): the
+//! JSON has every key, p-values are probabilities, the same seed repeats bit for bit, the
+//! paper's qualitative results show, the figures are written, and bad flags are refused.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use serde_json::Value;
+
+const BIN: &str = env!("CARGO_BIN_EXE_dq-admittance");
+
+const METRICS: [&str; 9] = [
+    "discrepancy_integral",
+    "discrepancy_max",
+    "discrepancy_mean",
+    "outer_effort_integral",
+    "outer_effort_max",
+    "outer_effort_mean",
+    "inner_effort_integral",
+    "inner_effort_max",
+    "inner_effort_mean",
+];
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dq-admittance-experiment-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs the experiment and returns (JSON text, stdout).
+fn run(seed: u64, dir: &std::path::Path, plots: bool) -> (String, String) {
+    let json = dir.join(format!("seed{seed}.json"));
+    let mut command = Command::new(BIN);
+    command.args(["experiment", "--samples", "5", "--duration", "6", "--seed", &seed.to_string(), "--json"]).arg(&json);
+    if plots {
+        command.arg("--plots").arg(dir.join("plots"));
+    }
+    let output = command.output().expect("binary runs");
+    assert!(output.status.success(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
+    (std::fs::read_to_string(&json).unwrap(), String::from_utf8(output.stdout).unwrap())
+}
+
+fn number(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))
+}
+
+#[test]
+fn short_experiment_reports_everything_and_repeats() {
+    let dir = scratch("main");
+    let (text, stdout) = run(3, &dir, true);
+    let report: Value = serde_json::from_str(&text).expect("valid JSON");
+
+    // Statistical part: every metric, 5 values per law, a p-value in [0, 1].
+    let statistical = &report["statistical"];
+    assert_eq!(statistical["samples"], 5);
+    for key in METRICS {
+        let m = &statistical["metrics"][key];
+        assert_eq!(m["aclog"].as_array().unwrap().len(), 5, "{key}");
+        assert_eq!(m["acim"].as_array().unwrap().len(), 5, "{key}");
+        let p = number(&m["p_value"]);
+        assert!((0.0..=1.0).contains(&p), "{key}: p = {p}");
+        assert!(stdout.contains(&format!("{:.4e}", p)), "table shows the p-value of {key}");
+    }
+    // ACLog follows the desired dynamics much more closely: with 5 + 5 samples complete
+    // separation gives p = 2/252.
+    for key in ["discrepancy_integral", "discrepancy_max", "discrepancy_mean"] {
+        let m = &statistical["metrics"][key];
+        assert!(number(&m["p_value"]) < 0.05, "{key}");
+        assert!(number(&m["aclog_median"]) < 0.1 * number(&m["acim_median"]), "{key}");
+    }
+
+    // Special cases, both laws, the three required fields.
+    let cases = report["special_cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 4);
+    for (i, case) in cases.iter().enumerate() {
+        assert_eq!(case["case"], i + 1);
+        for law in ["aclog", "acim"] {
+            for field in ["initial_error_norm", "final_error_norm", "rotation_travel_rad"] {
+                assert!(number(&case[law][field]).is_finite(), "case {} {law} {field}", i + 1);
+            }
+        }
+    }
+    let pi = std::f64::consts::PI;
+    let (c1, c2, c3, c4) = (&cases[0], &cases[1], &cases[2], &cases[3]);
+    // Case 1: ACIm is trapped at the rotation of pi (topological obstruction); ACLog decays.
+    assert!((number(&c1["acim"]["final_error_norm"]) - pi).abs() < 1e-6);
+    assert!(number(&c1["acim"]["rotation_travel_rad"]) < 1e-6);
+    assert!(number(&c1["aclog"]["final_error_norm"]) < 0.5 * pi);
+    // Case 2: ACIm leaves the neighbourhood of pi much more slowly than ACLog.
+    assert!(number(&c2["acim"]["final_error_norm"]) > 2.0 * number(&c2["aclog"]["final_error_norm"]));
+    // Case 3: already at the pose (x_d^r = -1): nobody moves.
+    for law in ["aclog", "acim"] {
+        assert!(number(&c3[law]["initial_error_norm"]) < 1e-12);
+        assert!(number(&c3[law]["rotation_travel_rad"]) < 1e-6);
+    }
+    // Case 4: both take the short way (1 rad), none unwinds.
+    for law in ["aclog", "acim"] {
+        assert!((number(&c4[law]["initial_error_norm"]) - 1.0).abs() < 1e-9);
+        assert!(number(&c4[law]["rotation_travel_rad"]) < 1.05);
+        assert!(number(&c4[law]["final_error_norm"]) < 0.5);
+    }
+
+    // Unwinding: without eq. 17 the body turns most of a full turn, with it almost nothing.
+    let unwinding = report["unwinding"].as_array().unwrap();
+    assert_eq!(unwinding[0]["case"], "rotation");
+    assert_eq!(unwinding[1]["case"], "translation");
+    for case in unwinding {
+        let without = number(&case["without_switching"]["rotation_travel_rad"]);
+        let with = number(&case["with_switching"]["rotation_travel_rad"]);
+        assert!(without > 4.0, "{}: {without}", case["case"]);
+        assert!(with < 0.21, "{}: {with}", case["case"]);
+    }
+
+    // Figures.
+    for file in [
+        "fig2_unwinding.png",
+        "fig5_error_discrepancy.png",
+        "fig6_outer_effort.png",
+        "fig6_inner_effort.png",
+        "fig7_special_cases.png",
+    ] {
+        let bytes = std::fs::read(dir.join("plots").join(file)).unwrap();
+        assert!(bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"), "{file}");
+    }
+
+    // Same seed: identical JSON; another seed: other poses.
+    let (again, _) = run(3, &dir, false);
+    assert_eq!(text, again);
+    let (other, _) = run(4, &dir, false);
+    assert_ne!(text, other);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_flags_are_refused_with_status_2() {
+    for args in [["--samples", "0"], ["--duration", "-1"], ["--dt", "nan"], ["--sigma", "-0.5"]] {
+        let output = Command::new(BIN).arg("experiment").args(args).output().unwrap();
+        assert_eq!(output.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(stderr.contains(args[0]), "{args:?}: {stderr}");
+    }
+}
