@@ -1,2 +1,3 @@
 //! The dq-admittance daemon library (work in progress).
+pub mod config;
 pub mod experiment;

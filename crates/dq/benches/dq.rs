@@ -19,7 +19,8 @@ fn benches(c: &mut Criterion) {
     c.bench_function("product", |b| b.iter(|| black_box(x) * black_box(y)));
     c.bench_function("log", |b| b.iter(|| black_box(x).log()));
     c.bench_function("switched_log", |b| b.iter(|| black_box(-x).switched_log()));
-    c.bench_function("exp", |b| b.iter(|| black_box(x.log()).exp()));
+    let g = x.log();
+    c.bench_function("exp", |b| b.iter(|| black_box(g).exp()));
     c.bench_function("q8", |b| b.iter(|| q8(black_box(&x))));
     c.bench_function("q8_dot", |b| {
         b.iter(|| q8_dot(black_box(&x), black_box(&ydot)))

@@ -2,7 +2,7 @@
 
 use core::ops::{Add, AddAssign, Mul, Neg, Sub};
 
-use crate::scalar::{norm3, sinc};
+use crate::scalar::{SINC_SERIES_BELOW, norm3, sinc};
 use crate::types::{Matrix3, Matrix4, Vector3, Vector4};
 
 /// A Hamilton quaternion, scalar first.
@@ -196,7 +196,13 @@ impl Quaternion {
     #[inline]
     pub fn exp(&self) -> Self {
         let h = self.im_norm_robust();
-        let (sin_over_h, c) = (sinc(h), h.cos());
+        let (sin_h, c) = h.sin_cos();
+        // One sin_cos call; the series only where sin(h)/h would divide by (almost) zero.
+        let sin_over_h = if h < SINC_SERIES_BELOW {
+            sinc(h)
+        } else {
+            sin_h / h
+        };
         Self::new(
             c,
             self.x * sin_over_h,

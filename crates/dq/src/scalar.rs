@@ -30,11 +30,14 @@ fn scaled_norm3(x: f64, y: f64, z: f64) -> f64 {
     m * (a * a + b * b + c * c).sqrt()
 }
 
+/// Below this `|h|`, [`sinc`] uses its series.
+pub(crate) const SINC_SERIES_BELOW: f64 = 1e-4;
+
 /// `sin(h) / h`, with the limit 1 at `h = 0` (a two-term series below 1e-4, where its
 /// truncation error is below 1e-25).
 #[inline]
 pub(crate) fn sinc(h: f64) -> f64 {
-    if h.abs() < 1e-4 {
+    if h.abs() < SINC_SERIES_BELOW {
         let h2 = h * h;
         1.0 - h2 * (1.0 / 6.0) * (1.0 - h2 * (1.0 / 20.0))
     } else {

@@ -46,7 +46,9 @@ pub enum FriError {
         actual: usize,
     },
     /// `head.datagramId` is not the id of the datagram being parsed.
-    #[error("head.datagramId is 0x{actual:04x}, expected 0x{expected:04x} for a {datagram} datagram")]
+    #[error(
+        "head.datagramId is 0x{actual:04x}, expected 0x{expected:04x} for a {datagram} datagram"
+    )]
     WrongDatagramId {
         /// Datagram being parsed.
         datagram: DatagramKind,

@@ -18,7 +18,15 @@ pub const IDENTITY_FRAME: [f32; 12] = [
 
 /// Frame -> homogeneous 4x4 matrix.
 pub fn frame_to_matrix4(frame: &[f32; 12]) -> Matrix4<f64> {
-    Matrix4::from_fn(|r, c| if r < 3 { f64::from(frame[4 * r + c]) } else if c == 3 { 1.0 } else { 0.0 })
+    Matrix4::from_fn(|r, c| {
+        if r < 3 {
+            f64::from(frame[4 * r + c])
+        } else if c == 3 {
+            1.0
+        } else {
+            0.0
+        }
+    })
 }
 
 /// Homogeneous 4x4 matrix -> frame (the bottom row is dropped, not checked).
@@ -33,14 +41,22 @@ pub fn frame_rotation(frame: &[f32; 12]) -> Matrix3<f64> {
 
 /// Translation part of a frame, m.
 pub fn frame_translation(frame: &[f32; 12]) -> Vector3<f64> {
-    Vector3::new(f64::from(frame[3]), f64::from(frame[7]), f64::from(frame[11]))
+    Vector3::new(
+        f64::from(frame[3]),
+        f64::from(frame[7]),
+        f64::from(frame[11]),
+    )
 }
 
 /// Builds a frame from a rotation and a translation (m).
 pub fn frame_from_parts(rotation: &Matrix3<f64>, translation: &Vector3<f64>) -> [f32; 12] {
     core::array::from_fn(|i| {
         let (r, c) = (i / 4, i % 4);
-        if c == 3 { translation[r] as f32 } else { rotation[(r, c)] as f32 }
+        if c == 3 {
+            translation[r] as f32
+        } else {
+            rotation[(r, c)] as f32
+        }
     })
 }
 
@@ -110,7 +126,10 @@ mod tests {
         assert_eq!(frame_translation(&f), Vector3::new(3.0, 7.0, 11.0));
         assert_eq!(frame_rotation(&f)[(2, 1)], 9.0);
         assert_eq!(matrix4_to_frame(&m), f);
-        assert_eq!(frame_from_parts(&frame_rotation(&f), &frame_translation(&f)), f);
+        assert_eq!(
+            frame_from_parts(&frame_rotation(&f), &frame_translation(&f)),
+            f
+        );
     }
 
     #[test]

@@ -188,7 +188,8 @@ impl CmdFlags {
     pub const CARTDAMP: Self = Self(0x2000);
 
     /// Bits the KRC accepts.
-    pub const SUPPORTED: Self = Self(0x0001 | 0x0004 | 0x0010 | 0x0020 | 0x0100 | 0x0400 | 0x1000 | 0x2000);
+    pub const SUPPORTED: Self =
+        Self(0x0001 | 0x0004 | 0x0010 | 0x0020 | 0x0100 | 0x0400 | 0x1000 | 0x2000);
 
     /// From raw bits, keeping unknown ones.
     pub const fn from_bits_retain(bits: u32) -> Self {
@@ -283,7 +284,10 @@ mod tests {
 
     #[test]
     fn flag_values_match_header() {
-        assert_eq!(CmdFlags::for_control(FriControl::JointImpedance).bits(), 0x0035);
+        assert_eq!(
+            CmdFlags::for_control(FriControl::JointImpedance).bits(),
+            0x0035
+        );
         assert_eq!(
             (CmdFlags::JNTPOS | CmdFlags::JNTTRQ | CmdFlags::JNTSTIFF | CmdFlags::JNTDAMP).bits(),
             0x0035

@@ -202,7 +202,10 @@ fn emit_golden_measurement() {
     let mut out = [0u8; 1000];
     assert_eq!(m.emit(&mut out), Ok(916));
     assert_eq!(&out[..916], &golden[..]);
-    assert!(out[916..].iter().all(|&b| b == 0), "emit writes only 916 bytes");
+    assert!(
+        out[916..].iter().all(|&b| b == 0),
+        "emit writes only 916 bytes"
+    );
 }
 
 #[test]
@@ -246,13 +249,21 @@ fn truncated_and_oversize_input() {
     let cmd = golden_cmd();
     assert!(matches!(
         Command::parse(&cmd[..375]),
-        Err(FriError::Truncated { datagram: DatagramKind::Command, expected: 376, actual: 375 })
+        Err(FriError::Truncated {
+            datagram: DatagramKind::Command,
+            expected: 376,
+            actual: 375
+        })
     ));
     let mut long_cmd = [0u8; 377];
     long_cmd[..376].copy_from_slice(&cmd);
     assert!(matches!(
         Command::parse(&long_cmd),
-        Err(FriError::Oversize { expected: 376, actual: 377, .. })
+        Err(FriError::Oversize {
+            expected: 376,
+            actual: 377,
+            ..
+        })
     ));
 }
 
@@ -269,7 +280,11 @@ fn wrong_id_and_size_field() {
     );
     assert!(matches!(
         Command::parse(&golden_msr()),
-        Err(FriError::WrongDatagramId { expected: 0x1005, actual: 0x2006, .. })
+        Err(FriError::WrongDatagramId {
+            expected: 0x1005,
+            actual: 0x2006,
+            ..
+        })
     ));
     let mut b = golden_msr();
     put_u16(&mut b, 4, 915);
@@ -283,7 +298,10 @@ fn wrong_id_and_size_field() {
     );
     let mut c = golden_cmd();
     put_u16(&mut c, 4, 916);
-    assert!(matches!(Command::parse(&c), Err(FriError::WrongPacketSize { actual: 916, .. })));
+    assert!(matches!(
+        Command::parse(&c),
+        Err(FriError::WrongPacketSize { actual: 916, .. })
+    ));
 }
 
 #[test]
@@ -318,7 +336,10 @@ fn emit_into_small_buffer_fails_typed() {
     let mut small_cmd = [0u8; 100];
     assert!(matches!(
         expected_cmd().emit(&mut small_cmd),
-        Err(FriError::BufferTooSmall { needed: 376, actual: 100 })
+        Err(FriError::BufferTooSmall {
+            needed: 376,
+            actual: 100
+        })
     ));
 }
 

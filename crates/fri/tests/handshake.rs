@@ -11,8 +11,7 @@ use fri::session::{
 };
 use fri::{
     ControlStrategy, FriError, FriQuality, FriState, HandshakeEvent, HandshakePhase,
-    HandshakeRequest, KrlConvention, Mode, ModeExit, RemoteSession, SessionConfig,
-    StanfordConfig,
+    HandshakeRequest, KrlConvention, Mode, ModeExit, RemoteSession, SessionConfig, StanfordConfig,
 };
 
 /// The KRL loop of `dq_admittance_stanford.src`, one poll per measurement.
@@ -111,7 +110,10 @@ fn start_and_stop_by_request() {
     let (st, cmd) = cycle(&mut s, &mut krl, Some(&q));
     assert!(st.entered_command_mode);
     assert_eq!(st.mode, Mode::Command);
-    assert_eq!(st.handshake_event, Some(HandshakeEvent::Completed(HandshakeRequest::Start)));
+    assert_eq!(
+        st.handshake_event,
+        Some(HandshakeEvent::Completed(HandshakeRequest::Start))
+    );
     assert_eq!(st.handshake, HandshakePhase::Idle);
     assert_eq!(cmd.cmd.jnt_pos, [0.2f32; 7]);
     // The start word stays (it is a level); KRL does not start twice.
@@ -127,7 +129,10 @@ fn start_and_stop_by_request() {
     assert_eq!(cmd.krl.int[STANFORD_REQUEST_SLOT], STANFORD_REQUEST_STOP);
     let (st, _) = cycle(&mut s, &mut krl, Some(&q));
     assert_eq!(st.left_command_mode, Some(ModeExit::Requested));
-    assert_eq!(st.handshake_event, Some(HandshakeEvent::Completed(HandshakeRequest::Stop)));
+    assert_eq!(
+        st.handshake_event,
+        Some(HandshakeEvent::Completed(HandshakeRequest::Stop))
+    );
 }
 
 #[test]
@@ -160,7 +165,7 @@ fn fallback_rearms_krl_so_a_later_start_works() {
 }
 
 #[test]
-fn failed_friStart_is_retried_then_times_out() {
+fn failed_fri_start_is_retried_then_times_out() {
     let mut s = stanford_session(ControlStrategy::JointPosition);
     let mut krl = ScriptedKrl::new();
     krl.start_succeeds = false;
@@ -203,12 +208,21 @@ fn close_ends_the_krl_program() {
     assert_eq!(st.mode, Mode::Command);
     s.request_close().expect("close");
     let (_, cmd) = cycle(&mut s, &mut krl, None);
-    assert_eq!(cmd.krl.int[STANFORD_REQUEST_SLOT], 40, "the close code KRL announced");
+    assert_eq!(
+        cmd.krl.int[STANFORD_REQUEST_SLOT], 40,
+        "the close code KRL announced"
+    );
     let (st, _) = cycle(&mut s, &mut krl, None);
     assert_eq!(st.left_command_mode, Some(ModeExit::Requested));
-    assert_eq!(st.handshake_event, Some(HandshakeEvent::Completed(HandshakeRequest::Close)));
+    assert_eq!(
+        st.handshake_event,
+        Some(HandshakeEvent::Completed(HandshakeRequest::Close))
+    );
     assert_eq!(st.handshake, HandshakePhase::Closed);
-    assert!(matches!(s.request_command_mode(), Err(FriError::HandshakeUnsupported { .. })));
+    assert!(matches!(
+        s.request_command_mode(),
+        Err(FriError::HandshakeUnsupported { .. })
+    ));
 }
 
 #[test]

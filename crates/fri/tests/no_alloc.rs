@@ -5,8 +5,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fri::{
-    FriQuality, FriState, KrlConvention, Measurement, RemoteSession, SessionConfig,
-    StanfordConfig,
+    FriQuality, FriState, KrlConvention, Measurement, RemoteSession, SessionConfig, StanfordConfig,
 };
 
 struct Counting;
@@ -48,11 +47,19 @@ fn cycle_path_does_not_allocate() {
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     for i in 0..10_000u16 {
         template.head.send_seq_count = i.wrapping_add(1);
-        template.intf.state = if i % 1000 < 500 { FriState::Monitor } else { FriState::Command };
+        template.intf.state = if i % 1000 < 500 {
+            FriState::Monitor
+        } else {
+            FriState::Command
+        };
         template.emit(&mut rx).expect("fits");
         let msr = Measurement::parse(&rx).expect("valid");
         let status = session.on_measurement(&msr);
-        let command = if status.mode == fri::Mode::Command { Some(&q) } else { None };
+        let command = if status.mode == fri::Mode::Command {
+            Some(&q)
+        } else {
+            None
+        };
         let _ = session.answer(command, &mut tx).expect("answer");
         let _ = Measurement::parse(&rx[..915]); // error path too
     }

@@ -2,8 +2,7 @@
 //! byte pattern with a valid header and enums parses and re-emits unchanged.
 
 use fri::{
-    CmdFlags, Command, FriControl, FriQuality, FriState, Header, KrlData, Measurement,
-    RobotCommand,
+    CmdFlags, Command, FriControl, FriQuality, FriState, Header, KrlData, Measurement, RobotCommand,
 };
 use proptest::prelude::*;
 
@@ -16,8 +15,14 @@ fn f32s<const N: usize>() -> impl Strategy<Value = [f32; N]> {
 }
 
 fn krl() -> impl Strategy<Value = KrlData> {
-    (f32s::<16>(), any::<[i32; 16]>(), any::<u16>(), any::<u16>())
-        .prop_map(|(real, int, bools, fill)| KrlData { real, int, bools, fill })
+    (f32s::<16>(), any::<[i32; 16]>(), any::<u16>(), any::<u16>()).prop_map(
+        |(real, int, bools, fill)| KrlData {
+            real,
+            int,
+            bools,
+            fill,
+        },
+    )
 }
 
 fn header() -> impl Strategy<Value = Header> {
@@ -29,43 +34,74 @@ fn header() -> impl Strategy<Value = Header> {
 
 fn measurement() -> impl Strategy<Value = Measurement> {
     (
-        (header(), krl(), 0u16..3, 0u16..4, 0u16..4, any::<[u16; 3]>(), any::<u32>()),
-        (f32s::<6>(), f32s::<4>(), f32s::<7>(), f32s::<7>(), f32s::<12>(), f32s::<12>()),
-        (f32s::<42>(), f32s::<49>(), f32s::<7>(), f32s::<6>(), f32s::<12>()),
+        (
+            header(),
+            krl(),
+            0u16..3,
+            0u16..4,
+            0u16..4,
+            any::<[u16; 3]>(),
+            any::<u32>(),
+        ),
+        (
+            f32s::<6>(),
+            f32s::<4>(),
+            f32s::<7>(),
+            f32s::<7>(),
+            f32s::<12>(),
+            f32s::<12>(),
+        ),
+        (
+            f32s::<42>(),
+            f32s::<49>(),
+            f32s::<7>(),
+            f32s::<6>(),
+            f32s::<12>(),
+        ),
     )
-        .prop_map(|((head, krl, st, q, c, bits, miss), (i6, s4, t7, j7, f12a, f12b), (jac, mass, g, ft, f12c))| {
-            let mut m = Measurement { head, krl, ..Measurement::default() };
-            m.intf.timestamp = i6[0];
-            m.intf.state = FriState::from_wire(st).expect("0..3");
-            m.intf.quality = FriQuality::from_wire(q).expect("0..4");
-            m.intf.desired_msr_sample_time = i6[1];
-            m.intf.desired_cmd_sample_time = i6[2];
-            m.intf.safety_limits = i6[3];
-            m.intf.stat.answer_rate = s4[0];
-            m.intf.stat.latency = s4[1];
-            m.intf.stat.jitter = s4[2];
-            m.intf.stat.miss_rate = s4[3];
-            m.intf.stat.miss_counter = miss;
-            m.robot.power = bits[0];
-            m.robot.control = FriControl::from_wire(c).expect("0..4");
-            m.robot.error = bits[1];
-            m.robot.warning = bits[2];
-            m.robot.temperature = t7;
-            let d = &mut m.data;
-            d.msr_jnt_pos = j7;
-            d.msr_cart_pos = f12a;
-            d.cmd_jnt_pos = t7;
-            d.cmd_jnt_pos_fri_offset = g;
-            d.cmd_cart_pos = f12b;
-            d.cmd_cart_pos_fri_offset = f12c;
-            d.msr_jnt_trq = j7;
-            d.est_ext_jnt_trq = g;
-            d.est_ext_tcp_ft = ft;
-            d.jacobian = jac;
-            d.mass_matrix = mass;
-            d.gravity = t7;
-            m
-        })
+        .prop_map(
+            |(
+                (head, krl, st, q, c, bits, miss),
+                (i6, s4, t7, j7, f12a, f12b),
+                (jac, mass, g, ft, f12c),
+            )| {
+                let mut m = Measurement {
+                    head,
+                    krl,
+                    ..Measurement::default()
+                };
+                m.intf.timestamp = i6[0];
+                m.intf.state = FriState::from_wire(st).expect("0..3");
+                m.intf.quality = FriQuality::from_wire(q).expect("0..4");
+                m.intf.desired_msr_sample_time = i6[1];
+                m.intf.desired_cmd_sample_time = i6[2];
+                m.intf.safety_limits = i6[3];
+                m.intf.stat.answer_rate = s4[0];
+                m.intf.stat.latency = s4[1];
+                m.intf.stat.jitter = s4[2];
+                m.intf.stat.miss_rate = s4[3];
+                m.intf.stat.miss_counter = miss;
+                m.robot.power = bits[0];
+                m.robot.control = FriControl::from_wire(c).expect("0..4");
+                m.robot.error = bits[1];
+                m.robot.warning = bits[2];
+                m.robot.temperature = t7;
+                let d = &mut m.data;
+                d.msr_jnt_pos = j7;
+                d.msr_cart_pos = f12a;
+                d.cmd_jnt_pos = t7;
+                d.cmd_jnt_pos_fri_offset = g;
+                d.cmd_cart_pos = f12b;
+                d.cmd_cart_pos_fri_offset = f12c;
+                d.msr_jnt_trq = j7;
+                d.est_ext_jnt_trq = g;
+                d.est_ext_tcp_ft = ft;
+                d.jacobian = jac;
+                d.mass_matrix = mass;
+                d.gravity = t7;
+                m
+            },
+        )
 }
 
 fn command() -> impl Strategy<Value = Command> {
@@ -76,21 +112,23 @@ fn command() -> impl Strategy<Value = Command> {
         (f32s::<7>(), f32s::<12>(), f32s::<7>(), f32s::<6>()),
         (f32s::<7>(), f32s::<7>(), f32s::<6>(), f32s::<6>()),
     )
-        .prop_map(|(head, krl, flags, (jp, cp, trq, ft), (ks, kd, cs, cd))| Command {
-            head,
-            krl,
-            cmd: RobotCommand {
-                flags: CmdFlags::from_bits_retain(flags),
-                jnt_pos: jp,
-                cart_pos: cp,
-                add_jnt_trq: trq,
-                add_tcp_ft: ft,
-                jnt_stiffness: ks,
-                jnt_damping: kd,
-                cart_stiffness: cs,
-                cart_damping: cd,
+        .prop_map(
+            |(head, krl, flags, (jp, cp, trq, ft), (ks, kd, cs, cd))| Command {
+                head,
+                krl,
+                cmd: RobotCommand {
+                    flags: CmdFlags::from_bits_retain(flags),
+                    jnt_pos: jp,
+                    cart_pos: cp,
+                    add_jnt_trq: trq,
+                    add_tcp_ft: ft,
+                    jnt_stiffness: ks,
+                    jnt_damping: kd,
+                    cart_stiffness: cs,
+                    cart_damping: cd,
+                },
             },
-        })
+        )
 }
 
 proptest! {

@@ -86,11 +86,15 @@ fn cmd_flags_frozen_in_command_mode() {
 
     // A change asked for between the last monitor answer and the first command-mode
     // measurement must not reach the KRC while it is in command mode.
-    s.set_cmd_flags(CmdFlags::JNTPOS).expect("still monitor as far as we know");
+    s.set_cmd_flags(CmdFlags::JNTPOS)
+        .expect("still monitor as far as we know");
     for seq in 2..6u16 {
         let st = s.on_measurement(&msr(seq, seq - 1, S::Command, Q::Perfect, POWER));
         assert_eq!(st.mode, Mode::Command);
-        assert_eq!(s.set_cmd_flags(CmdFlags::JNTPOS), Err(FriError::FlagsFrozen));
+        assert_eq!(
+            s.set_cmd_flags(CmdFlags::JNTPOS),
+            Err(FriError::FlagsFrozen)
+        );
         let len = s.answer(Some(&[0.0; 7]), &mut buf).expect("answer");
         assert_eq!(sent(&buf, len).cmd.flags, jnt_imp);
     }
@@ -140,7 +144,13 @@ fn sequence_counters_wrap() {
     let mut wrapped = 0;
     for _ in 0..70_000u32 {
         let head = krc.next_header();
-        let mut m = msr(head.send_seq_count, head.refl_seq_count, S::Monitor, Q::Perfect, POWER);
+        let mut m = msr(
+            head.send_seq_count,
+            head.refl_seq_count,
+            S::Monitor,
+            Q::Perfect,
+            POWER,
+        );
         m.head = head;
         let st = s.on_measurement(&m);
         assert_eq!(st.lost_measurements, 0);
@@ -171,7 +181,10 @@ fn gaps_duplicates_reordering_and_restart() {
     let st = s.on_measurement(&msr(1, 2, S::Command, Q::Perfect, POWER));
     assert!(st.stale);
     assert_eq!(st.mode, Mode::Monitor);
-    assert_eq!(s.answer(None, &mut buf), Err(FriError::NoPendingMeasurement));
+    assert_eq!(
+        s.answer(None, &mut buf),
+        Err(FriError::NoPendingMeasurement)
+    );
     // Late arrival of an older one (65535) is stale too.
     let st = s.on_measurement(&msr(65535, 0, S::Monitor, Q::Perfect, POWER));
     assert!(st.stale);
@@ -186,7 +199,10 @@ fn gaps_duplicates_reordering_and_restart() {
 fn answer_needs_a_fresh_measurement_and_valid_command() {
     let mut s = session();
     let mut buf = [0u8; 376];
-    assert_eq!(s.answer(None, &mut buf), Err(FriError::NoPendingMeasurement));
+    assert_eq!(
+        s.answer(None, &mut buf),
+        Err(FriError::NoPendingMeasurement)
+    );
     let _ = s.on_measurement(&msr(1, 0, S::Command, Q::Perfect, POWER));
     let mut bad = [0.0; 7];
     bad[4] = f64::NAN;
@@ -198,20 +214,30 @@ fn answer_needs_a_fresh_measurement_and_valid_command() {
         })
     );
     bad[4] = 1e300; // beyond f32
-    assert!(matches!(s.answer(Some(&bad), &mut buf), Err(FriError::InvalidValue { index: 4, .. })));
+    assert!(matches!(
+        s.answer(Some(&bad), &mut buf),
+        Err(FriError::InvalidValue { index: 4, .. })
+    ));
     let mut small = [0u8; 375];
-    assert!(matches!(s.answer(None, &mut small), Err(FriError::BufferTooSmall { .. })));
+    assert!(matches!(
+        s.answer(None, &mut small),
+        Err(FriError::BufferTooSmall { .. })
+    ));
     // Nothing was consumed: the hold answer still goes out with counter 1.
     let len = s.answer(None, &mut buf).expect("retry with hold");
     assert_eq!(sent(&buf, len).head.send_seq_count, 1);
-    assert_eq!(s.answer(None, &mut buf), Err(FriError::NoPendingMeasurement));
+    assert_eq!(
+        s.answer(None, &mut buf),
+        Err(FriError::NoPendingMeasurement)
+    );
 }
 
 #[test]
 fn impedance_and_torque_fields_are_sent() {
     let mut s = session();
     let mut buf = [0u8; 376];
-    s.set_joint_impedance(&[1000.0; 7], &[0.7; 7]).expect("valid");
+    s.set_joint_impedance(&[1000.0; 7], &[0.7; 7])
+        .expect("valid");
     s.set_additional_joint_torque(&[0.5; 7]).expect("valid");
     assert_eq!(
         s.set_joint_impedance(&[-1.0; 7], &[0.7; 7]),
@@ -252,10 +278,18 @@ fn auto_convention_detects_krl_start_without_requests() {
         assert_eq!(st.mode, Mode::Monitor);
         s.answer(None, &mut buf).expect("answer");
     }
-    let st = s.on_measurement(&msr(seq + 1, s.send_seq_count(), S::Command, Q::Perfect, POWER));
+    let st = s.on_measurement(&msr(
+        seq + 1,
+        s.send_seq_count(),
+        S::Command,
+        Q::Perfect,
+        POWER,
+    ));
     assert!(st.entered_command_mode);
     assert_eq!(st.handshake_event, None);
-    let len = s.answer(Some(&Q_KRL.map(f64::from)), &mut buf).expect("answer");
+    let len = s
+        .answer(Some(&Q_KRL.map(f64::from)), &mut buf)
+        .expect("answer");
     assert_eq!(sent(&buf, len).cmd.jnt_pos, Q_KRL);
     let _ = HandshakeEvent::Completed(HandshakeRequest::Start); // type is public
 }

@@ -28,8 +28,10 @@ fn bench_decode(c: &mut Criterion) {
     datagram.copy_from_slice(&bytes);
     c.bench_function("rdt_datagram_check_and_decode_1", |b| {
         b.iter(|| {
-            RdtDatagram::new_checked(black_box(&datagram))
-                .map(|d| d.records().fold(0i64, |acc, r| acc + i64::from(r.counts[2])))
+            RdtDatagram::new_checked(black_box(&datagram)).map(|d| {
+                d.records()
+                    .fold(0i64, |acc, r| acc + i64::from(r.counts[2]))
+            })
         })
     });
 }

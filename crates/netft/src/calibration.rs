@@ -156,7 +156,8 @@ mod tests {
     #[test]
     fn counts_to_si_with_a_known_calibration() {
         let calibration = Calibration::mini45_si_145_5();
-        let wrench = calibration.counts_to_wrench(&[1_000_000, -2_500_000, 0, 1, -500_000, 250_000]);
+        let wrench =
+            calibration.counts_to_wrench(&[1_000_000, -2_500_000, 0, 1, -500_000, 250_000]);
         assert_eq!(wrench.to_array(), [1.0, -2.5, 0.0, 1e-6, -0.5, 0.25]);
     }
 
@@ -187,7 +188,10 @@ mod tests {
             f64::INFINITY,
             -0.25,
         ]));
-        assert_eq!(counts, [1_000_000, i32::MIN, i32::MAX, 0, i32::MAX, -250_000]);
+        assert_eq!(
+            counts,
+            [1_000_000, i32::MIN, i32::MAX, 0, i32::MAX, -250_000]
+        );
     }
 
     #[test]

@@ -90,10 +90,7 @@ fn bad(tag: &'static str, reason: &'static str) -> Error {
 }
 
 fn parse_f64(tag: &'static str, text: &str) -> Result<f64> {
-    let value: f64 = text
-        .trim()
-        .parse()
-        .map_err(|_| bad(tag, "not a number"))?;
+    let value: f64 = text.trim().parse().map_err(|_| bad(tag, "not a number"))?;
     if value.is_finite() {
         Ok(value)
     } else {
@@ -195,8 +192,7 @@ impl NetFtConfig {
             });
         }
         let counts_per_force = positive("cfgcpf", parse_f64("cfgcpf", doc.required("cfgcpf")?)?)?;
-        let counts_per_torque =
-            positive("cfgcpt", parse_f64("cfgcpt", doc.required("cfgcpt")?)?)?;
+        let counts_per_torque = positive("cfgcpt", parse_f64("cfgcpt", doc.required("cfgcpt")?)?)?;
         let force_unit = unit(
             &doc,
             "scfgfu",

@@ -201,7 +201,10 @@ impl RdtStreamer {
             });
         }
         let mut written = 0;
-        for (sample, chunk) in samples[..count].iter().zip(out.chunks_exact_mut(RECORD_LEN)) {
+        for (sample, chunk) in samples[..count]
+            .iter()
+            .zip(out.chunks_exact_mut(RECORD_LEN))
+        {
             match self.next_record(sample) {
                 Some(record) => {
                     chunk.copy_from_slice(&record.to_bytes());

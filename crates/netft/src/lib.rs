@@ -30,8 +30,8 @@ pub mod xml;
 pub use calibration::Calibration;
 pub use client::{ClientStats, DatagramSummary, RdtClient};
 pub use conditioner::{
-    Axis, ConditionFault, ConditionerConfig, ConditionerStats, Deadband, DeadbandMode,
-    SensorMount, TareTool, ToolLoad, WrenchConditioner,
+    Axis, ConditionFault, ConditionerConfig, ConditionerStats, Deadband, DeadbandMode, SensorMount,
+    TareTool, ToolLoad, WrenchConditioner,
 };
 pub use config::{NetFtConfig, ToolTransform};
 pub use error::{Error, Result};

@@ -221,8 +221,14 @@ mod tests {
     fn stream_restart_is_adopted_after_a_run() {
         let mut tracker = SequenceTracker::new();
         tracker.observe(&record(1000, 1000));
-        assert_eq!(tracker.observe(&record(1, 2000)), SequenceVerdict::Backwards);
-        assert_eq!(tracker.observe(&record(2, 2001)), SequenceVerdict::Backwards);
+        assert_eq!(
+            tracker.observe(&record(1, 2000)),
+            SequenceVerdict::Backwards
+        );
+        assert_eq!(
+            tracker.observe(&record(2, 2001)),
+            SequenceVerdict::Backwards
+        );
         assert_eq!(tracker.observe(&record(3, 2002)), SequenceVerdict::Resynced);
         assert_eq!(
             tracker.observe(&record(4, 2003)),

@@ -110,7 +110,9 @@ pub fn scan(doc: &str) -> Result<Document<'_>> {
             } else {
                 inner
             };
-            let name_len = body.find(|ch: char| !is_name_char(ch)).unwrap_or(body.len());
+            let name_len = body
+                .find(|ch: char| !is_name_char(ch))
+                .unwrap_or(body.len());
             let name = &body[..name_len];
             let after = &body[name_len..];
             if name.is_empty() || !after.is_empty() && !after.starts_with(char::is_whitespace) {
@@ -234,7 +236,10 @@ mod tests {
     fn malformed_documents_are_typed_errors() {
         let cases: &[(&str, &str)] = &[
             ("", "no root element"),
-            ("<netft><a>1</b></netft>", "closing tag does not match the open element"),
+            (
+                "<netft><a>1</b></netft>",
+                "closing tag does not match the open element",
+            ),
             ("<netft><a>1</a>", "unclosed element at end of document"),
             ("<netft><a", "unterminated tag"),
             ("<netft></netft><x/>", "more than one root element"),
@@ -244,7 +249,10 @@ mod tests {
             ("<netft><!-- x", "unterminated comment"),
             ("<netft><a <b>1</a></netft>", "'<' inside a tag"),
             ("<netft><></netft>", "bad element name"),
-            ("<netft><![CDATA[x]]></netft>", "CDATA sections are not supported"),
+            (
+                "<netft><![CDATA[x]]></netft>",
+                "CDATA sections are not supported",
+            ),
         ];
         for (doc, reason) in cases {
             match scan(doc) {

@@ -27,7 +27,10 @@ fn record(n: u32, wrench: &Wrench) -> RdtRecord {
 
 fn assert_close(got: &Wrench, want: &Wrench, tolerance: f64) {
     let error = (got.to_vector6() - want.to_vector6()).norm();
-    assert!(error <= tolerance, "got {got:?}\nwant {want:?}\nerror {error}");
+    assert!(
+        error <= tolerance,
+        "got {got:?}\nwant {want:?}\nerror {error}"
+    );
 }
 
 fn tool() -> ToolLoad {
@@ -56,7 +59,9 @@ fn counts_to_si_with_a_known_calibration() {
         counts: [1_500_000, -2_000_000, 10_000_000, 250_000, -125_000, 1_000],
         ..RdtRecord::default()
     };
-    let out = conditioner.step(Some(&sample), &Rotation3::identity(), DT).unwrap();
+    let out = conditioner
+        .step(Some(&sample), &Rotation3::identity(), DT)
+        .unwrap();
     assert_close(
         &out,
         &Wrench::from_array([1.5, -2.0, 10.0, 0.25, -0.125, 0.001]),
@@ -70,7 +75,10 @@ fn no_sample_then_stale_fault_latches_until_cleared() {
     config.stale_after_cycles = 3;
     let mut conditioner = WrenchConditioner::new(config).unwrap();
     let identity = Rotation3::identity();
-    assert_eq!(conditioner.step(None, &identity, DT), Err(ConditionFault::NoSample));
+    assert_eq!(
+        conditioner.step(None, &identity, DT),
+        Err(ConditionFault::NoSample)
+    );
     let first = record(1, &Wrench::from_array([1.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
     assert!(conditioner.step(Some(&first), &identity, DT).is_ok());
     // Held: the same record again and `None` both count as "no new sample".
@@ -100,7 +108,9 @@ fn tare_averages_n_samples_on_request() {
     let mut n = 0;
     let mut step = |conditioner: &mut WrenchConditioner, wrench: Wrench| {
         n += 1;
-        conditioner.step(Some(&record(n, &wrench)), &identity, DT).unwrap()
+        conditioner
+            .step(Some(&record(n, &wrench)), &identity, DT)
+            .unwrap()
     };
     assert_close(&step(&mut conditioner, offset), &offset, 1e-9);
     conditioner.request_tare(4, TareTool::Detached);
@@ -151,7 +161,9 @@ fn tared_with_tool_subtracts_only_the_change_of_tool_gravity() {
     let at_tare = reading(&tare_pose);
     conditioner.request_tare(10, TareTool::Attached);
     for n in 1..=10 {
-        conditioner.step(Some(&record(n, &at_tare)), &tare_pose, DT).unwrap();
+        conditioner
+            .step(Some(&record(n, &at_tare)), &tare_pose, DT)
+            .unwrap();
     }
     // bias = mean(raw) - g(R_tare) = the offset alone.
     assert_close(&conditioner.bias(), &offset, 1e-5);
@@ -164,9 +176,13 @@ fn tared_with_tool_subtracts_only_the_change_of_tool_gravity() {
     // Taring with the tool but treating it as detached would leave a pose-dependent residual.
     let mut wrong = conditioner;
     wrong.request_tare(1, TareTool::Detached);
-    wrong.step(Some(&record(200, &at_tare)), &tare_pose, DT).unwrap();
+    wrong
+        .step(Some(&record(200, &at_tare)), &tare_pose, DT)
+        .unwrap();
     let pose = orientations()[1];
-    let residual = wrong.step(Some(&record(201, &reading(&pose))), &pose, DT).unwrap();
+    let residual = wrong
+        .step(Some(&record(201, &reading(&pose))), &pose, DT)
+        .unwrap();
     assert!(residual.force.norm() > 1.0, "{residual:?}");
 }
 
@@ -181,7 +197,9 @@ fn device_bias_with_tool_matches_a_software_tare() {
     for (k, pose) in orientations().iter().enumerate() {
         // The box reports w - w(tare) = g(R) - g(R_tare).
         let reported = conditioner.tool_gravity(pose) - g_tare;
-        let out = conditioner.step(Some(&record(k as u32 + 1, &reported)), pose, DT).unwrap();
+        let out = conditioner
+            .step(Some(&record(k as u32 + 1, &reported)), pose, DT)
+            .unwrap();
         assert_close(&out, &Wrench::zero(), 1e-5);
     }
 }
@@ -214,12 +232,20 @@ fn filter_step_response_and_cutoff() {
     let mut conditioner = WrenchConditioner::new(config).unwrap();
     let identity = Rotation3::identity();
     // The filter starts at the first value (no start-up transient).
-    let zero = conditioner.step(Some(&record(1, &Wrench::zero())), &identity, DT).unwrap();
+    let zero = conditioner
+        .step(Some(&record(1, &Wrench::zero())), &identity, DT)
+        .unwrap();
     assert_close(&zero, &Wrench::zero(), 1e-12);
     let step = Wrench::from_array([10.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
     let mut outputs = Vec::new();
     for n in 2..600 {
-        outputs.push(conditioner.step(Some(&record(n, &step)), &identity, DT).unwrap().force.x);
+        outputs.push(
+            conditioner
+                .step(Some(&record(n, &step)), &identity, DT)
+                .unwrap()
+                .force
+                .x,
+        );
     }
     assert!(outputs[0] < 0.1, "first output {}", outputs[0]);
     let crossing = outputs.iter().position(|&y| y >= 5.0).unwrap();
@@ -236,13 +262,24 @@ fn filter_step_response_and_cutoff() {
         let t = f64::from(n) * DT;
         let x = 100.0 * (2.0 * core::f64::consts::PI * 20.0 * t).sin();
         let out = conditioner
-            .step(Some(&record(n + 1, &Wrench::from_array([x, 0.0, 0.0, 0.0, 0.0, 0.0]))), &identity, DT)
+            .step(
+                Some(&record(
+                    n + 1,
+                    &Wrench::from_array([x, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                )),
+                &identity,
+                DT,
+            )
             .unwrap();
         if n > 2000 {
             peak = peak.max(out.force.x.abs());
         }
     }
-    assert!((peak / 100.0 - FRAC_1_SQRT_2).abs() < 0.005, "gain {}", peak / 100.0);
+    assert!(
+        (peak / 100.0 - FRAC_1_SQRT_2).abs() < 0.005,
+        "gain {}",
+        peak / 100.0
+    );
 }
 
 #[test]
@@ -274,18 +311,33 @@ fn saturation_status_bit_is_a_latched_fault() {
     let identity = Rotation3::identity();
     let mut saturated = record(1, &Wrench::zero());
     saturated.status = Status::SATURATED_WORD;
-    let fault = ConditionFault::Saturated { status: 0x8002_0000 };
-    assert_eq!(conditioner.step(Some(&saturated), &identity, DT), Err(fault));
+    let fault = ConditionFault::Saturated {
+        status: 0x8002_0000,
+    };
+    assert_eq!(
+        conditioner.step(Some(&saturated), &identity, DT),
+        Err(fault)
+    );
     conditioner.clear_fault();
     // The rejected sample is not held: nothing to output until a good one arrives.
-    assert_eq!(conditioner.step(None, &identity, DT), Err(ConditionFault::NoSample));
+    assert_eq!(
+        conditioner.step(None, &identity, DT),
+        Err(ConditionFault::NoSample)
+    );
     let mut again = record(2, &Wrench::zero());
     again.status = Status::SATURATED_WORD;
     assert_eq!(conditioner.step(Some(&again), &identity, DT), Err(fault));
     // Latched: a good sample does not clear it.
-    assert_eq!(conditioner.step(Some(&record(6, &Wrench::zero())), &identity, DT), Err(fault));
+    assert_eq!(
+        conditioner.step(Some(&record(6, &Wrench::zero())), &identity, DT),
+        Err(fault)
+    );
     conditioner.clear_fault();
-    assert!(conditioner.step(Some(&record(3, &Wrench::zero())), &identity, DT).is_ok());
+    assert!(
+        conditioner
+            .step(Some(&record(3, &Wrench::zero())), &identity, DT)
+            .is_ok()
+    );
     // A monitor latch alone is a warning, other bits a device error.
     let mut latched = record(4, &Wrench::zero());
     latched.status = Status(0x8001_0000);
@@ -295,7 +347,9 @@ fn saturation_status_bit_is_a_latched_fault() {
     broken.status = Status(0x8000_0100);
     assert_eq!(
         conditioner.step(Some(&broken), &identity, DT),
-        Err(ConditionFault::DeviceError { status: 0x8000_0100 })
+        Err(ConditionFault::DeviceError {
+            status: 0x8000_0100
+        })
     );
 }
 
@@ -309,10 +363,16 @@ fn any_axis_beyond_the_rated_range_is_a_fault() {
         let mut conditioner = WrenchConditioner::new(config).unwrap();
         let mut values = [0.0; 6];
         values[axis] = rated[axis] * 0.999;
-        assert!(conditioner.step(Some(&record(1, &Wrench::from_array(values))), &identity, DT).is_ok());
+        assert!(
+            conditioner
+                .step(Some(&record(1, &Wrench::from_array(values))), &identity, DT)
+                .is_ok()
+        );
         values[axis] = -rated[axis] * 1.001;
         match conditioner.step(Some(&record(2, &Wrench::from_array(values))), &identity, DT) {
-            Err(ConditionFault::OverRange { axis: got, limit, .. }) => {
+            Err(ConditionFault::OverRange {
+                axis: got, limit, ..
+            }) => {
                 assert_eq!(got, Axis::ALL[axis]);
                 assert_eq!(limit, rated[axis]);
             }
@@ -328,10 +388,13 @@ fn bad_inputs_are_faults_not_panics() {
     let identity = Rotation3::identity();
     for dt in [0.0, -1.0, f64::NAN, f64::INFINITY, 0.002] {
         let mut conditioner = WrenchConditioner::new(config).unwrap();
-        assert!(matches!(
-            conditioner.step(Some(&record(1, &Wrench::zero())), &identity, dt),
-            Err(ConditionFault::BadSampleTime { .. })
-        ), "dt {dt}");
+        assert!(
+            matches!(
+                conditioner.step(Some(&record(1, &Wrench::zero())), &identity, dt),
+                Err(ConditionFault::BadSampleTime { .. })
+            ),
+            "dt {dt}"
+        );
     }
     let mut with_tool = ConditionerConfig::new(calibration());
     with_tool.tool = tool();
@@ -350,24 +413,36 @@ fn invalid_configuration_names_the_field() {
     bad.tool.mass = -1.0;
     assert!(matches!(
         WrenchConditioner::new(bad),
-        Err(netft::Error::InvalidConfig { field: "tool.mass", .. })
+        Err(netft::Error::InvalidConfig {
+            field: "tool.mass",
+            ..
+        })
     ));
     let mut bad = base;
     bad.stale_after_cycles = 0;
     assert!(matches!(
         WrenchConditioner::new(bad),
-        Err(netft::Error::InvalidConfig { field: "stale_after_cycles", .. })
+        Err(netft::Error::InvalidConfig {
+            field: "stale_after_cycles",
+            ..
+        })
     ));
     let mut bad = base;
     bad.low_pass_cutoff_hz = Some(f64::NAN);
     assert!(matches!(
         WrenchConditioner::new(bad),
-        Err(netft::Error::InvalidConfig { field: "low_pass_cutoff_hz", .. })
+        Err(netft::Error::InvalidConfig {
+            field: "low_pass_cutoff_hz",
+            ..
+        })
     ));
     let mut bad = base;
     bad.mount.rotation = Rotation3::from_matrix_unchecked(dq::types::Matrix3::from_element(2.0));
     assert!(matches!(
         WrenchConditioner::new(bad),
-        Err(netft::Error::InvalidConfig { field: "mount.rotation", .. })
+        Err(netft::Error::InvalidConfig {
+            field: "mount.rotation",
+            ..
+        })
     ));
 }

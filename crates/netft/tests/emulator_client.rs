@@ -47,11 +47,19 @@ fn realtime_stream_with_sample_count_and_stop() {
     streamer
         .handle_request(&client.start(RdtRequest::start_realtime(0)))
         .unwrap();
-    let len = streamer.emit_datagram(&[sample(9, [0; 6])], &mut buf).unwrap();
+    let len = streamer
+        .emit_datagram(&[sample(9, [0; 6])], &mut buf)
+        .unwrap();
     client.handle_datagram(&buf[..len]).unwrap();
     assert_eq!(client.take_newest().map(|r| r.rdt_sequence), Some(1));
-    assert_eq!(streamer.handle_request(&client.stop()), Ok(RequestEffect::Stopped));
-    assert_eq!(streamer.emit_datagram(&[sample(10, [0; 6])], &mut buf), Ok(0));
+    assert_eq!(
+        streamer.handle_request(&client.stop()),
+        Ok(RequestEffect::Stopped)
+    );
+    assert_eq!(
+        streamer.emit_datagram(&[sample(10, [0; 6])], &mut buf),
+        Ok(0)
+    );
 }
 
 #[test]
@@ -92,8 +100,13 @@ fn device_bias_and_latch_reset() {
         streamer.handle_request(&RdtRequest::set_software_bias().to_bytes()),
         Ok(RequestEffect::BiasSet)
     );
-    assert!(streamer.is_streaming(), "bias does not interrupt the stream");
-    let later = streamer.next_record(&sample(2, [110, -200, 300, -400, 500, -600])).unwrap();
+    assert!(
+        streamer.is_streaming(),
+        "bias does not interrupt the stream"
+    );
+    let later = streamer
+        .next_record(&sample(2, [110, -200, 300, -400, 500, -600]))
+        .unwrap();
     assert_eq!(later.counts, [10, 0, 0, 0, 0, 0]);
 
     let mut latched = sample(3, offset);
@@ -105,19 +118,29 @@ fn device_bias_and_latch_reset() {
         streamer.handle_request(&RdtRequest::reset_threshold_latch().to_bytes()),
         Ok(RequestEffect::LatchReset)
     );
-    assert_eq!(streamer.next_record(&sample(5, offset)).unwrap().status, Status(0));
+    assert_eq!(
+        streamer.next_record(&sample(5, offset)).unwrap().status,
+        Status(0)
+    );
 }
 
 #[test]
 fn malformed_requests_are_errors_and_change_nothing() {
     let mut streamer = RdtStreamer::new(1).unwrap();
-    for bad in [&[0x12u8, 0x34, 0, 2][..], &[0u8; 8][..], &[0x12, 0x34, 0, 9, 0, 0, 0, 0][..]] {
+    for bad in [
+        &[0x12u8, 0x34, 0, 2][..],
+        &[0u8; 8][..],
+        &[0x12, 0x34, 0, 9, 0, 0, 0, 0][..],
+    ] {
         assert!(streamer.handle_request(bad).is_err());
         assert!(!streamer.is_streaming());
     }
     assert!(matches!(
         RdtStreamer::new(41),
-        Err(Error::InvalidConfig { field: "comrdtbsiz", .. })
+        Err(Error::InvalidConfig {
+            field: "comrdtbsiz",
+            ..
+        })
     ));
 }
 
@@ -131,7 +154,9 @@ fn lost_and_duplicated_datagrams_are_counted() {
     let mut datagrams = Vec::new();
     for n in 1..=10 {
         let mut buf = [0u8; 36];
-        streamer.emit_datagram(&[sample(n, [0; 6])], &mut buf).unwrap();
+        streamer
+            .emit_datagram(&[sample(n, [0; 6])], &mut buf)
+            .unwrap();
         datagrams.push(buf);
     }
     // Deliver 1, 2, drop 3 and 4, 5, 5 again, 2 (late), 6..10.
@@ -187,7 +212,12 @@ fn end_to_end_saturation_reaches_the_conditioner_as_a_fault() {
         if n == 1 {
             assert!((result.unwrap().force.z + 10.0).abs() < 1e-9);
         } else {
-            assert_eq!(result, Err(ConditionFault::Saturated { status: 0x8002_0000 }));
+            assert_eq!(
+                result,
+                Err(ConditionFault::Saturated {
+                    status: 0x8002_0000
+                })
+            );
         }
     }
 }

@@ -63,7 +63,10 @@ fn per_cycle_paths_do_not_allocate() {
         let bytes = record.to_bytes();
         let _ = RdtRecord::parse(&bytes);
         let _ = client.handle_datagram(&bytes);
-        if conditioner.step(client.take_newest().as_ref(), &pose, 0.001).is_ok() {
+        if conditioner
+            .step(client.take_newest().as_ref(), &pose, 0.001)
+            .is_ok()
+        {
             ok += 1;
         }
     }

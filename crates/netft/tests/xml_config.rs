@@ -90,10 +90,7 @@ fn tool_transform_to_si() {
         length_unit: None,
         ..transform
     };
-    assert_eq!(
-        no_unit.to_si(),
-        Err(Error::MissingTag { tag: "scfgtdu" })
-    );
+    assert_eq!(no_unit.to_si(), Err(Error::MissingTag { tag: "scfgtdu" }));
 }
 
 fn replace(tag: &str, value: &str) -> String {

@@ -170,7 +170,8 @@ impl Decoder {
                 }
                 self.report.chunks += 1;
             }
-            Record::Footer(_) => self.report.complete = true,
+            // The footer alone does not make a file complete: the end magic must follow,
+            // which the byte reader checks before it reports the end.
             _ => {}
         }
         Ok(())
@@ -245,9 +246,9 @@ impl LogReader {
         while self.decoder.pending.is_empty() && !self.done {
             let event = match self.reader.0.next_event() {
                 None => {
-                    if self.decoder.report.complete {
-                        self.decoder.report.readable_bytes += MAGIC_LEN;
-                    }
+                    // The byte reader ends cleanly only after the footer and the end magic.
+                    self.decoder.report.complete = true;
+                    self.decoder.report.readable_bytes += MAGIC_LEN;
                     self.stop(None);
                     return;
                 }

@@ -218,7 +218,11 @@ impl Handshake {
                 }
                 // Only a code KRL announced ends its loop; until then keep asking for a stop.
                 let code = msr.krl.int[STANFORD_CLOSE_CODE_SLOT];
-                self.word = if code == 30 || code == 40 { code } else { STANFORD_REQUEST_STOP };
+                self.word = if code == 30 || code == 40 {
+                    code
+                } else {
+                    STANFORD_REQUEST_STOP
+                };
                 (HandshakeRequest::Close, cfg.close_timeout_s)
             }
         };

@@ -197,10 +197,18 @@ impl RemoteSession {
         self.last_msr_seq = Some(seq);
         self.cycle += 1;
 
-        let new_mode = if msr.is_commanding() { Mode::Command } else { Mode::Monitor };
+        let new_mode = if msr.is_commanding() {
+            Mode::Command
+        } else {
+            Mode::Monitor
+        };
         let entered = new_mode == Mode::Command && self.mode == Mode::Monitor;
         let left = (new_mode == Mode::Monitor && self.mode == Mode::Command).then(|| {
-            if self.handshake.exit_requested() { ModeExit::Requested } else { ModeExit::Fallback }
+            if self.handshake.exit_requested() {
+                ModeExit::Requested
+            } else {
+                ModeExit::Fallback
+            }
         });
         self.mode = new_mode;
         self.command_cycles = match new_mode {
@@ -208,9 +216,14 @@ impl RemoteSession {
             Mode::Monitor => 0,
         };
         let sample_time_s = msr.sample_time_s();
-        let dt = if sample_time_s.is_finite() { sample_time_s.clamp(1e-3, 0.1) } else { 1e-3 };
+        let dt = if sample_time_s.is_finite() {
+            sample_time_s.clamp(1e-3, 0.1)
+        } else {
+            1e-3
+        };
         let handshake_event =
-            self.handshake.on_measurement(msr, dt, left == Some(ModeExit::Fallback));
+            self.handshake
+                .on_measurement(msr, dt, left == Some(ModeExit::Fallback));
 
         self.pending = Some(Pending {
             refl_seq_count: seq,

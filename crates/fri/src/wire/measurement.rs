@@ -185,10 +185,22 @@ impl Measurement {
         put_u32(b, field::INTF_TIMESTAMP, intf.timestamp.to_bits());
         put_u16(b, field::INTF_STATE, intf.state.to_wire());
         put_u16(b, field::INTF_QUALITY, intf.quality.to_wire());
-        put_u32(b, field::INTF_DESIRED_MSR_SAMPLE_TIME, intf.desired_msr_sample_time.to_bits());
-        put_u32(b, field::INTF_DESIRED_CMD_SAMPLE_TIME, intf.desired_cmd_sample_time.to_bits());
+        put_u32(
+            b,
+            field::INTF_DESIRED_MSR_SAMPLE_TIME,
+            intf.desired_msr_sample_time.to_bits(),
+        );
+        put_u32(
+            b,
+            field::INTF_DESIRED_CMD_SAMPLE_TIME,
+            intf.desired_cmd_sample_time.to_bits(),
+        );
         put_u32(b, field::INTF_SAFETY_LIMITS, intf.safety_limits.to_bits());
-        put_u32(b, field::INTF_STAT_ANSWER_RATE, intf.stat.answer_rate.to_bits());
+        put_u32(
+            b,
+            field::INTF_STAT_ANSWER_RATE,
+            intf.stat.answer_rate.to_bits(),
+        );
         put_u32(b, field::INTF_STAT_LATENCY, intf.stat.latency.to_bits());
         put_u32(b, field::INTF_STAT_JITTER, intf.stat.jitter.to_bits());
         put_u32(b, field::INTF_STAT_MISS_RATE, intf.stat.miss_rate.to_bits());
@@ -203,9 +215,17 @@ impl Measurement {
         put_f32s(b, field::DATA_MSR_JNT_POS, &d.msr_jnt_pos);
         put_f32s(b, field::DATA_MSR_CART_POS, &d.msr_cart_pos);
         put_f32s(b, field::DATA_CMD_JNT_POS, &d.cmd_jnt_pos);
-        put_f32s(b, field::DATA_CMD_JNT_POS_FRI_OFFSET, &d.cmd_jnt_pos_fri_offset);
+        put_f32s(
+            b,
+            field::DATA_CMD_JNT_POS_FRI_OFFSET,
+            &d.cmd_jnt_pos_fri_offset,
+        );
         put_f32s(b, field::DATA_CMD_CART_POS, &d.cmd_cart_pos);
-        put_f32s(b, field::DATA_CMD_CART_POS_FRI_OFFSET, &d.cmd_cart_pos_fri_offset);
+        put_f32s(
+            b,
+            field::DATA_CMD_CART_POS_FRI_OFFSET,
+            &d.cmd_cart_pos_fri_offset,
+        );
         put_f32s(b, field::DATA_MSR_JNT_TRQ, &d.msr_jnt_trq);
         put_f32s(b, field::DATA_EST_EXT_JNT_TRQ, &d.est_ext_jnt_trq);
         put_f32s(b, field::DATA_EST_EXT_TCP_FT, &d.est_ext_tcp_ft);

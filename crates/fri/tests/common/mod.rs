@@ -4,12 +4,18 @@
 use fri::{Command, FriControl, FriQuality, FriState, Measurement, geometry::IDENTITY_FRAME};
 
 /// Joint positions the KRC "commands" before FRI, rad.
-pub const Q_KRL: [f32; 7] = [0.10, -0.20, 0.30, 1.20, -0.50, 0.60, -0.70];
+pub(crate) const Q_KRL: [f32; 7] = [0.10, -0.20, 0.30, 1.20, -0.50, 0.60, -0.70];
 /// FRI offset, rad.
-pub const Q_OFFSET: [f32; 7] = [0.001, 0.002, -0.003, 0.004, 0.0, -0.001, 0.0005];
+pub(crate) const Q_OFFSET: [f32; 7] = [0.001, 0.002, -0.003, 0.004, 0.0, -0.001, 0.0005];
 
 /// A measurement as a KRC would send it.
-pub fn msr(seq: u16, refl: u16, state: FriState, quality: FriQuality, power: u16) -> Measurement {
+pub(crate) fn msr(
+    seq: u16,
+    refl: u16,
+    state: FriState,
+    quality: FriQuality,
+    power: u16,
+) -> Measurement {
     let mut m = Measurement::default();
     m.head.send_seq_count = seq;
     m.head.refl_seq_count = refl;
@@ -29,12 +35,12 @@ pub fn msr(seq: u16, refl: u16, state: FriState, quality: FriQuality, power: u16
 }
 
 /// The mirrored command `cmdJntPos + cmdJntPosFriOffset`.
-pub fn mirror() -> [f32; 7] {
+pub(crate) fn mirror() -> [f32; 7] {
     core::array::from_fn(|i| Q_KRL[i] + Q_OFFSET[i])
 }
 
 /// Parses what the session sent, checking length.
-pub fn sent(buf: &[u8], len: usize) -> Command {
+pub(crate) fn sent(buf: &[u8], len: usize) -> Command {
     assert_eq!(len, 376);
     Command::parse(&buf[..len]).expect("the session emits valid commands")
 }

@@ -148,7 +148,10 @@ impl ConditionerConfig {
             return invalid("low_pass_cutoff_hz", "must be finite and > 0");
         }
         if let Some(deadband) = &self.deadband
-            && !deadband.thresholds.iter().all(|t| t.is_finite() && *t >= 0.0)
+            && !deadband
+                .thresholds
+                .iter()
+                .all(|t| t.is_finite() && *t >= 0.0)
         {
             return invalid("deadband.thresholds", "must be finite and >= 0");
         }

@@ -1,0 +1,285 @@
+//! The daemon's configuration: TOML schema, validation (every error names its key and line),
+//! the validated [`Config`], the derived behaviour `check-config` prints, and the reload
+//! classification (which keys are live, which need a restart).
+//!
+//! Reading walks the parsed document key by key instead of deserialising with serde, so one
+//! pass collects *every* problem (serde stops at the first) and each keeps its line.
+//! Units are SI (m, rad, s, N, Nm, kg) unless the key says otherwise.
+
+mod error;
+mod gains;
+mod reader;
+mod validate;
+
+pub mod derived;
+pub mod reload;
+pub mod schema;
+
+use std::net::{IpAddr, SocketAddr};
+use std::path::{Path, PathBuf};
+
+use dq::{DualQuaternion, Quaternion, Vector3, Vector7};
+
+pub use error::{ConfigErrors, ConfigIssue};
+pub use reader::QUATERNION_UNIT_TOLERANCE;
+
+/// The configuration file shipped in `config/dq-admittance.toml` (the paper's gains).
+pub const SHIPPED_CONFIG: &str = include_str!("../../../../config/dq-admittance.toml");
+
+/// A validated configuration: everything the daemon needs, in SI units and typed values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Config {
+    /// Where it was read from (a path or the caller's name).
+    pub source: String,
+    /// `[network]`.
+    pub network: NetworkConfig,
+    /// `[robot]`.
+    pub robot: RobotConfig,
+    /// `[sensor]`.
+    pub sensor: SensorConfig,
+    /// `[admittance]` and `[inner_loop]` and the joint limits of `[limits]`, validated by the
+    /// controller's own [`control::Gains::new`].
+    pub gains: control::Gains,
+    /// `[limits]` (the safety supervisor's; the joint velocity/acceleration limits are also in
+    /// `gains`).
+    pub limits: SafetyLimits,
+    /// `[desired_pose]`.
+    pub desired_pose: DesiredPose,
+    /// `[reload]`.
+    pub reload: ReloadConfig,
+    /// `[realtime]`.
+    pub realtime: RealtimeConfig,
+    /// `[control_socket]`.
+    pub control_socket: ControlSocketConfig,
+    /// `[logging]`.
+    pub logging: LoggingConfig,
+    /// Line (1-based) of each key in the file, for messages about it later (reload).
+    pub key_lines: std::collections::BTreeMap<&'static str, usize>,
+}
+
+/// `[network]`: UDP endpoints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct NetworkConfig {
+    /// Local address the FRI measurement packets arrive on.
+    pub fri_bind: SocketAddr,
+    /// The KRC's address; packets from any other source are ignored.
+    pub robot_address: IpAddr,
+    /// Net F/T RDT endpoint (UDP, normally port 49152).
+    pub sensor_address: SocketAddr,
+    /// Net F/T web server (calibration XML).
+    pub sensor_http: SocketAddr,
+    /// Local address of the RDT socket (port 0: the OS picks).
+    pub sensor_bind: SocketAddr,
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotConfig {
+    /// Expected FRI sample time (s).
+    pub sample_time_s: f64,
+    /// Tool frame in the flange frame (unit dual quaternion).
+    pub tool: DualQuaternion,
+    /// Effector in the last DH frame: flange (0.078 m along z) then `tool`.
+    pub effector: DualQuaternion,
+    /// The LWR4+ model with that effector.
+    pub model: kinematics::Lwr4,
+}
+
+/// `[sensor] calibration`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Calibration {
+    /// Read counts-per-unit from the box's `netftapi2.xml` at start.
+    Auto,
+    /// Use these counts per N and per Nm.
+    Explicit {
+        /// Counts per newton.
+        counts_per_force: f64,
+        /// Counts per newton metre.
+        counts_per_torque: f64,
+    },
+}
+
+/// `[sensor] tare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TarePolicy {
+    /// Only when the operator asks (`dq-admittance tare`).
+    OnRequest,
+    /// Before command mode starts (arm still, tool attached, no contact), and on request.
+    AtStart,
+}
+
+/// `[sensor] deadband_mode` (the netft conditioner's modes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DeadbandMode {
+    /// Inside: 0; outside: shrunk towards 0 by the band (continuous).
+    Shrink,
+    /// Inside: 0; outside: unchanged.
+    Zero,
+}
+
+/// The live part of the sensor conditioning (changeable on reload).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Conditioning {
+    /// 2nd-order Butterworth cutoff (Hz); `None` disables the filter (`filter_cutoff_hz = 0`).
+    pub low_pass_cutoff_hz: Option<f64>,
+    /// Deadband half-width on each force axis (N); 0 disables it.
+    pub deadband_force_n: f64,
+    /// Deadband half-width on each torque axis (Nm).
+    pub deadband_torque_nm: f64,
+    /// Deadband mode.
+    pub deadband_mode: DeadbandMode,
+    /// When to tare.
+    pub tare: TarePolicy,
+    /// Samples averaged by a tare.
+    pub tare_samples: u32,
+}
+
+/// `[sensor]`: plain data the daemon maps onto the netft conditioner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensorConfig {
+    /// Counts-per-unit source.
+    pub calibration: Calibration,
+    /// RDT output rate the box is configured for (Hz).
+    pub rdt_rate_hz: u32,
+    /// Sensor frame rotation relative to the flange (unit quaternion).
+    pub mount_rotation: Quaternion,
+    /// Sensor frame origin in the flange frame (m).
+    pub mount_translation_m: Vector3,
+    /// Mass of the tool carried by the sensor (kg); 0 disables gravity compensation.
+    pub tool_mass_kg: f64,
+    /// Tool centre of mass in the sensor frame (m).
+    pub tool_com_m: Vector3,
+    /// Filter, deadband and tare policy (live on reload).
+    pub conditioning: Conditioning,
+    /// No new sample for this long is a stale-sensor fault (s).
+    pub stale_after_s: f64,
+    /// Fault when a raw axis exceeds this multiple of its rated range.
+    pub over_range_ratio: f64,
+}
+
+impl SensorConfig {
+    /// `stale_after_s` in whole control cycles (at least 1).
+    pub fn stale_after_cycles(&self, sample_time_s: f64) -> u32 {
+        let cycles = (self.stale_after_s / sample_time_s - 1e-9).ceil();
+        cycles.clamp(1.0, f64::from(u32::MAX)) as u32
+    }
+}
+
+/// `[limits]`: the safety supervisor's bounds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyLimits {
+    /// Joint velocity saturation (rad/s), per joint.
+    pub joint_velocity: Vector7,
+    /// Joint acceleration limit (rad/s²), per joint.
+    pub joint_acceleration: Vector7,
+    /// Margin inside the joint position limits (rad), before the braking distance.
+    pub joint_position_margin: f64,
+    /// Largest `‖p_r - p_d‖` (m).
+    pub max_translation_m: f64,
+    /// Largest rotation angle between `x_r` and `x_d` (rad).
+    pub max_rotation_rad: f64,
+    /// Largest conditioned force norm (N).
+    pub max_force_n: f64,
+    /// Largest conditioned torque norm (Nm).
+    pub max_torque_nm: f64,
+    /// Joint deceleration to a hold on a fault (rad/s²).
+    pub hold_deceleration: f64,
+}
+
+/// `[desired_pose]`: the equilibrium `x_d` of the admittance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DesiredPose {
+    /// The effector pose when command mode starts.
+    AtStart,
+    /// Forward kinematics of a joint configuration (rad); `pose` is its FK with the
+    /// configured effector.
+    Joints {
+        /// Joint positions (rad), FRI order.
+        q: [f64; 7],
+        /// `FK(q)` in the base frame.
+        pose: DualQuaternion,
+    },
+    /// A fixed pose in the robot base frame.
+    Pose(DualQuaternion),
+}
+
+/// `[reload]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReloadConfig {
+    /// New gains are blended in linearly over this time (s).
+    pub ramp_s: f64,
+}
+
+/// `[realtime]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RealtimeConfig {
+    /// Refuse to start unless every real-time setting succeeds.
+    pub require: bool,
+    /// SCHED_FIFO priority (1..=99).
+    pub priority: i32,
+    /// CPU the RT thread is pinned to.
+    pub cpu: usize,
+    /// `mlockall(MCL_CURRENT | MCL_FUTURE)`.
+    pub lock_memory: bool,
+}
+
+/// `[control_socket]`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ControlSocketConfig {
+    /// Unix stream socket path (absolute).
+    pub path: PathBuf,
+}
+
+/// `[logging]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoggingConfig {
+    /// Directory of the MCAP session logs.
+    pub dir: PathBuf,
+    /// Write logs at all.
+    pub enabled: bool,
+    /// Start a new file after this many MiB.
+    pub rotate_size_mb: u64,
+    /// Start a new file after this long (s).
+    pub rotate_duration_s: f64,
+    /// Rate of the pose (tf) messages in the log (Hz).
+    pub tf_rate_hz: f64,
+}
+
+impl Config {
+    /// Parses and validates TOML text; `source_name` names it in messages (a path).
+    ///
+    /// # Errors
+    /// Every problem found (syntax, unknown or missing keys, bad values, failed gain
+    /// checks), each with its dotted key and line.
+    pub fn from_toml_str(text: &str, source_name: &str) -> Result<Self, ConfigErrors> {
+        validate::from_toml_str(text, source_name)
+    }
+
+    /// Reads and validates a file.
+    ///
+    /// # Errors
+    /// As [`from_toml_str`](Self::from_toml_str), or one issue if the file cannot be read.
+    pub fn load(path: &Path) -> Result<Self, ConfigErrors> {
+        let source = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ConfigErrors::single(
+                &source,
+                ConfigIssue::new("", None, format!("cannot read the file: {e}")),
+            )
+        })?;
+        Self::from_toml_str(&text, &source)
+    }
+
+    /// The shipped configuration (the paper's gains), validated.
+    ///
+    /// # Errors
+    /// Only if the shipped file is broken (a test makes sure it is not).
+    pub fn shipped() -> Result<Self, ConfigErrors> {
+        Self::from_toml_str(SHIPPED_CONFIG, "config/dq-admittance.toml")
+    }
+
+    /// The line of `key` in the file it was read from.
+    pub fn line_of(&self, key: &str) -> Option<usize> {
+        self.key_lines.get(key).copied()
+    }
+}

@@ -1,0 +1,237 @@
+//! The list of every section and key the configuration file may hold, with its reload class.
+//!
+//! This table is the single source of truth for "unknown key" errors, for the reload
+//! classification ([`super::reload::plan`]) and for the table in `docs/operations.md` (a
+//! test checks the document lists every key with the class given here).
+
+/// What a reload (SIGHUP) does with a changed key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ReloadClass {
+    /// Applied while running (gains blended in over `reload.ramp_s`).
+    Live,
+    /// Needs a restart; a reload that changes it is refused and names the key.
+    Restart,
+}
+
+/// One key of the file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct KeySpec {
+    /// Dotted name, `section.key`.
+    pub key: &'static str,
+    /// Reload class.
+    pub reload: ReloadClass,
+    /// `false` when the key is only needed by some choices (e.g. `sensor.counts_per_force`
+    /// with `calibration = "explicit"`).
+    pub required: bool,
+}
+
+impl KeySpec {
+    /// The section part of the dotted name.
+    pub fn section(&self) -> &'static str {
+        self.key.split_once('.').map_or(self.key, |(s, _)| s)
+    }
+
+    /// The key part of the dotted name.
+    pub fn name(&self) -> &'static str {
+        self.key.split_once('.').map_or(self.key, |(_, k)| k)
+    }
+}
+
+const fn live(key: &'static str) -> KeySpec {
+    KeySpec {
+        key,
+        reload: ReloadClass::Live,
+        required: true,
+    }
+}
+
+const fn restart(key: &'static str) -> KeySpec {
+    KeySpec {
+        key,
+        reload: ReloadClass::Restart,
+        required: true,
+    }
+}
+
+const fn restart_optional(key: &'static str) -> KeySpec {
+    KeySpec {
+        key,
+        reload: ReloadClass::Restart,
+        required: false,
+    }
+}
+
+/// Sections in file order.
+pub const SECTIONS: [&str; 11] = [
+    "network",
+    "robot",
+    "sensor",
+    "admittance",
+    "inner_loop",
+    "limits",
+    "desired_pose",
+    "reload",
+    "realtime",
+    "control_socket",
+    "logging",
+];
+
+/// Every key, grouped by section in file order.
+pub const KEYS: &[KeySpec] = &[
+    restart("network.fri_bind"),
+    restart("network.robot_address"),
+    restart("network.sensor_address"),
+    restart("network.sensor_http"),
+    restart("network.sensor_bind"),
+    restart("robot.sample_time_s"),
+    restart("robot.tool_translation_m"),
+    restart("robot.tool_rotation"),
+    restart("sensor.calibration"),
+    restart_optional("sensor.counts_per_force"),
+    restart_optional("sensor.counts_per_torque"),
+    restart("sensor.rdt_rate_hz"),
+    restart("sensor.mount_rotation"),
+    restart("sensor.mount_translation_m"),
+    restart("sensor.tool_mass_kg"),
+    restart("sensor.tool_com_m"),
+    live("sensor.tare"),
+    live("sensor.tare_samples"),
+    live("sensor.filter_cutoff_hz"),
+    live("sensor.deadband_force_n"),
+    live("sensor.deadband_torque_nm"),
+    live("sensor.deadband_mode"),
+    restart("sensor.stale_after_s"),
+    restart("sensor.over_range_ratio"),
+    restart("admittance.law"),
+    restart("admittance.switching"),
+    live("admittance.inertia"),
+    live("admittance.mass_kg"),
+    live("admittance.damping"),
+    live("admittance.stiffness_translation"),
+    live("admittance.stiffness_rotation"),
+    live("inner_loop.k_p"),
+    live("inner_loop.k_d"),
+    live("inner_loop.k_dis"),
+    restart("inner_loop.dissipation"),
+    restart("inner_loop.switching"),
+    live("inner_loop.singular_threshold"),
+    live("inner_loop.max_damping"),
+    live("limits.joint_velocity"),
+    live("limits.joint_acceleration"),
+    live("limits.joint_position_margin"),
+    live("limits.max_translation_m"),
+    live("limits.max_rotation_rad"),
+    live("limits.max_force_n"),
+    live("limits.max_torque_nm"),
+    live("limits.hold_deceleration"),
+    restart("desired_pose.source"),
+    restart_optional("desired_pose.joints"),
+    restart_optional("desired_pose.translation_m"),
+    restart_optional("desired_pose.rotation"),
+    live("reload.ramp_s"),
+    restart("realtime.require"),
+    restart("realtime.priority"),
+    restart("realtime.cpu"),
+    restart("realtime.lock_memory"),
+    restart("control_socket.path"),
+    restart("logging.dir"),
+    restart("logging.enabled"),
+    restart("logging.rotate_size_mb"),
+    restart("logging.rotate_duration_s"),
+    live("logging.tf_rate_hz"),
+];
+
+/// The spec of `section.name`, if it exists.
+pub fn find(section: &str, name: &str) -> Option<&'static KeySpec> {
+    KEYS.iter()
+        .find(|k| k.section() == section && k.name() == name)
+}
+
+/// The spec of a dotted key, if it exists.
+pub fn find_dotted(key: &str) -> Option<&'static KeySpec> {
+    KEYS.iter().find(|k| k.key == key)
+}
+
+/// Keys of one section, in file order.
+pub fn keys_of(section: &str) -> impl Iterator<Item = &'static KeySpec> + '_ {
+    KEYS.iter().filter(move |k| k.section() == section)
+}
+
+/// Up to two known names close to `unknown` (a typo, a missing or extra word part), best
+/// first; empty if nothing is close.
+pub fn suggest<'c>(unknown: &str, candidates: impl IntoIterator<Item = &'c str>) -> Vec<&'c str> {
+    let threshold = (unknown.chars().count() / 3).max(1);
+    let mut scored: Vec<(usize, &str)> = candidates
+        .into_iter()
+        .map(|c| (similarity_distance(unknown, c), c))
+        .filter(|(d, _)| *d <= threshold)
+        .collect();
+    // Stable: ties keep file order.
+    scored.sort_by_key(|(d, _)| *d);
+    let best = scored.first().map(|(d, _)| *d);
+    scored
+        .into_iter()
+        .filter(|(d, _)| Some(*d) == best)
+        .take(2)
+        .map(|(_, c)| c)
+        .collect()
+}
+
+/// Edit distance to `candidate` or (plus one) to any `_`-prefix of it, so `stifness` is
+/// close to `stiffness_translation`.
+fn similarity_distance(unknown: &str, candidate: &str) -> usize {
+    let mut best = levenshtein(unknown, candidate);
+    for (i, _) in candidate.match_indices('_') {
+        best = best.min(levenshtein(unknown, &candidate[..i]) + 1);
+    }
+    best
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut previous: Vec<usize> = (0..=b.len()).collect();
+    let mut current = vec![0; b.len() + 1];
+    for (i, ca) in a.chars().enumerate() {
+        current[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let substitution = previous[j] + usize::from(ca != *cb);
+            current[j + 1] = substitution.min(previous[j + 1] + 1).min(current[j] + 1);
+        }
+        std::mem::swap(&mut previous, &mut current);
+    }
+    previous[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_key_belongs_to_a_listed_section_and_is_unique() {
+        for (i, k) in KEYS.iter().enumerate() {
+            assert!(SECTIONS.contains(&k.section()), "{}", k.key);
+            assert!(
+                KEYS[..i].iter().all(|o| o.key != k.key),
+                "duplicate {}",
+                k.key
+            );
+        }
+        for s in SECTIONS {
+            assert!(keys_of(s).count() > 0, "empty section {s}");
+        }
+    }
+
+    #[test]
+    fn suggestions_catch_typos_and_prefixes() {
+        let admittance: Vec<&str> = keys_of("admittance").map(|k| k.name()).collect();
+        assert_eq!(
+            suggest("stifness", admittance.iter().copied()),
+            ["stiffness_translation", "stiffness_rotation"]
+        );
+        assert_eq!(suggest("mas_kg", admittance.iter().copied()), ["mass_kg"]);
+        assert!(suggest("banana", admittance.iter().copied()).is_empty());
+        assert_eq!(levenshtein("kitten", "sitting"), 3);
+        assert_eq!(levenshtein("", "abc"), 3);
+    }
+}
