@@ -8,6 +8,7 @@
 //! take time as an argument and never touch a socket. [`io`] is the thin layer with sockets,
 //! threads and clocks: real time with absolute deadlines, or lockstep.
 
+pub mod cli;
 pub mod config;
 mod error;
 pub mod faults;

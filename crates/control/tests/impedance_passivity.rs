@@ -42,7 +42,7 @@ fn constant_force_settles_at_f_over_k_along_each_principal_axis() {
     let mut spec = GainSpec::paper();
     spec.admittance.k_p = u * Matrix3::from_diagonal(&Vector3::from(gammas)) * u.transpose();
     let gains = Gains::new(spec).expect("SPD");
-    for axis in 0..3 {
+    for (axis, gamma) in gammas.iter().enumerate() {
         let f_r = u.column(axis) * 6.0;
         let r0 = kinematics::Lwr4::with_flange()
             .fk(&dq::Vector7::from(Q0))
@@ -56,7 +56,7 @@ fn constant_force_settles_at_f_over_k_along_each_principal_axis() {
         for _ in 0..SETTLE_STEPS {
             out = sim.step();
         }
-        let expected = r0 * (f_r / gammas[axis]);
+        let expected = r0 * (f_r / *gamma);
         let moved = out.x_r.translation() - out.x_d.translation();
         assert!(
             (moved - expected).norm() < STATIC_TOL * expected.norm(),

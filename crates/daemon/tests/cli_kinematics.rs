@@ -16,7 +16,12 @@ fn run(args: &[&str], stdin: &str) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .expect("binary starts");
-    child.stdin.take().expect("stdin piped").write_all(stdin.as_bytes()).expect("stdin written");
+    child
+        .stdin
+        .take()
+        .expect("stdin piped")
+        .write_all(stdin.as_bytes())
+        .expect("stdin written");
     child.wait_with_output().expect("binary finishes")
 }
 
@@ -29,7 +34,11 @@ fn json_lines(out: &Output) -> Vec<Value> {
 }
 
 fn floats(v: &Value) -> Vec<f64> {
-    v.as_array().expect("array").iter().map(|x| x.as_f64().expect("number")).collect()
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
 }
 
 fn rows(v: &Value) -> Vec<Vec<f64>> {
@@ -47,7 +56,11 @@ fn good_lines_match_the_library_bit_for_bit() {
                  0.1,0.2, 0.3 ,0.4\t0.5 0.6 0.7   0.5 -0.25 0.125 1 -1 0.75 -0.5 # with q_dot\n\
                  0 0 0 0 0 0 0\n";
     let out = run(&[], input);
-    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(out.stderr.is_empty());
     let lines = json_lines(&out);
     assert_eq!(lines.len(), 3);
@@ -68,7 +81,10 @@ fn good_lines_match_the_library_bit_for_bit() {
             }
         }
     }
-    assert!(lines[0].get("jacobian_derivative").is_none(), "no q_dot, no derivative");
+    assert!(
+        lines[0].get("jacobian_derivative").is_none(),
+        "no q_dot, no derivative"
+    );
     let jdot = rows(&lines[1]["jacobian_derivative"]);
     assert_eq!(jdot.len(), 8);
     for (r, row) in jdot.iter().enumerate() {
@@ -109,13 +125,19 @@ fn bad_lines_stop_with_status_2() {
     let good = "0.1 0.2 0.3 0.4 0.5 0.6 0.7\n# comment\n\n0 0 0 0 0 0 0 1 1 1 1 1 1 1\n";
     let after = "0 0 0 0 0 0 0\n";
     let cases = [
-        ("1 2 3", "expected 7 numbers (q) or 14 numbers (q then q_dot), found 3"),
+        (
+            "1 2 3",
+            "expected 7 numbers (q) or 14 numbers (q then q_dot), found 3",
+        ),
         ("1 2 3 4 5 6 7 8", "found 8"),
         ("0 0 0 0 0 0 0 0 0 0 0 0 0 0 0", "found 15"),
         ("0 0 0 abc 0 0 0", "token 4 (\"abc\") is not a number"),
         ("0 0 0 0 0 0 0x10", "is not a number"),
         ("0 0 0 0 0 0 NaN", "q[6] is not finite (NaN)"),
-        ("0 0 0 0 0 0 0 0 inf 0 0 0 0 0", "q_dot[1] is not finite (inf)"),
+        (
+            "0 0 0 0 0 0 0 0 inf 0 0 0 0 0",
+            "q_dot[1] is not finite (inf)",
+        ),
         ("1e400 0 0 0 0 0 0", "q[0] is not finite"),
     ];
     for (bad, message) in cases {
@@ -125,7 +147,11 @@ fn bad_lines_stop_with_status_2() {
         assert!(stderr.contains("line 5"), "{bad}: {stderr}");
         assert!(stderr.contains(message), "{bad}: {stderr}");
         let lines = json_lines(&out);
-        assert_eq!(lines.len(), 2, "{bad}: the two good lines before it are kept, none after");
+        assert_eq!(
+            lines.len(),
+            2,
+            "{bad}: the two good lines before it are kept, none after"
+        );
         assert!(lines[1].get("jacobian_derivative").is_some());
     }
 }

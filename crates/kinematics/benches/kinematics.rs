@@ -20,7 +20,9 @@ fn uniform_samples(seed: u64, half_width: f64) -> Vec<Vector7> {
         let bits = state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11;
         (bits as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * half_width
     };
-    (0..SAMPLES).map(|_| Vector7::from_fn(|_, _| next())).collect()
+    (0..SAMPLES)
+        .map(|_| Vector7::from_fn(|_, _| next()))
+        .collect()
 }
 
 fn bench(c: &mut Criterion) {

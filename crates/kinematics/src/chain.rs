@@ -42,7 +42,11 @@ impl<const N: usize> SerialChain<N> {
         for (joint, row) in dh.iter().enumerate() {
             row.check(joint)?;
         }
-        Ok(Self { links: dh.map(DhLink::new), reference: DualQuaternion::ONE, effector: DualQuaternion::ONE })
+        Ok(Self {
+            links: dh.map(DhLink::new),
+            reference: DualQuaternion::ONE,
+            effector: DualQuaternion::ONE,
+        })
     }
 
     /// From a DQ Robotics DH matrix: rows θ, d, a, α, joint type (0 revolute, 1 prismatic),
@@ -116,7 +120,11 @@ impl<const N: usize> SerialChain<N> {
 
     /// `J̇(q, q̇)`, with `vec8(ẍ) = J̇ q̇ + J q̈` (DQ Robotics' `pose_jacobian_derivative`).
     #[inline]
-    pub fn pose_jacobian_derivative(&self, q: &JointVector<N>, q_dot: &JointVector<N>) -> PoseJacobian<N> {
+    pub fn pose_jacobian_derivative(
+        &self,
+        q: &JointVector<N>,
+        q_dot: &JointVector<N>,
+    ) -> PoseJacobian<N> {
         self.fk_jacobians(q, q_dot).2
     }
 
@@ -161,7 +169,10 @@ impl<const N: usize> SerialChain<N> {
         q_dot: &JointVector<N>,
     ) -> (DualQuaternion, PoseJacobian<N>, PoseJacobian<N>) {
         let (screws, x) = self.joint_screws(q);
-        let total = screws.iter().zip(q_dot.iter()).fold(Screw::ZERO, |w, (z, &qd)| w.add_scaled(qd, z));
+        let total = screws
+            .iter()
+            .zip(q_dot.iter())
+            .fold(Screw::ZERO, |w, (z, &qd)| w.add_scaled(qd, z));
         let x_dot = total.mul(&x);
         let mut j = PoseJacobian::<N>::zeros();
         let mut j_dot = PoseJacobian::<N>::zeros();
@@ -211,7 +222,11 @@ impl<const N: usize> SerialChain<N> {
 /// [`KinematicsError::NonFiniteJointValue`] for the first bad entry.
 pub fn check_finite<const N: usize>(quantity: &'static str, v: &JointVector<N>) -> Result<()> {
     match v.iter().position(|x| !x.is_finite()) {
-        Some(joint) => Err(KinematicsError::NonFiniteJointValue { quantity, joint, value: v[joint] }),
+        Some(joint) => Err(KinematicsError::NonFiniteJointValue {
+            quantity,
+            joint,
+            value: v[joint],
+        }),
         None => Ok(()),
     }
 }
@@ -220,14 +235,22 @@ pub fn check_finite<const N: usize>(quantity: &'static str, v: &JointVector<N>) 
 pub fn unit_error(x: &DualQuaternion) -> f64 {
     let norm = (x.p.norm_squared() - 1.0).abs();
     let dot = x.p.dot(&x.d).abs();
-    if norm.is_nan() || dot.is_nan() { f64::NAN } else { norm.max(dot) }
+    if norm.is_nan() || dot.is_nan() {
+        f64::NAN
+    } else {
+        norm.max(dot)
+    }
 }
 
 fn check_unit(frame: &'static str, x: DualQuaternion) -> Result<DualQuaternion> {
     let err = unit_error(&x);
-    // `!(err <= tol)` also refuses NaN and infinities.
-    if !(err <= UNIT_TOLERANCE) || !x.is_finite() {
-        return Err(KinematicsError::NotUnitFrame { frame, unit_error: err, tolerance: UNIT_TOLERANCE });
+    // unit_error is NaN for NaN coefficients; is_finite also refuses infinities.
+    if err.is_nan() || err > UNIT_TOLERANCE || !x.is_finite() {
+        return Err(KinematicsError::NotUnitFrame {
+            frame,
+            unit_error: err,
+            tolerance: UNIT_TOLERANCE,
+        });
     }
     Ok(x)
 }
@@ -239,16 +262,23 @@ mod tests {
 
     #[test]
     fn non_unit_frames_are_refused() {
-        let mut chain = SerialChain::<1>::new([DhParameters::revolute(0.0, 0.1, 0.2, 0.3)]).unwrap();
+        let mut chain =
+            SerialChain::<1>::new([DhParameters::revolute(0.0, 0.1, 0.2, 0.3)]).unwrap();
         let bad = DualQuaternion::ONE.scale(1.1);
         assert!(matches!(
             chain.set_effector(bad),
-            Err(KinematicsError::NotUnitFrame { frame: "effector", .. })
+            Err(KinematicsError::NotUnitFrame {
+                frame: "effector",
+                ..
+            })
         ));
         let nan = DualQuaternion::new(Quaternion::ONE, Quaternion::new(0.0, f64::NAN, 0.0, 0.0));
         assert!(matches!(
             chain.set_reference_frame(nan),
-            Err(KinematicsError::NotUnitFrame { frame: "reference frame", .. })
+            Err(KinematicsError::NotUnitFrame {
+                frame: "reference frame",
+                ..
+            })
         ));
         assert_eq!(chain.effector(), DualQuaternion::ONE);
         assert_eq!(chain.reference_frame(), DualQuaternion::ONE);
@@ -262,11 +292,19 @@ mod tests {
         assert!(chain.try_fk_jacobians(&q, &q).is_ok());
         assert!(matches!(
             chain.try_fk_jacobians(&q, &bad),
-            Err(KinematicsError::NonFiniteJointValue { quantity: "q_dot", joint: 1, .. })
+            Err(KinematicsError::NonFiniteJointValue {
+                quantity: "q_dot",
+                joint: 1,
+                ..
+            })
         ));
         assert!(matches!(
             chain.try_fk_jacobians(&bad, &q),
-            Err(KinematicsError::NonFiniteJointValue { quantity: "q", joint: 1, .. })
+            Err(KinematicsError::NonFiniteJointValue {
+                quantity: "q",
+                joint: 1,
+                ..
+            })
         ));
     }
 

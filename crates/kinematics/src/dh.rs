@@ -48,20 +48,41 @@ pub struct DhParameters {
 impl DhParameters {
     /// A revolute row.
     pub const fn revolute(theta: f64, d: f64, a: f64, alpha: f64) -> Self {
-        Self { theta, d, a, alpha, joint_type: JointType::Revolute }
+        Self {
+            theta,
+            d,
+            a,
+            alpha,
+            joint_type: JointType::Revolute,
+        }
     }
 
     /// A prismatic row.
     pub const fn prismatic(theta: f64, d: f64, a: f64, alpha: f64) -> Self {
-        Self { theta, d, a, alpha, joint_type: JointType::Prismatic }
+        Self {
+            theta,
+            d,
+            a,
+            alpha,
+            joint_type: JointType::Prismatic,
+        }
     }
 
     /// Refuses non-finite parameters (`joint` is only used to name the row in the error).
     pub(crate) fn check(&self, joint: usize) -> Result<()> {
-        let named = [("theta", self.theta), ("d", self.d), ("a", self.a), ("alpha", self.alpha)];
+        let named = [
+            ("theta", self.theta),
+            ("d", self.d),
+            ("a", self.a),
+            ("alpha", self.alpha),
+        ];
         for (parameter, value) in named {
             if !value.is_finite() {
-                return Err(KinematicsError::NonFiniteDhParameter { joint, parameter, value });
+                return Err(KinematicsError::NonFiniteDhParameter {
+                    joint,
+                    parameter,
+                    value,
+                });
             }
         }
         Ok(())
@@ -84,7 +105,13 @@ impl DhLink {
     pub(crate) fn new(params: DhParameters) -> Self {
         let (sin_half_alpha, cos_half_alpha) = (0.5 * params.alpha).sin_cos();
         let (sin_half_theta, cos_half_theta) = (0.5 * params.theta).sin_cos();
-        Self { params, cos_half_alpha, sin_half_alpha, cos_half_theta, sin_half_theta }
+        Self {
+            params,
+            cos_half_alpha,
+            sin_half_alpha,
+            cos_half_theta,
+            sin_half_theta,
+        }
     }
 
     /// The link pose `A(q)` (DQ Robotics' `_dh2dq`), one sin/cos pair for a revolute joint.
@@ -136,7 +163,7 @@ mod tests {
     fn closed_form_matches_product_form() {
         let rows = [
             DhParameters::revolute(0.3, 0.25, 0.15, 0.9),
-            DhParameters::revolute(-2.0, 0.0, -0.4, -1.5707963267948966),
+            DhParameters::revolute(-2.0, 0.0, -0.4, -core::f64::consts::FRAC_PI_2),
             DhParameters::prismatic(-1.1, 0.1, 0.05, -0.4),
             DhParameters::prismatic(2.9, -0.3, 0.7, 3.0),
         ];
@@ -151,11 +178,20 @@ mod tests {
 
     #[test]
     fn joint_type_codes() {
-        assert_eq!(JointType::from_dqrobotics_code(0, 0.0), Ok(JointType::Revolute));
-        assert_eq!(JointType::from_dqrobotics_code(0, 1.0), Ok(JointType::Prismatic));
+        assert_eq!(
+            JointType::from_dqrobotics_code(0, 0.0),
+            Ok(JointType::Revolute)
+        );
+        assert_eq!(
+            JointType::from_dqrobotics_code(0, 1.0),
+            Ok(JointType::Prismatic)
+        );
         assert_eq!(
             JointType::from_dqrobotics_code(3, 2.0),
-            Err(KinematicsError::UnknownJointType { joint: 3, code: 2.0 })
+            Err(KinematicsError::UnknownJointType {
+                joint: 3,
+                code: 2.0
+            })
         );
     }
 
@@ -164,7 +200,11 @@ mod tests {
         let p = DhParameters::revolute(0.0, f64::NAN, 0.0, 0.0);
         assert!(matches!(
             p.check(4),
-            Err(KinematicsError::NonFiniteDhParameter { joint: 4, parameter: "d", .. })
+            Err(KinematicsError::NonFiniteDhParameter {
+                joint: 4,
+                parameter: "d",
+                ..
+            })
         ));
     }
 }

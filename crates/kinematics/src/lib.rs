@@ -18,7 +18,12 @@ mod error;
 mod lwr4;
 mod screw;
 
-pub use chain::{GeometricJacobian, JointVector, PoseJacobian, SerialChain, UNIT_TOLERANCE, check_finite, unit_error};
+pub use chain::{
+    GeometricJacobian, JointVector, PoseJacobian, SerialChain, UNIT_TOLERANCE, check_finite,
+    unit_error,
+};
 pub use dh::{DhParameters, JointType};
 pub use error::{KinematicsError, Result};
-pub use lwr4::{FLANGE_OFFSET_M, JOINT_NAMES, JointLimits, LWR4_DH, LWR4_DOF, Lwr4, flange_effector};
+pub use lwr4::{
+    FLANGE_OFFSET_M, JOINT_NAMES, JointLimits, LWR4_DH, LWR4_DOF, Lwr4, flange_effector,
+};

@@ -77,7 +77,12 @@ impl<const N: usize> JointLimits<N> {
         for i in 0..N {
             let (lower, upper) = (self.position_lower[i], self.position_upper[i]);
             if q[i] < lower || q[i] > upper {
-                return Err(KinematicsError::PositionLimit { name: self.names[i], value: q[i], lower, upper });
+                return Err(KinematicsError::PositionLimit {
+                    name: self.names[i],
+                    value: q[i],
+                    lower,
+                    upper,
+                });
             }
         }
         Ok(())
@@ -119,13 +124,18 @@ impl Lwr4 {
     pub fn new(effector: DualQuaternion) -> Result<Self> {
         let mut chain = Self::dqrobotics().chain;
         chain.set_effector(effector)?;
-        Ok(Self { chain, limits: JointLimits::lwr4() })
+        Ok(Self {
+            chain,
+            limits: JointLimits::lwr4(),
+        })
     }
 
     /// The LWR4+ with the effector at the tool flange, 0.078 m along z of the last frame.
     pub fn with_flange() -> Self {
         let mut lwr = Self::dqrobotics();
-        lwr.chain.set_effector(flange_effector()).expect("the flange translation is a unit dual quaternion");
+        lwr.chain
+            .set_effector(flange_effector())
+            .expect("the flange translation is a unit dual quaternion");
         lwr
     }
 
@@ -133,7 +143,10 @@ impl Lwr4 {
     /// (the effector is the wrist point).
     pub fn dqrobotics() -> Self {
         let chain = SerialChain::new(LWR4_DH).expect("the LWR4 DH table is finite");
-        Self { chain, limits: JointLimits::lwr4() }
+        Self {
+            chain,
+            limits: JointLimits::lwr4(),
+        }
     }
 
     /// The underlying chain.
@@ -203,7 +216,11 @@ impl Lwr4 {
         &self,
         q: &Vector7,
         q_dot: &Vector7,
-    ) -> (DualQuaternion, PoseJacobian<LWR4_DOF>, PoseJacobian<LWR4_DOF>) {
+    ) -> (
+        DualQuaternion,
+        PoseJacobian<LWR4_DOF>,
+        PoseJacobian<LWR4_DOF>,
+    ) {
         self.chain.fk_jacobians(q, q_dot)
     }
 }
@@ -225,7 +242,10 @@ mod tests {
     fn perf_anchor_geometry() {
         let q = Vector7::from([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]);
         let t = Lwr4::dqrobotics().fk(&q).translation();
-        assert!((t - Vector3::new(-0.013072, 0.043795, 1.082905)).amax() < 5e-7, "{t}");
+        assert!(
+            (t - Vector3::new(-0.013072, 0.043795, 1.082905)).amax() < 5e-7,
+            "{t}"
+        );
     }
 
     #[test]
@@ -237,14 +257,24 @@ mod tests {
         let mut q = Vector7::zeros();
         assert!(limits.check_position(&q).is_ok());
         q[3] = -2.2;
-        assert!(matches!(limits.check_position(&q), Err(KinematicsError::PositionLimit { name: "A3", .. })));
+        assert!(matches!(
+            limits.check_position(&q),
+            Err(KinematicsError::PositionLimit { name: "A3", .. })
+        ));
         let mut qd = Vector7::zeros();
         qd[2] = 3.0;
-        assert!(matches!(limits.check_velocity(&qd), Err(KinematicsError::VelocityLimit { name: "E1", .. })));
+        assert!(matches!(
+            limits.check_velocity(&qd),
+            Err(KinematicsError::VelocityLimit { name: "E1", .. })
+        ));
         qd[2] = f64::NAN;
         assert!(matches!(
             limits.check_velocity(&qd),
-            Err(KinematicsError::NonFiniteJointValue { quantity: "q_dot", joint: 2, .. })
+            Err(KinematicsError::NonFiniteJointValue {
+                quantity: "q_dot",
+                joint: 2,
+                ..
+            })
         ));
     }
 

@@ -12,7 +12,10 @@ pub(crate) struct Screw {
 }
 
 impl Screw {
-    pub(crate) const ZERO: Self = Self { p: Vector3::new(0.0, 0.0, 0.0), d: Vector3::new(0.0, 0.0, 0.0) };
+    pub(crate) const ZERO: Self = Self {
+        p: Vector3::new(0.0, 0.0, 0.0),
+        d: Vector3::new(0.0, 0.0, 0.0),
+    };
 
     /// `½ y k y*` for the unit pose `y = r + ε ½ t r` of the frame whose z axis is a revolute
     /// joint axis: `½ (u + ε t × u)` with `u = r k r*` (the axis in the reference frame).
@@ -20,19 +23,28 @@ impl Screw {
     pub(crate) fn revolute_axis(frame: &DualQuaternion) -> Self {
         let u = z_axis(&frame.p);
         let t = frame.translation();
-        Self { p: 0.5 * u, d: 0.5 * t.cross(&u) }
+        Self {
+            p: 0.5 * u,
+            d: 0.5 * t.cross(&u),
+        }
     }
 
     /// `½ y ε k y* = ε ½ u` for a prismatic joint along z of `frame`.
     #[inline]
     pub(crate) fn prismatic_axis(frame: &DualQuaternion) -> Self {
-        Self { p: Vector3::zeros(), d: 0.5 * z_axis(&frame.p) }
+        Self {
+            p: Vector3::zeros(),
+            d: 0.5 * z_axis(&frame.p),
+        }
     }
 
     /// `self · x`.
     #[inline]
     pub(crate) fn mul(&self, x: &DualQuaternion) -> DualQuaternion {
-        DualQuaternion::new(pure_mul(&self.p, &x.p), pure_mul(&self.p, &x.d) + pure_mul(&self.d, &x.p))
+        DualQuaternion::new(
+            pure_mul(&self.p, &x.p),
+            pure_mul(&self.p, &x.d) + pure_mul(&self.d, &x.p),
+        )
     }
 
     /// The commutator `self · b − b · self`, pure again: `2 p×b.p + ε 2 (p×b.d + d×b.p)`.
@@ -47,7 +59,10 @@ impl Screw {
     /// `self + s · b`.
     #[inline]
     pub(crate) fn add_scaled(&self, s: f64, b: &Self) -> Self {
-        Self { p: self.p + s * b.p, d: self.d + s * b.d }
+        Self {
+            p: self.p + s * b.p,
+            d: self.d + s * b.d,
+        }
     }
 }
 
@@ -55,7 +70,11 @@ impl Screw {
 #[inline]
 fn z_axis(r: &Quaternion) -> Vector3 {
     let (w, x, y, z) = (r.w, r.x, r.y, r.z);
-    Vector3::new(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), w * w - x * x - y * y + z * z)
+    Vector3::new(
+        2.0 * (x * z + w * y),
+        2.0 * (y * z - w * x),
+        w * w - x * x - y * y + z * z,
+    )
 }
 
 /// The Hamilton product of the pure quaternion `v` with `q = w + u`: `−v·u + (w v + v × u)`.
@@ -94,8 +113,14 @@ mod tests {
     #[test]
     fn products_match_generic_dual_quaternion_products() {
         let x = sample_pose();
-        let a = Screw { p: Vector3::new(0.1, -0.2, 0.3), d: Vector3::new(-0.4, 0.5, 0.6) };
-        let b = Screw { p: Vector3::new(0.7, 0.1, -0.9), d: Vector3::new(0.2, -0.3, 0.8) };
+        let a = Screw {
+            p: Vector3::new(0.1, -0.2, 0.3),
+            d: Vector3::new(-0.4, 0.5, 0.6),
+        };
+        let b = Screw {
+            p: Vector3::new(0.7, 0.1, -0.9),
+            d: Vector3::new(0.2, -0.3, 0.8),
+        };
         assert!(a.mul(&x).max_abs_diff(&(to_dq(&a) * x)) < 1e-15);
         let comm = to_dq(&a) * to_dq(&b) - to_dq(&b) * to_dq(&a);
         assert!(to_dq(&a.commutator(&b)).max_abs_diff(&comm) < 1e-15);

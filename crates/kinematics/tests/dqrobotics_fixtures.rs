@@ -50,7 +50,10 @@ fn fixture() -> Fixture {
 }
 
 fn chain<'a>(f: &'a Fixture, name: &str) -> &'a Chain {
-    f.chains.iter().find(|c| c.name == name).unwrap_or_else(|| panic!("chain {name} in fixture"))
+    f.chains
+        .iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("chain {name} in fixture"))
 }
 
 fn dq8(v: &[f64]) -> DualQuaternion {
@@ -98,7 +101,10 @@ fn lwr4_as_shipped_matches_dqrobotics() {
     let f = fixture();
     let c = chain(&f, "lwr4_none");
     assert!(c.cases.len() >= 50);
-    assert!(c.cases.iter().any(|k| k.q.iter().all(|&v| v == 0.0)), "q = 0 is covered");
+    assert!(
+        c.cases.iter().any(|k| k.q.iter().all(|&v| v == 0.0)),
+        "q = 0 is covered"
+    );
     assert_eq!(dq8(&c.effector), DualQuaternion::ONE);
     let robot = Lwr4::dqrobotics();
     let mut worst = Worst::default();
@@ -115,13 +121,17 @@ fn lwr4_flange_matches_dqrobotics_set_effector() {
     let robot = Lwr4::with_flange();
     let mut worst = Worst::default();
     compare(robot.chain(), &c.cases, &mut worst);
-    println!("DQ Robotics {} lwr4_flange: {worst:?}", f.dqrobotics_version);
+    println!(
+        "DQ Robotics {} lwr4_flange: {worst:?}",
+        f.dqrobotics_version
+    );
 }
 
 #[test]
 fn dh_table_matches_dqrobotics_getters() {
     let f = fixture();
-    let from_fixture = SerialChain::<7>::from_dqrobotics_dh(&dh_matrix::<7>(&chain(&f, "lwr4_none").dh)).unwrap();
+    let from_fixture =
+        SerialChain::<7>::from_dqrobotics_dh(&dh_matrix::<7>(&chain(&f, "lwr4_none").dh)).unwrap();
     assert_eq!(from_fixture.dh(), Lwr4::dqrobotics().chain().dh());
 }
 
@@ -133,7 +143,10 @@ fn reference_frame_and_effector_match_dqrobotics() {
     robot.set_reference_frame(dq8(&c.reference)).unwrap();
     let mut worst = Worst::default();
     compare(robot.chain(), &c.cases, &mut worst);
-    println!("DQ Robotics {} lwr4_reference: {worst:?}", f.dqrobotics_version);
+    println!(
+        "DQ Robotics {} lwr4_reference: {worst:?}",
+        f.dqrobotics_version
+    );
 }
 
 #[test]
@@ -145,19 +158,29 @@ fn generic_chain_with_prismatic_joints_matches_dqrobotics() {
     robot.set_effector(dq8(&c.effector)).unwrap();
     let mut worst = Worst::default();
     compare(&robot, &c.cases, &mut worst);
-    println!("DQ Robotics {} rpp3_generic: {worst:?}", f.dqrobotics_version);
+    println!(
+        "DQ Robotics {} rpp3_generic: {worst:?}",
+        f.dqrobotics_version
+    );
 }
 
 #[test]
 fn named_configurations_are_present() {
     let f = fixture();
     let c = chain(&f, "lwr4_none");
-    let find = |tag: &str| c.cases.iter().find(|k| k.tag == tag).unwrap_or_else(|| panic!("{tag}"));
+    let find = |tag: &str| {
+        c.cases
+            .iter()
+            .find(|k| k.tag == tag)
+            .unwrap_or_else(|| panic!("{tag}"))
+    };
     let qstart = find("dqrobotics_qstart");
     assert_eq!(qstart.q, vec![0.0, 0.3770, 0.1257, -0.5655, 0.0, 0.0, 0.0]);
     // q = (0.1 .. 0.7): the perf-anchor geometry check, to the 6 printed decimals.
     let tenths = find("tenths_0.1_to_0.7");
-    let t = Lwr4::dqrobotics().fk(&Vector7::from_column_slice(&tenths.q)).translation();
+    let t = Lwr4::dqrobotics()
+        .fk(&Vector7::from_column_slice(&tenths.q))
+        .translation();
     let anchor = [-0.013072, 0.043795, 1.082905];
     for k in 0..3 {
         assert!((t[k] - anchor[k]).abs() < 5e-7, "{t}");

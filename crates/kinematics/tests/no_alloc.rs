@@ -49,7 +49,10 @@ fn kinematics_do_not_allocate() {
     // The counter itself must see a deliberate allocation, or the test proves nothing.
     let before = allocations();
     black_box(vec![1u8; 16]);
-    assert!(allocations() > before, "the counting allocator is not installed");
+    assert!(
+        allocations() > before,
+        "the counting allocator is not installed"
+    );
 
     let before = allocations();
     let mut sink = 0.0;
@@ -61,7 +64,10 @@ fn kinematics_do_not_allocate() {
         sink += robot.geometric_jacobian(black_box(&q))[(5, 3)];
         let (x, j, jd) = robot.fk_jacobians(black_box(&q), black_box(&qd));
         sink += x.d.z + j[(4, 2)] + jd[(3, 1)];
-        sink += robot.chain().try_fk_jacobians(&q, &qd).map_or(0.0, |(x, _, _)| x.p.x);
+        sink += robot
+            .chain()
+            .try_fk_jacobians(&q, &qd)
+            .map_or(0.0, |(x, _, _)| x.p.x);
     }
     black_box(sink);
     assert_eq!(allocations() - before, 0, "the kinematics allocated");

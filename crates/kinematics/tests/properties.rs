@@ -26,8 +26,13 @@ fn generalized_jacobian(x: &DualQuaternion) -> Matrix8 {
 }
 
 fn unit_dq() -> impl Strategy<Value = DualQuaternion> {
-    (prop::array::uniform4(-1.0..1.0f64), prop::array::uniform3(-0.5..0.5f64))
-        .prop_filter("rotation quaternion away from zero", |(r, _)| r.iter().map(|v| v * v).sum::<f64>() > 1e-2)
+    (
+        prop::array::uniform4(-1.0..1.0f64),
+        prop::array::uniform3(-0.5..0.5f64),
+    )
+        .prop_filter("rotation quaternion away from zero", |(r, _)| {
+            r.iter().map(|v| v * v).sum::<f64>() > 1e-2
+        })
         .prop_map(|(r, t)| {
             let r = Quaternion::new(r[0], r[1], r[2], r[3]);
             let r = r.scale(1.0 / r.norm());
@@ -49,12 +54,18 @@ fn lwr4_with_frames() -> impl Strategy<Value = Lwr4> {
 
 /// A random 4-joint chain mixing revolute and prismatic joints, with random frames.
 fn generic_chain4() -> impl Strategy<Value = SerialChain<4>> {
-    let row = (prop::array::uniform4(-2.0..2.0f64), any::<bool>()).prop_map(|(p, prismatic)| DhParameters {
-        theta: p[0],
-        d: 0.3 * p[1],
-        a: 0.3 * p[2],
-        alpha: p[3],
-        joint_type: if prismatic { JointType::Prismatic } else { JointType::Revolute },
+    let row = (prop::array::uniform4(-2.0..2.0f64), any::<bool>()).prop_map(|(p, prismatic)| {
+        DhParameters {
+            theta: p[0],
+            d: 0.3 * p[1],
+            a: 0.3 * p[2],
+            alpha: p[3],
+            joint_type: if prismatic {
+                JointType::Prismatic
+            } else {
+                JointType::Revolute
+            },
+        }
     });
     (prop::array::uniform4(row), unit_dq(), unit_dq()).prop_map(|(rows, reference, effector)| {
         let mut chain = SerialChain::new(rows).unwrap();
@@ -93,7 +104,10 @@ fn check_chain<const N: usize>(
     let j_err = (j - fd_jacobian(chain, q)).amax();
     prop_assert!(j_err < FD_TOLERANCE, "J vs finite differences: {j_err:e}");
     let jd_err = (jd - fd_jacobian_derivative(chain, q, qd)).amax();
-    prop_assert!(jd_err < FD_TOLERANCE, "J_dot vs finite differences: {jd_err:e}");
+    prop_assert!(
+        jd_err < FD_TOLERANCE,
+        "J_dot vs finite differences: {jd_err:e}"
+    );
 
     let gj = generalized_jacobian(&x) * j;
     let jg = chain.geometric_jacobian(q);
@@ -101,8 +115,14 @@ fn check_chain<const N: usize>(
         // G J = [0, J_v, 0, J_ω] (rows 0 and 4 vanish for a unit x).
         prop_assert!(gj[(0, i)].abs() < 1e-12 && gj[(4, i)].abs() < 1e-12);
         for r in 0..3 {
-            prop_assert!((gj[(1 + r, i)] - jg[(r, i)]).abs() < 1e-12, "linear row {r} col {i}");
-            prop_assert!((gj[(5 + r, i)] - jg[(3 + r, i)]).abs() < 1e-12, "angular row {r} col {i}");
+            prop_assert!(
+                (gj[(1 + r, i)] - jg[(r, i)]).abs() < 1e-12,
+                "linear row {r} col {i}"
+            );
+            prop_assert!(
+                (gj[(5 + r, i)] - jg[(3 + r, i)]).abs() < 1e-12,
+                "angular row {r} col {i}"
+            );
         }
     }
     Ok(())

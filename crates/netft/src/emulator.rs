@@ -250,7 +250,7 @@ impl SensorModel {
         let mut saturated = false;
         for ((value, range), step) in values.iter_mut().zip(rated).zip(self.resolution) {
             let limit = range * self.saturation_ratio;
-            if !(value.abs() <= limit) {
+            if value.is_nan() || value.abs() > limit {
                 saturated = true;
                 // NaN maps to 0 later; keep it out of the clamp.
                 *value = if value.is_nan() {

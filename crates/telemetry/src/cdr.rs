@@ -203,7 +203,11 @@ impl<'a> CdrReader<'a> {
         }
     }
 
-    fn take<const N: usize>(&mut self, align: usize, field: &'static str) -> Result<[u8; N], CdrError> {
+    fn take<const N: usize>(
+        &mut self,
+        align: usize,
+        field: &'static str,
+    ) -> Result<[u8; N], CdrError> {
         let start = self.pos.div_ceil(align) * align;
         let end = start + N;
         let bytes = self

@@ -36,7 +36,6 @@ mod writer;
 pub use error::{CdrError, CdrErrorKind, TelemetryError};
 pub use reader::{ConfigSnapshot, LogItem, LogReader, RecoveryReport, read_all};
 pub use record::{
-    ControllerOutputs, CycleRecord, CycleTiming, Event, EventKind, FriInputs, JOINTS,
-    SensorInputs,
+    ControllerOutputs, CycleRecord, CycleTiming, Event, EventKind, FriInputs, JOINTS, SensorInputs,
 };
 pub use writer::{LogOptions, SessionLogWriter, WriterStats};

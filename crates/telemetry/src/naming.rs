@@ -106,12 +106,21 @@ mod tests {
     fn names_round_trip() {
         let stamp = "20260102T030405Z";
         assert_eq!(file_name(stamp, 0), "dq-admittance-20260102T030405Z.mcap");
-        assert_eq!(file_name(stamp, 7), "dq-admittance-20260102T030405Z-007.mcap");
+        assert_eq!(
+            file_name(stamp, 7),
+            "dq-admittance-20260102T030405Z-007.mcap"
+        );
         for part in [0, 1, 42, 999] {
-            assert_eq!(parse_file_name(&file_name(stamp, part)), Some((stamp, part)));
+            assert_eq!(
+                parse_file_name(&file_name(stamp, part)),
+                Some((stamp, part))
+            );
         }
         assert_eq!(parse_file_name("dq-admittance-2026.mcap"), None);
-        assert_eq!(parse_file_name("dq-admittance-20260102T030405Z-7.mcap"), None);
+        assert_eq!(
+            parse_file_name("dq-admittance-20260102T030405Z-7.mcap"),
+            None
+        );
         assert_eq!(parse_file_name("other-20260102T030405Z.mcap"), None);
     }
 }

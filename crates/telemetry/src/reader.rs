@@ -100,10 +100,14 @@ struct Decoder {
 impl Decoder {
     fn channel(&mut self, ch: &mcap::records::Channel) {
         let expected = match ch.topic.as_str() {
-            schemas::TOPIC_CONTROLLER_STATE => Some((Topic::ControllerState, schemas::CONTROLLER_STATE)),
+            schemas::TOPIC_CONTROLLER_STATE => {
+                Some((Topic::ControllerState, schemas::CONTROLLER_STATE))
+            }
             schemas::TOPIC_EVENTS => Some((Topic::Events, schemas::EVENT)),
             schemas::TOPIC_CONFIG => Some((Topic::Config, schemas::STRING)),
-            schemas::TOPIC_FLIGHT_RECORDER => Some((Topic::FlightRecorder, schemas::FLIGHT_RECORDER)),
+            schemas::TOPIC_FLIGHT_RECORDER => {
+                Some((Topic::FlightRecorder, schemas::FLIGHT_RECORDER))
+            }
             _ => None,
         };
         let topic = match expected {
@@ -127,7 +131,11 @@ impl Decoder {
 
     fn message(&mut self, header: &mcap::records::MessageHeader, data: &[u8]) {
         self.report.messages += 1;
-        let topic = self.channels.get(&header.channel_id).copied().unwrap_or(Topic::Other);
+        let topic = self
+            .channels
+            .get(&header.channel_id)
+            .copied()
+            .unwrap_or(Topic::Other);
         let item = match topic {
             Topic::ControllerState => messages::decode_controller_state(data).map(|rec| {
                 self.report.cycles += 1;
@@ -144,7 +152,9 @@ impl Decoder {
                     toml,
                 })
             }),
-            Topic::FlightRecorder => messages::decode_flight_recorder(data).map(LogItem::FlightRecorder),
+            Topic::FlightRecorder => {
+                messages::decode_flight_recorder(data).map(LogItem::FlightRecorder)
+            }
             Topic::Other => return,
         };
         self.pending.push_back(item.map_err(TelemetryError::from));
@@ -273,7 +283,8 @@ impl LogReader {
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let len = RECORD_PREFIX + data.len() as u64;
-                    let outcome = mcap::parse_record(opcode, data).and_then(|r| self.decoder.record(r));
+                    let outcome =
+                        mcap::parse_record(opcode, data).and_then(|r| self.decoder.record(r));
                     match outcome {
                         Ok(()) => {
                             let report = &mut self.decoder.report;

@@ -99,8 +99,6 @@ pub struct ControllerOutputs {
     pub fault_flags: u32,
     /// Joint position command sent (before narrowing to `f32`), rad.
     pub joint_position_command: [f64; JOINTS],
-    /// Joint velocity of the command integrator, rad/s.
-    pub joint_velocity_command: [f64; JOINTS],
     /// Measured pose x, from forward kinematics of the measured joints.
     pub x: [f64; 8],
     /// Reference pose x_r (state of the admittance loop).
@@ -272,7 +270,10 @@ impl core::fmt::Display for EventKind {
             Self::Reload { accepted: false } => write!(f, "config reload refused"),
             Self::Tare { bias } => write!(f, "sensor tared, bias {bias:?}"),
             Self::RecordsLost { lost, total } => {
-                write!(f, "{lost} cycle records lost before the logger ({total} in total)")
+                write!(
+                    f,
+                    "{lost} cycle records lost before the logger ({total} in total)"
+                )
             }
         }
     }

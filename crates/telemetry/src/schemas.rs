@@ -24,7 +24,7 @@ pub const LOG_FATAL: u8 = 50;
 
 /// Measured joints (`sensor_msgs/msg/JointState`: q, no velocity, measured torque).
 pub const TOPIC_JOINT_STATES: &str = "/lwr/joint_states";
-/// Commanded joints (`sensor_msgs/msg/JointState`: q and dq of the command, no effort).
+/// Commanded joints (`sensor_msgs/msg/JointState`: q of the command only).
 pub const TOPIC_JOINT_COMMAND: &str = "/lwr/joint_command";
 /// Conditioned external wrench (`geometry_msgs/msg/WrenchStamped`, frame `lwr_reference`).
 pub const TOPIC_WRENCH: &str = "/lwr/wrench";
@@ -71,8 +71,7 @@ pub const EVENT: &str = "dq_admittance_msgs/msg/Event";
 pub const FLIGHT_RECORDER: &str = "dq_admittance_msgs/msg/FlightRecorder";
 
 const TIME_DEF: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
-const HEADER_DEF: &str =
-    "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
+const HEADER_DEF: &str = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
 const VECTOR3_DEF: &str = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
 const POINT_DEF: &str = "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n";
 const QUATERNION_DEF: &str =

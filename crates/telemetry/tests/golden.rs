@@ -26,7 +26,12 @@ fn std_msgs_string() {
 fn geometry_msgs_wrench_stamped() {
     let mut buf = Vec::new();
     // stamp 1 s + 2 ns, frame "a", force (1, 2, 3) N, torque (-1, 0.5, 0) Nm.
-    messages::wrench_stamped(&mut buf, 1_000_000_002, "a", &[1.0, 2.0, 3.0, -1.0, 0.5, 0.0]);
+    messages::wrench_stamped(
+        &mut buf,
+        1_000_000_002,
+        "a",
+        &[1.0, 2.0, 3.0, -1.0, 0.5, 0.0],
+    );
     #[rustfmt::skip]
     let want = [
         0x00, 0x01, 0x00, 0x00,                          // CDR_LE
@@ -81,5 +86,9 @@ fn geometry_msgs_pose_stamped_orders_quaternion_xyzw() {
     assert_eq!(buf.len(), 4 + 16 + 7 * 8);
     let f = |k: usize| f64::from_le_bytes(buf[4 + 16 + 8 * k..4 + 24 + 8 * k].try_into().unwrap());
     assert_eq!([f(0), f(1), f(2)], [0.0, 0.0, 1.0]);
-    assert_eq!([f(3), f(4), f(5), f(6)], [-0.5, 0.5, -0.5, 0.5], "x, y, z, w");
+    assert_eq!(
+        [f(3), f(4), f(5), f(6)],
+        [-0.5, 0.5, -0.5, 0.5],
+        "x, y, z, w"
+    );
 }

@@ -42,13 +42,27 @@ fn encode_cycle(buf: &mut Vec<u8>, rec: &telemetry::CycleRecord) -> usize {
     let q = rec.measured_joints();
     messages::joint_state(buf, rec.stamp_ns, &robot::JOINT_NAMES, &q, &[], &q);
     total += buf.len();
-    messages::wrench_stamped(buf, rec.stamp_ns, robot::REFERENCE_FRAME, &rec.sensor.wrench);
+    messages::wrench_stamped(
+        buf,
+        rec.stamp_ns,
+        robot::REFERENCE_FRAME,
+        &rec.sensor.wrench,
+    );
     total += buf.len();
-    messages::pose_stamped(buf, rec.stamp_ns, robot::BASE_FRAME, &Transform::from_vec8(&rec.output.x));
+    messages::pose_stamped(
+        buf,
+        rec.stamp_ns,
+        robot::BASE_FRAME,
+        &Transform::from_vec8(&rec.output.x),
+    );
     total += buf.len();
     let joints = robot::joint_transforms(&q);
     let tfs: [StampedTransform<'_>; 7] = core::array::from_fn(|i| StampedTransform {
-        parent: if i == 0 { robot::BASE_FRAME } else { robot::LINK_NAMES[i - 1] },
+        parent: if i == 0 {
+            robot::BASE_FRAME
+        } else {
+            robot::LINK_NAMES[i - 1]
+        },
         child: robot::LINK_NAMES[i],
         transform: joints[i],
     });

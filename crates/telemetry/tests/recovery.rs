@@ -29,7 +29,9 @@ fn truncated_copies_recover_their_prefix() {
         chunk_bytes: 128 * 1024,
         ..LogOptions::default()
     };
-    let mut w = SessionLogWriter::create_at(dir.path(), common::CONFIG, &common::urdf(), options, start).unwrap();
+    let mut w =
+        SessionLogWriter::create_at(dir.path(), common::CONFIG, &common::urdf(), options, start)
+            .unwrap();
     let n = 5000;
     for i in 0..n {
         w.write_cycle(&common::cycle(i, PERIOD_NS)).unwrap();
@@ -39,7 +41,20 @@ fn truncated_copies_recover_their_prefix() {
     let len = full.len();
 
     let mut previous = 0usize;
-    let cuts = [0, 5, 8, 100, 2000, len / 5, len / 3, len / 2, 2 * len / 3, len - 200, len - 9, len - 1];
+    let cuts = [
+        0,
+        5,
+        8,
+        100,
+        2000,
+        len / 5,
+        len / 3,
+        len / 2,
+        2 * len / 3,
+        len - 200,
+        len - 9,
+        len - 1,
+    ];
     for cut in cuts {
         let path = dir.path().join(format!("cut-{cut}.mcap"));
         std::fs::write(&path, &full[..cut]).unwrap();
@@ -47,11 +62,21 @@ fn truncated_copies_recover_their_prefix() {
         assert!(!report.complete, "cut {cut}");
         assert_eq!(report.file_bytes, cut as u64);
         assert!(report.readable_bytes <= cut as u64, "cut {cut}: {report:?}");
-        assert!(report.stopped_by.is_some(), "cut {cut}: the reason is reported");
+        assert!(
+            report.stopped_by.is_some(),
+            "cut {cut}: the reason is reported"
+        );
         // A contiguous prefix 0..k, never a hole or garbage.
-        assert_eq!(cycles, (0..cycles.len() as u64).collect::<Vec<_>>(), "cut {cut}");
+        assert_eq!(
+            cycles,
+            (0..cycles.len() as u64).collect::<Vec<_>>(),
+            "cut {cut}"
+        );
         assert_eq!(report.cycles, cycles.len() as u64);
-        assert!(cycles.len() >= previous, "more bytes never give fewer cycles");
+        assert!(
+            cycles.len() >= previous,
+            "more bytes never give fewer cycles"
+        );
         previous = cycles.len();
         // Cutting exactly at the reported boundary recovers the same.
         let again = dir.path().join(format!("recut-{cut}.mcap"));
@@ -78,7 +103,9 @@ fn a_killed_writer_loses_at_most_the_open_chunk() {
         chunk_duration: Duration::from_secs(1),
         ..LogOptions::default()
     };
-    let mut w = SessionLogWriter::create_at(dir.path(), common::CONFIG, &common::urdf(), options, start).unwrap();
+    let mut w =
+        SessionLogWriter::create_at(dir.path(), common::CONFIG, &common::urdf(), options, start)
+            .unwrap();
     let n = 4321;
     for i in 0..n {
         w.write_cycle(&common::cycle(i, PERIOD_NS)).unwrap();
@@ -97,7 +124,10 @@ fn a_killed_writer_loses_at_most_the_open_chunk() {
     assert!(!report.complete);
     let last = last.expect("closed chunks are readable");
     let lost = n - 1 - last;
-    assert!(lost <= 1000, "lost {lost} cycles, more than one chunk_duration: {report:?}");
+    assert!(
+        lost <= 1000,
+        "lost {lost} cycles, more than one chunk_duration: {report:?}"
+    );
     assert_eq!(report.cycle_range, Some((0, last)));
     assert!(report.lost_bytes() > 0);
 }

@@ -8,8 +8,7 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use common::ros2msg::{Schema, Value};
 use telemetry::{
-    CycleRecord, Event, EventKind, LogItem, LogOptions, SessionLogWriter, read_all, robot,
-    schemas,
+    CycleRecord, Event, EventKind, LogItem, LogOptions, SessionLogWriter, read_all, robot, schemas,
 };
 
 const PERIOD_NS: u64 = 1_000_000;
@@ -37,7 +36,9 @@ fn write_session(dir: &Path, n: u64, options: LogOptions) -> (Vec<PathBuf>, Vec<
         let kind = match i {
             10 => Some(EventKind::FriStateChanged { from: 1, to: 2 }),
             20 => Some(EventKind::FriQualityChanged { from: 3, to: 2 }),
-            500 => Some(EventKind::Tare { bias: [0.1, -0.2, 0.3, 0.01, -0.02, 0.03] }),
+            500 => Some(EventKind::Tare {
+                bias: [0.1, -0.2, 0.3, 0.01, -0.02, 0.03],
+            }),
             1500 => Some(EventKind::Fault { flags: 0x0005 }),
             1600 => Some(EventKind::FaultCleared { flags: 0x0005 }),
             1700 => Some(EventKind::Reload { accepted: true }),
@@ -49,7 +50,8 @@ fn write_session(dir: &Path, n: u64, options: LogOptions) -> (Vec<PathBuf>, Vec<
             events.push(ev);
         }
         if i == 1700 {
-            w.config_changed(&common::CONFIG.replace("2.5", "3.0")).unwrap();
+            w.config_changed(&common::CONFIG.replace("2.5", "3.0"))
+                .unwrap();
         }
     }
     (w.finish().unwrap(), events)
@@ -63,7 +65,11 @@ fn decode_all_channels(path: &Path) -> BTreeMap<String, Vec<(u64, Value)>> {
     let mut out: BTreeMap<String, Vec<(u64, Value)>> = BTreeMap::new();
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
-        let schema = msg.channel.schema.as_ref().expect("every channel has a schema");
+        let schema = msg
+            .channel
+            .schema
+            .as_ref()
+            .expect("every channel has a schema");
         assert_eq!(schema.encoding, "ros2msg");
         assert_eq!(msg.channel.message_encoding, "cdr");
         assert_eq!(msg.log_time, msg.publish_time);
@@ -130,7 +136,13 @@ fn every_cycle_and_channel_reads_back() {
             _ => None,
         })
         .collect();
-    assert_eq!(configs, [common::CONFIG.to_owned(), common::CONFIG.replace("2.5", "3.0")]);
+    assert_eq!(
+        configs,
+        [
+            common::CONFIG.to_owned(),
+            common::CONFIG.replace("2.5", "3.0")
+        ]
+    );
     let dumps: Vec<_> = items
         .iter()
         .filter_map(|i| match i {
@@ -168,12 +180,23 @@ fn every_cycle_and_channel_reads_back() {
 
     // Field-by-field checks on the viewing channels.
     let js = &topics[schemas::TOPIC_JOINT_STATES][1234].1;
-    let names: Vec<&str> = js.field("name").as_array().iter().map(Value::as_str).collect();
+    let names: Vec<&str> = js
+        .field("name")
+        .as_array()
+        .iter()
+        .map(Value::as_str)
+        .collect();
     assert_eq!(names, robot::JOINT_NAMES);
-    assert_eq!(floats(js.field("position")), expected[1234].measured_joints());
+    assert_eq!(
+        floats(js.field("position")),
+        expected[1234].measured_joints()
+    );
     assert!(js.field("velocity").as_array().is_empty());
     let cmd = &topics[schemas::TOPIC_JOINT_COMMAND][77].1;
-    assert_eq!(floats(cmd.field("position")), expected[77].output.joint_position_command);
+    assert_eq!(
+        floats(cmd.field("position")),
+        expected[77].output.joint_position_command
+    );
     let wrench = &topics[schemas::TOPIC_WRENCH][42].1;
     let force = wrench.field("wrench").field("force");
     assert_eq!(force.field("y").as_f64(), expected[42].sensor.wrench[1]);
@@ -184,11 +207,17 @@ fn every_cycle_and_channel_reads_back() {
     let (t, pose) = &topics[schemas::TOPIC_POSE_MEASURED][900];
     assert_eq!(*t, expected[900].stamp_ns);
     let stamp = pose.field("header").field("stamp");
-    assert_eq!(stamp.field("nanosec").as_u64(), expected[900].stamp_ns % 1_000_000_000);
+    assert_eq!(
+        stamp.field("nanosec").as_u64(),
+        expected[900].stamp_ns % 1_000_000_000
+    );
     let want = robot::Transform::from_vec8(&expected[900].output.x);
     let orientation = pose.field("pose").field("orientation");
     assert_eq!(orientation.field("w").as_f64(), want.rotation[0]);
-    assert_eq!(pose.field("pose").field("position").field("z").as_f64(), want.translation[2]);
+    assert_eq!(
+        pose.field("pose").field("position").field("z").as_f64(),
+        want.translation[2]
+    );
     let cs = &topics[schemas::TOPIC_CONTROLLER_STATE][5].1;
     assert_eq!(cs.field("cycle").as_u64(), 5);
     assert_eq!(floats(cs.field("x_r")), expected[5].output.x_r);
@@ -200,7 +229,10 @@ fn every_cycle_and_channel_reads_back() {
     assert_eq!(urdf.field("data").as_str(), common::urdf());
     let log = &topics[schemas::TOPIC_ROSOUT][3].1;
     assert_eq!(log.field("level").as_u64(), u64::from(schemas::LOG_ERROR));
-    assert!(log.field("msg").as_str().contains("fault latched"), "{log:?}");
+    assert!(
+        log.field("msg").as_str().contains("fault latched"),
+        "{log:?}"
+    );
 
     // Summary: statistics, metadata and attachments.
     let bytes = std::fs::read(&files[0]).unwrap();
@@ -217,16 +249,24 @@ fn every_cycle_and_channel_reads_back() {
     assert_eq!(meta[0].name, "config");
     assert_eq!(meta[0].metadata["controller.k_p"], "2.5");
     assert_eq!(meta[1].metadata["controller.k_p"], "3.0");
-    let names: Vec<&str> = summary.attachment_indexes.iter().map(|a| a.name.as_str()).collect();
+    let names: Vec<&str> = summary
+        .attachment_indexes
+        .iter()
+        .map(|a| a.name.as_str())
+        .collect();
     assert_eq!(names, ["config.toml", "lwr4plus.urdf", "config-001.toml"]);
 }
 
 /// Each file of a rotated session must open alone with everything needed to view it.
-fn assert_self_contained(path: &Path) -> Vec<u64> {
+fn assert_self_contained(path: &Path) -> (Vec<u64>, bool) {
     let (items, report) = read_all(path).unwrap();
     assert!(report.complete, "{path:?}: {report:?}");
     let topics = decode_all_channels(path);
-    for t in [schemas::TOPIC_TF_STATIC, schemas::TOPIC_ROBOT_DESCRIPTION, schemas::TOPIC_CONFIG] {
+    for t in [
+        schemas::TOPIC_TF_STATIC,
+        schemas::TOPIC_ROBOT_DESCRIPTION,
+        schemas::TOPIC_CONFIG,
+    ] {
         assert!(topics.contains_key(t), "{path:?} lacks {t}");
     }
     let first_cycle_time = topics[schemas::TOPIC_CONTROLLER_STATE][0].0;
@@ -236,15 +276,24 @@ fn assert_self_contained(path: &Path) -> Vec<u64> {
     assert_eq!(summary.schemas.len(), 9);
     assert_eq!(summary.channels.len(), 14);
     assert!(!summary.metadata_indexes.is_empty());
-    assert!(summary.attachment_indexes.iter().any(|a| a.name == "lwr4plus.urdf"));
-    assert!(matches!(items.first(), Some(LogItem::Config(_))), "config comes first");
-    items
+    assert!(
+        summary
+            .attachment_indexes
+            .iter()
+            .any(|a| a.name == "lwr4plus.urdf")
+    );
+    assert!(
+        matches!(items.first(), Some(LogItem::Config(_))),
+        "config comes first"
+    );
+    let cycles = items
         .iter()
         .filter_map(|i| match i {
             LogItem::Cycle(c) => Some(c.cycle),
             _ => None,
         })
-        .collect()
+        .collect();
+    (cycles, topics.contains_key(schemas::TOPIC_FLIGHT_RECORDER))
 }
 
 #[test]
@@ -263,12 +312,16 @@ fn rotation_by_size_gives_self_contained_files() {
     let mut all = Vec::new();
     for (k, f) in files.iter().enumerate() {
         let len = std::fs::metadata(f).unwrap().len();
-        // A file closes at the first cycle after it passed the limit: one chunk more at most.
-        assert!(len < 256 * 1024 + 128 * 1024, "{f:?}: {len}");
         if k > 0 {
             assert!(f.to_str().unwrap().ends_with(&format!("-{k:03}.mcap")));
         }
-        all.extend(assert_self_contained(f));
+        let (cycles, has_dump) = assert_self_contained(f);
+        // A file closes at the first cycle after it passed the limit: one chunk more at most,
+        // unless a fault's flight-recorder dump (1000 cycles in one message) landed in it.
+        if !has_dump {
+            assert!(len < 256 * 1024 + 128 * 1024, "{f:?}: {len}");
+        }
+        all.extend(cycles);
     }
     assert_eq!(all, (0..n).collect::<Vec<_>>());
 }
@@ -285,7 +338,7 @@ fn rotation_by_duration_gives_self_contained_files() {
     assert_eq!(files.len(), 4, "{files:?}");
     let mut all = Vec::new();
     for f in &files {
-        let cycles = assert_self_contained(f);
+        let (cycles, _) = assert_self_contained(f);
         assert!(cycles.len() <= 1001, "{f:?}: {} cycles", cycles.len());
         all.extend(cycles);
     }
@@ -295,7 +348,14 @@ fn rotation_by_duration_gives_self_contained_files() {
 #[test]
 fn losses_are_counted_and_logged() {
     let dir = tempfile::tempdir().unwrap();
-    let mut w = SessionLogWriter::create_at(dir.path(), common::CONFIG, "<robot/>", LogOptions::default(), start()).unwrap();
+    let mut w = SessionLogWriter::create_at(
+        dir.path(),
+        common::CONFIG,
+        "<robot/>",
+        LogOptions::default(),
+        start(),
+    )
+    .unwrap();
     for i in (0..100).chain(110..200) {
         let mut rec = common::cycle(i, PERIOD_NS);
         // The RT side counted 10 failed pushes (the same ten cycles).
@@ -309,9 +369,11 @@ fn losses_are_counted_and_logged() {
     let lost: Vec<_> = items
         .iter()
         .filter_map(|i| match i {
-            LogItem::Event(Event { cycle, kind: EventKind::RecordsLost { lost, total }, .. }) => {
-                Some((*cycle, *lost, *total))
-            }
+            LogItem::Event(Event {
+                cycle,
+                kind: EventKind::RecordsLost { lost, total },
+                ..
+            }) => Some((*cycle, *lost, *total)),
             _ => None,
         })
         .collect();
@@ -326,7 +388,8 @@ fn an_io_failure_stops_logging_for_good() {
         max_file_duration: Duration::from_secs(1),
         ..LogOptions::default()
     };
-    let mut w = SessionLogWriter::create_at(&logs, common::CONFIG, "<robot/>", options, start()).unwrap();
+    let mut w =
+        SessionLogWriter::create_at(&logs, common::CONFIG, "<robot/>", options, start()).unwrap();
     for i in 0..500 {
         w.write_cycle(&common::cycle(i, PERIOD_NS)).unwrap();
     }
@@ -344,19 +407,38 @@ fn an_io_failure_stops_logging_for_good() {
     assert!(w.is_stopped());
     let again = w.write_cycle(&common::cycle(1001, PERIOD_NS)).unwrap_err();
     assert!(matches!(again, telemetry::TelemetryError::Stopped));
-    assert!(matches!(w.write_event(&event(&common::cycle(1001, PERIOD_NS), EventKind::Fault { flags: 1 })), Err(telemetry::TelemetryError::Stopped)));
+    assert!(matches!(
+        w.write_event(&event(
+            &common::cycle(1001, PERIOD_NS),
+            EventKind::Fault { flags: 1 }
+        )),
+        Err(telemetry::TelemetryError::Stopped)
+    ));
 }
 
 #[test]
 fn bad_config_is_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
-    let err = SessionLogWriter::create_at(dir.path(), "[unclosed", "<robot/>", LogOptions::default(), start()).unwrap_err();
-    assert!(matches!(err, telemetry::TelemetryError::ConfigToml(_)), "{err}");
+    let err = SessionLogWriter::create_at(
+        dir.path(),
+        "[unclosed",
+        "<robot/>",
+        LogOptions::default(),
+        start(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, telemetry::TelemetryError::ConfigToml(_)),
+        "{err}"
+    );
     let err = SessionLogWriter::create_at(
         dir.path(),
         common::CONFIG,
         "<robot/>",
-        LogOptions { tf_decimation: 0, ..LogOptions::default() },
+        LogOptions {
+            tf_decimation: 0,
+            ..LogOptions::default()
+        },
         start(),
     )
     .unwrap_err();

@@ -6,7 +6,10 @@ use telemetry::robot;
 
 /// Attribute `name` of the first tag starting with `open` at or after `from`.
 fn attr<'a>(text: &'a str, from: usize, open: &str, name: &str) -> (&'a str, usize) {
-    let start = from + text[from..].find(open).unwrap_or_else(|| panic!("{open} after {from}"));
+    let start = from
+        + text[from..]
+            .find(open)
+            .unwrap_or_else(|| panic!("{open} after {from}"));
     let end = start + text[start..].find('>').unwrap();
     let tag = &text[start..end];
     let key = format!("{name}=\"");
@@ -42,18 +45,29 @@ fn joints_links_and_origins_match_the_dh_chain() {
         // Only roll is used: the origin rotation is Rx(roll) = (cos r/2, sin r/2, 0, 0).
         assert_eq!((rpy[1], rpy[2]), (0.0, 0.0));
         let (s, c) = (0.5 * rpy[0]).sin_cos();
-        assert!((c - origin.rotation[0]).abs() < 1e-9 && (s - origin.rotation[1]).abs() < 1e-9, "{name} rpy");
+        assert!(
+            (c - origin.rotation[0]).abs() < 1e-9 && (s - origin.rotation[1]).abs() < 1e-9,
+            "{name} rpy"
+        );
         let (lower, _) = attr(&urdf, at, "<limit", "lower");
         let (upper, _) = attr(&urdf, at, "<limit", "upper");
         let limit: f64 = upper.parse().unwrap();
         assert_eq!(lower.parse::<f64>().unwrap(), -limit);
         let deg = limit.to_degrees();
-        assert!((deg - 170.0).abs() < 1e-6 || (deg - 120.0).abs() < 1e-6, "{name}: {deg}");
+        assert!(
+            (deg - 170.0).abs() < 1e-6 || (deg - 120.0).abs() < 1e-6,
+            "{name}: {deg}"
+        );
         parent = robot::LINK_NAMES[i];
     }
-    let at = urdf.find("<joint name=\"lwr_flange_joint\" type=\"fixed\">").unwrap();
+    let at = urdf
+        .find("<joint name=\"lwr_flange_joint\" type=\"fixed\">")
+        .unwrap();
     assert_eq!(attr(&urdf, at, "<child", "link").0, robot::FLANGE_FRAME);
-    assert_eq!(numbers(attr(&urdf, at, "<origin", "xyz").0)[2], robot::flange_origin().translation[2]);
+    assert_eq!(
+        numbers(attr(&urdf, at, "<origin", "xyz").0)[2],
+        robot::flange_origin().translation[2]
+    );
     assert!(!urdf.contains("<mesh"), "primitive geometry only");
     assert_eq!(urdf.matches("<joint ").count(), 8);
 }

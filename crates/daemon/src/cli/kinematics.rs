@@ -41,7 +41,11 @@ enum LineError {
     #[error("expected 7 numbers (q) or 14 numbers (q then q_dot), found {found}")]
     WrongCount { found: usize },
     #[error("{quantity}[{joint}] is not finite ({value})")]
-    NonFinite { quantity: &'static str, joint: usize, value: f64 },
+    NonFinite {
+        quantity: &'static str,
+        joint: usize,
+        value: f64,
+    },
 }
 
 /// A parsed input line.
@@ -98,9 +102,13 @@ impl From<io::Error> for Failure {
 fn process(robot: &Lwr4, input: impl BufRead, output: &mut impl Write) -> Result<(), Failure> {
     for (index, line) in input.lines().enumerate() {
         let line = line?;
-        let parsed = parse_line(&line).map_err(|error| Failure::BadLine { line: index + 1, error })?;
+        let parsed = parse_line(&line).map_err(|error| Failure::BadLine {
+            line: index + 1,
+            error,
+        })?;
         if let Some(joints) = parsed {
-            serde_json::to_writer(&mut *output, &record(robot, &joints)).map_err(io::Error::from)?;
+            serde_json::to_writer(&mut *output, &record(robot, &joints))
+                .map_err(io::Error::from)?;
             output.write_all(b"\n")?;
             // Flush per line so a caller feeding lines interactively sees each answer at once.
             output.flush()?;
@@ -114,11 +122,14 @@ fn parse_line(line: &str) -> Result<Option<JointInput>, LineError> {
     let content = line.split_once('#').map_or(line, |(before, _)| before);
     let mut values = [0.0; 2 * LWR4_DOF];
     let mut found = 0;
-    let tokens = content.split(|c: char| c.is_whitespace() || c == ',').filter(|t| !t.is_empty());
+    let tokens = content
+        .split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|t| !t.is_empty());
     for (position, token) in tokens.enumerate() {
-        let value: f64 = token
-            .parse()
-            .map_err(|_| LineError::NotANumber { position: position + 1, token: token.to_owned() })?;
+        let value: f64 = token.parse().map_err(|_| LineError::NotANumber {
+            position: position + 1,
+            token: token.to_owned(),
+        })?;
         if found < values.len() {
             values[found] = value;
         }
@@ -131,8 +142,16 @@ fn parse_line(line: &str) -> Result<Option<JointInput>, LineError> {
         return Err(LineError::WrongCount { found });
     }
     if let Some(i) = values[..found].iter().position(|v| !v.is_finite()) {
-        let (quantity, joint) = if i < LWR4_DOF { ("q", i) } else { ("q_dot", i - LWR4_DOF) };
-        return Err(LineError::NonFinite { quantity, joint, value: values[i] });
+        let (quantity, joint) = if i < LWR4_DOF {
+            ("q", i)
+        } else {
+            ("q_dot", i - LWR4_DOF)
+        };
+        return Err(LineError::NonFinite {
+            quantity,
+            joint,
+            value: values[i],
+        });
     }
     let q = Vector7::from_column_slice(&values[..LWR4_DOF]);
     let q_dot = (found == 2 * LWR4_DOF).then(|| Vector7::from_column_slice(&values[LWR4_DOF..]));
@@ -153,7 +172,12 @@ fn record(robot: &Lwr4, joints: &JointInput) -> KinematicsRecord {
             (x, j, None)
         }
     };
-    KinematicsRecord { q: joints.q.into(), pose: pose.vec8().into(), jacobian: rows(&jacobian), jacobian_derivative }
+    KinematicsRecord {
+        q: joints.q.into(),
+        pose: pose.vec8().into(),
+        jacobian: rows(&jacobian),
+        jacobian_derivative,
+    }
 }
 
 #[cfg(test)]
@@ -162,28 +186,49 @@ mod tests {
 
     #[test]
     fn separators_and_comments() {
-        let parsed = parse_line("0.1, 0.2 0.3,0.4\t0.5 ,0.6 0.7  # trailing comment").unwrap().unwrap();
+        let parsed = parse_line("0.1, 0.2 0.3,0.4\t0.5 ,0.6 0.7  # trailing comment")
+            .unwrap()
+            .unwrap();
         assert_eq!(parsed.q, Vector7::from([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]));
         assert_eq!(parsed.q_dot, None);
         assert_eq!(parse_line("   # only a comment").unwrap(), None);
         assert_eq!(parse_line("").unwrap(), None);
-        let both = parse_line("1 2 3 4 5 6 7 -1 -2 -3 -4 -5 -6 -7").unwrap().unwrap();
+        let both = parse_line("1 2 3 4 5 6 7 -1 -2 -3 -4 -5 -6 -7")
+            .unwrap()
+            .unwrap();
         assert_eq!(both.q_dot, Some(-both.q));
     }
 
     #[test]
     fn errors_say_what_is_wrong() {
         assert_eq!(parse_line("1 2 3"), Err(LineError::WrongCount { found: 3 }));
-        assert_eq!(parse_line(&"1 ".repeat(20)), Err(LineError::WrongCount { found: 20 }));
+        assert_eq!(
+            parse_line(&"1 ".repeat(20)),
+            Err(LineError::WrongCount { found: 20 })
+        );
         assert_eq!(
             parse_line("1 2 x 4 5 6 7"),
-            Err(LineError::NotANumber { position: 3, token: "x".to_owned() })
+            Err(LineError::NotANumber {
+                position: 3,
+                token: "x".to_owned()
+            })
         );
         assert!(matches!(
             parse_line("1 2 3 4 5 6 7 0 0 inf 0 0 0 0"),
-            Err(LineError::NonFinite { quantity: "q_dot", joint: 2, .. })
+            Err(LineError::NonFinite {
+                quantity: "q_dot",
+                joint: 2,
+                ..
+            })
         ));
-        assert!(matches!(parse_line("NaN 2 3 4 5 6 7"), Err(LineError::NonFinite { quantity: "q", joint: 0, .. })));
+        assert!(matches!(
+            parse_line("NaN 2 3 4 5 6 7"),
+            Err(LineError::NonFinite {
+                quantity: "q",
+                joint: 0,
+                ..
+            })
+        ));
     }
 
     #[test]
@@ -191,7 +236,13 @@ mod tests {
         let input = "0 0 0 0 0 0 0\n\n1 2 3\n0 0 0 0 0 0 0\n";
         let mut out = Vec::new();
         let err = process(&Lwr4::dqrobotics(), input.as_bytes(), &mut out).unwrap_err();
-        assert!(matches!(err, Failure::BadLine { line: 3, error: LineError::WrongCount { found: 3 } }));
+        assert!(matches!(
+            err,
+            Failure::BadLine {
+                line: 3,
+                error: LineError::WrongCount { found: 3 }
+            }
+        ));
         assert_eq!(String::from_utf8(out).unwrap().lines().count(), 1);
     }
 }

@@ -2,7 +2,7 @@
 //! bytes, and the session must take it (and answer it) without panicking.
 #![no_main]
 
-use fri::{Measurement, RemoteSession, SessionConfig, StanfordConfig, KrlConvention};
+use fri::{KrlConvention, Measurement, RemoteSession, SessionConfig, StanfordConfig};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

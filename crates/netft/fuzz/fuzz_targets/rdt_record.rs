@@ -3,9 +3,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use netft::{
-    Calibration, ConditionerConfig, RdtClient, RdtDatagram, RdtRecord, WrenchConditioner,
-};
+use netft::{Calibration, ConditionerConfig, RdtClient, RdtDatagram, RdtRecord, WrenchConditioner};
 
 fuzz_target!(|data: &[u8]| {
     let _ = RdtRecord::parse(data);

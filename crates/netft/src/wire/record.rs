@@ -115,7 +115,7 @@ impl<'a> RdtDatagram<'a> {
     /// [`Error::BadDatagramLength`] if empty or not a multiple of 36, [`Error::TooManyRecords`]
     /// if it holds more than 40 records.
     pub fn new_checked(bytes: &'a [u8]) -> Result<Self> {
-        if bytes.is_empty() || bytes.len() % RECORD_LEN != 0 {
+        if bytes.is_empty() || !bytes.len().is_multiple_of(RECORD_LEN) {
             return Err(Error::BadDatagramLength { len: bytes.len() });
         }
         let records = bytes.len() / RECORD_LEN;

@@ -104,7 +104,6 @@ macro_rules! controller_state_fields {
             status_flags: u32 = output.status_flags, "status bits";
             fault_flags: u32 = output.fault_flags, "latched fault bits, 0 = none";
             joint_position_command: [f64; 7] = output.joint_position_command, "rad";
-            joint_velocity_command: [f64; 7] = output.joint_velocity_command, "rad/s";
             x: [f64; 8] = output.x, "measured pose, vec8 of a unit dual quaternion, base frame";
             x_r: [f64; 8] = output.x_r, "reference pose, vec8";
             x_d: [f64; 8] = output.x_d, "desired pose, vec8";

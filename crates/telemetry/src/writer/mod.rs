@@ -36,8 +36,9 @@ pub struct LogOptions {
     pub chunk_duration: Duration,
     /// `/tf` every this many cycles (10 = 100 Hz at 1 kHz).
     pub tf_decimation: u32,
-    /// Viewing channels (joint states, wrench, poses) every this many cycles; the
-    /// controller-state channel (the replay inputs) is always written every cycle.
+    /// Viewing channels (joint states, wrench, poses) every this many cycles (10 = 100 Hz at
+    /// 1 kHz: at full rate they add about 0.8 GB/h); the controller-state channel, which holds
+    /// every input and output, is always written every cycle.
     pub view_decimation: u32,
     /// Cycles kept for the flight-recorder dump written with each fault.
     pub flight_recorder_cycles: usize,
@@ -55,7 +56,7 @@ impl Default for LogOptions {
             chunk_bytes: 1 << 20,
             chunk_duration: Duration::from_secs(1),
             tf_decimation: 10,
-            view_decimation: 1,
+            view_decimation: 10,
             flight_recorder_cycles: 1000,
             compression_level: 1,
             compression_threads: 1,
@@ -149,7 +150,11 @@ fn flatten_toml(toml_text: &str) -> Result<BTreeMap<String, String>, TelemetryEr
         match value {
             toml::Value::Table(table) => {
                 for (k, v) in table {
-                    let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    let key = if prefix.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{prefix}.{k}")
+                    };
                     walk(&key, v, out);
                 }
             }
@@ -172,7 +177,12 @@ fn flatten_toml(toml_text: &str) -> Result<BTreeMap<String, String>, TelemetryEr
 impl SessionLogWriter {
     /// Starts a session log in `dir` (created if missing), named by the current UTC time.
     /// `config_toml` is the full config text, `urdf` the robot description.
-    pub fn create(dir: &Path, config_toml: &str, urdf: &str, options: LogOptions) -> Result<Self, TelemetryError> {
+    pub fn create(
+        dir: &Path,
+        config_toml: &str,
+        urdf: &str,
+        options: LogOptions,
+    ) -> Result<Self, TelemetryError> {
         Self::create_at(dir, config_toml, urdf, options, SystemTime::now())
     }
 
@@ -234,11 +244,18 @@ impl SessionLogWriter {
                     stem: naming::file_name(&self.session_stamp, 0),
                 });
             }
-            let path = self.dir.join(naming::file_name(&self.session_stamp, self.next_part));
+            let path = self
+                .dir
+                .join(naming::file_name(&self.session_stamp, self.next_part));
             self.next_part += 1;
             // create_new: never overwrite a file, even one of another session started in the
             // same second; that session's numbering simply continues.
-            match OpenOptions::new().read(true).write(true).create_new(true).open(&path) {
+            match OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create_new(true)
+                .open(&path)
+            {
                 Ok(file) => break (file, path),
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
                 Err(e) => return Err(TelemetryError::from_io(&path, e)),
@@ -254,7 +271,15 @@ impl SessionLogWriter {
         };
         self.paths.push(path.clone());
         self.stats.files += 1;
-        let segment = Segment::start(sink, extent, &path, &self.options, &statics, at_ns, &mut self.buf)?;
+        let segment = Segment::start(
+            sink,
+            extent,
+            &path,
+            &self.options,
+            &statics,
+            at_ns,
+            &mut self.buf,
+        )?;
         self.segment = Some(segment);
         Ok(())
     }
@@ -336,7 +361,9 @@ impl SessionLogWriter {
         let chunk_limit = self.options.chunk_duration.as_nanos();
         self.with_segment(|seg, buf| {
             seg.write_cycle(rec, view, tf, buf)?;
-            let chunk_age = seg.chunk_start_ns().map_or(0, |s| rec.stamp_ns.saturating_sub(s));
+            let chunk_age = seg
+                .chunk_start_ns()
+                .map_or(0, |s| rec.stamp_ns.saturating_sub(s));
             if u128::from(chunk_age) >= chunk_limit {
                 seg.flush()?;
             }
@@ -392,7 +419,12 @@ impl SessionLogWriter {
         self.with_segment(|seg, buf| {
             seg.write_config(at, change, config_toml, buf)?;
             seg.write_metadata("config", meta)?;
-            seg.attach(at, &format!("config-{change:03}.toml"), "application/toml", config_toml)?;
+            seg.attach(
+                at,
+                &format!("config-{change:03}.toml"),
+                "application/toml",
+                config_toml,
+            )?;
             seg.write_notice(
                 at,
                 schemas::LOG_INFO,

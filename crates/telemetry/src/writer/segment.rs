@@ -128,7 +128,10 @@ impl<W: Write + Seek> Segment<W> {
         let err = |e| TelemetryError::from_mcap(path, e);
         let mut writer = WriteOptions::new()
             .profile("ros2")
-            .library(concat!("dq-admittance telemetry ", env!("CARGO_PKG_VERSION")))
+            .library(concat!(
+                "dq-admittance telemetry ",
+                env!("CARGO_PKG_VERSION")
+            ))
             .compression(Some(Compression::Zstd))
             .compression_level(options.compression_level)
             .compression_threads(options.compression_threads)
@@ -160,7 +163,13 @@ impl<W: Write + Seek> Segment<W> {
         TelemetryError::from_mcap(&self.path, e)
     }
 
-    fn put(&mut self, channel_id: u16, sequence: u32, log_ns: u64, data: &[u8]) -> Result<(), TelemetryError> {
+    fn put(
+        &mut self,
+        channel_id: u16,
+        sequence: u32,
+        log_ns: u64,
+        data: &[u8],
+    ) -> Result<(), TelemetryError> {
         let header = MessageHeader {
             channel_id,
             sequence,
@@ -189,7 +198,12 @@ impl<W: Write + Seek> Segment<W> {
                 metadata: meta,
             })
             .map_err(|e| self.err(e))?;
-        self.attach(at_ns, "config.toml", "application/toml", statics.config_toml)?;
+        self.attach(
+            at_ns,
+            "config.toml",
+            "application/toml",
+            statics.config_toml,
+        )?;
         self.attach(at_ns, "lwr4plus.urdf", "application/xml", statics.urdf)?;
 
         let statics_tf = [
@@ -212,7 +226,13 @@ impl<W: Write + Seek> Segment<W> {
         self.put(self.ch.config, 0, at_ns, buf)
     }
 
-    pub(crate) fn attach(&mut self, at_ns: u64, name: &str, media_type: &str, text: &str) -> Result<(), TelemetryError> {
+    pub(crate) fn attach(
+        &mut self,
+        at_ns: u64,
+        name: &str,
+        media_type: &str,
+        text: &str,
+    ) -> Result<(), TelemetryError> {
         self.writer
             .attach(&Attachment {
                 log_time: at_ns,
@@ -248,7 +268,7 @@ impl<W: Write + Seek> Segment<W> {
                 t,
                 &robot::JOINT_NAMES,
                 &out.joint_position_command,
-                &out.joint_velocity_command,
+                &[],
                 &[],
             );
             self.put(self.ch.joint_command, seq, t, buf)?;
@@ -272,7 +292,11 @@ impl<W: Write + Seek> Segment<W> {
             }; 9];
             for (i, joint) in joints.iter().enumerate() {
                 entries[i] = StampedTransform {
-                    parent: if i == 0 { robot::BASE_FRAME } else { robot::LINK_NAMES[i - 1] },
+                    parent: if i == 0 {
+                        robot::BASE_FRAME
+                    } else {
+                        robot::LINK_NAMES[i - 1]
+                    },
                     child: robot::LINK_NAMES[i],
                     transform: *joint,
                 };
@@ -288,21 +312,45 @@ impl<W: Write + Seek> Segment<W> {
     }
 
     /// `/lwr/events` and `/rosout` for one event.
-    pub(crate) fn write_event(&mut self, ev: &Event, buf: &mut Vec<u8>) -> Result<(), TelemetryError> {
+    pub(crate) fn write_event(
+        &mut self,
+        ev: &Event,
+        buf: &mut Vec<u8>,
+    ) -> Result<(), TelemetryError> {
         let seq = self.event_seq;
         self.event_seq = self.event_seq.wrapping_add(1);
         messages::event(buf, ev);
         self.put(self.ch.events, seq, ev.stamp_ns, buf)?;
         let text = format!("cycle {}: {}", ev.cycle, ev.kind);
-        messages::log(buf, ev.stamp_ns, ev.kind.log_level(), "dq_admittance", &text, "event");
+        messages::log(
+            buf,
+            ev.stamp_ns,
+            ev.kind.log_level(),
+            "dq_admittance",
+            &text,
+            "event",
+        );
         self.put(self.ch.rosout, seq, ev.stamp_ns, buf)
     }
 
     /// A `/rosout` line that is not an [`Event`] (writer notices).
-    pub(crate) fn write_notice(&mut self, stamp_ns: u64, level: u8, text: &str, buf: &mut Vec<u8>) -> Result<(), TelemetryError> {
+    pub(crate) fn write_notice(
+        &mut self,
+        stamp_ns: u64,
+        level: u8,
+        text: &str,
+        buf: &mut Vec<u8>,
+    ) -> Result<(), TelemetryError> {
         let seq = self.event_seq;
         self.event_seq = self.event_seq.wrapping_add(1);
-        messages::log(buf, stamp_ns, level, "dq_admittance.telemetry", text, "notice");
+        messages::log(
+            buf,
+            stamp_ns,
+            level,
+            "dq_admittance.telemetry",
+            text,
+            "notice",
+        );
         self.put(self.ch.rosout, seq, stamp_ns, buf)
     }
 
@@ -319,13 +367,23 @@ impl<W: Write + Seek> Segment<W> {
     }
 
     /// A new config on `/lwr/config`.
-    pub(crate) fn write_config(&mut self, at_ns: u64, sequence: u32, toml: &str, buf: &mut Vec<u8>) -> Result<(), TelemetryError> {
+    pub(crate) fn write_config(
+        &mut self,
+        at_ns: u64,
+        sequence: u32,
+        toml: &str,
+        buf: &mut Vec<u8>,
+    ) -> Result<(), TelemetryError> {
         messages::string(buf, toml);
         self.put(self.ch.config, sequence, at_ns, buf)
     }
 
     /// A metadata record (finishes the open chunk).
-    pub(crate) fn write_metadata(&mut self, name: &str, map: BTreeMap<String, String>) -> Result<(), TelemetryError> {
+    pub(crate) fn write_metadata(
+        &mut self,
+        name: &str,
+        map: BTreeMap<String, String>,
+    ) -> Result<(), TelemetryError> {
         self.chunk_start_ns = None;
         self.writer
             .write_metadata(&Metadata {
@@ -351,7 +409,8 @@ impl<W: Write + Seek> Segment<W> {
     pub(crate) fn finish(mut self) -> Result<PathBuf, TelemetryError> {
         self.writer.finish().map_err(|e| self.err(e))?;
         let mut sink = self.writer.into_inner();
-        sink.flush().map_err(|e| TelemetryError::from_io(&self.path, e))?;
+        sink.flush()
+            .map_err(|e| TelemetryError::from_io(&self.path, e))?;
         Ok(self.path)
     }
 }
@@ -362,14 +421,23 @@ fn register_channels<W: Write + Seek>(w: &mut Writer<W>) -> Result<Channels, mca
     latched.insert("offered_qos_profiles".to_owned(), LATCHED_QOS.to_owned());
     let mut schema = |name: &str, text: String| w.add_schema(name, "ros2msg", text.as_bytes());
     let joint_state = schema(schemas::JOINT_STATE, schemas::joint_state_definition())?;
-    let wrench = schema(schemas::WRENCH_STAMPED, schemas::wrench_stamped_definition())?;
+    let wrench = schema(
+        schemas::WRENCH_STAMPED,
+        schemas::wrench_stamped_definition(),
+    )?;
     let pose = schema(schemas::POSE_STAMPED, schemas::pose_stamped_definition())?;
     let tf = schema(schemas::TF_MESSAGE, schemas::tf_message_definition())?;
     let string = schema(schemas::STRING, schemas::string_definition())?;
     let log = schema(schemas::LOG, schemas::log_definition())?;
-    let state = schema(schemas::CONTROLLER_STATE, schemas::controller_state_definition())?;
+    let state = schema(
+        schemas::CONTROLLER_STATE,
+        schemas::controller_state_definition(),
+    )?;
     let event = schema(schemas::EVENT, schemas::event_definition())?;
-    let recorder = schema(schemas::FLIGHT_RECORDER, schemas::flight_recorder_definition())?;
+    let recorder = schema(
+        schemas::FLIGHT_RECORDER,
+        schemas::flight_recorder_definition(),
+    )?;
     let mut channel = |schema_id, topic: &str, meta: &BTreeMap<String, String>| {
         w.add_channel(schema_id, topic, "cdr", meta)
     };

@@ -53,8 +53,16 @@ fn full_disk_is_a_typed_error() {
         ..LogOptions::default()
     };
     let mut buf = Vec::new();
-    let mut segment =
-        Segment::start(sink, extent, path, &options, &statics_for_test(&meta), 0, &mut buf).unwrap();
+    let mut segment = Segment::start(
+        sink,
+        extent,
+        path,
+        &options,
+        &statics_for_test(&meta),
+        0,
+        &mut buf,
+    )
+    .unwrap();
     let mut failure = None;
     for cycle in 0..10_000u64 {
         let rec = CycleRecord {
@@ -97,10 +105,34 @@ fn dev_full_gives_disk_full() {
 #[test]
 fn options_are_validated_by_name() {
     let cases: [(&str, LogOptions); 4] = [
-        ("tf_decimation", LogOptions { tf_decimation: 0, ..LogOptions::default() }),
-        ("view_decimation", LogOptions { view_decimation: 0, ..LogOptions::default() }),
-        ("chunk_duration", LogOptions { chunk_duration: Duration::ZERO, ..LogOptions::default() }),
-        ("max_file_bytes", LogOptions { max_file_bytes: 10, ..LogOptions::default() }),
+        (
+            "tf_decimation",
+            LogOptions {
+                tf_decimation: 0,
+                ..LogOptions::default()
+            },
+        ),
+        (
+            "view_decimation",
+            LogOptions {
+                view_decimation: 0,
+                ..LogOptions::default()
+            },
+        ),
+        (
+            "chunk_duration",
+            LogOptions {
+                chunk_duration: Duration::ZERO,
+                ..LogOptions::default()
+            },
+        ),
+        (
+            "max_file_bytes",
+            LogOptions {
+                max_file_bytes: 10,
+                ..LogOptions::default()
+            },
+        ),
     ];
     for (name, options) in cases {
         match options.validate() {
@@ -117,5 +149,8 @@ fn toml_is_flattened_to_dotted_keys() {
     assert_eq!(map.get("top").map(String::as_str), Some("x"));
     assert_eq!(map.get("a.b.k").map(String::as_str), Some("2.5"));
     assert_eq!(map.get("a.b.list").map(String::as_str), Some("[1, 2]"));
-    assert!(matches!(flatten_toml("= broken"), Err(TelemetryError::ConfigToml(_))));
+    assert!(matches!(
+        flatten_toml("= broken"),
+        Err(TelemetryError::ConfigToml(_))
+    ));
 }

@@ -35,7 +35,10 @@ pub fn cycle(i: u64, period_ns: u64) -> CycleRecord {
     f.power = 0x7f;
     f.control = 1;
     f.msr_jnt_pos = q.map(|v| v as f32);
-    f.cmd_jnt_pos = q.map(|v| (v + 1e-4) as f32);
+    // In command mode cmdJntPos holds the KRL position and the FRI offset carries the motion.
+    let krl_hold: [f64; 7] = core::array::from_fn(|j| 0.3 * (j as f64).sin());
+    f.cmd_jnt_pos = krl_hold.map(|v| v as f32);
+    f.cmd_jnt_pos_fri_offset = core::array::from_fn(|j| (q[j] + 1e-4 - krl_hold[j]) as f32);
     f.msr_jnt_trq = core::array::from_fn(|j| (10.0 * (t + j as f64).cos()) as f32);
     f.est_ext_jnt_trq = core::array::from_fn(|j| (0.5 * (3.0 * t + j as f64).sin()) as f32);
     f.est_ext_tcp_ft = core::array::from_fn(|j| (j as f64 * 0.1 + t.sin()) as f32);
@@ -52,7 +55,6 @@ pub fn cycle(i: u64, period_ns: u64) -> CycleRecord {
     o.state = 3;
     o.status_flags = 0x11;
     o.joint_position_command = q.map(|v| v + 1e-4 * t.cos());
-    o.joint_velocity_command = q.map(|v| 0.01 * v * t.cos());
     let x = robot::link7_pose(&q).vec8();
     o.x = core::array::from_fn(|j| x[j]);
     let xr = robot::link7_pose(&q.map(|v| v + 0.01)).vec8();
@@ -73,9 +75,13 @@ pub fn cycle(i: u64, period_ns: u64) -> CycleRecord {
     rec
 }
 
-pub const CONFIG: &str = "[controller]\nkind = \"aclog\"\nk_p = 2.5\n\n[logging]\ndir = \"/var/log/dq-admittance\"\n";
+pub const CONFIG: &str =
+    "[controller]\nkind = \"aclog\"\nk_p = 2.5\n\n[logging]\ndir = \"/var/log/dq-admittance\"\n";
 
 pub fn urdf() -> String {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/lwr4plus.urdf"))
-        .expect("config/lwr4plus.urdf")
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../config/lwr4plus.urdf"
+    ))
+    .expect("config/lwr4plus.urdf")
 }

@@ -120,8 +120,8 @@ fn parse_fields(block: &str) -> Vec<Field> {
 
 impl Schema {
     pub fn parse(schema_name: &str, text: &str) -> Self {
-        let sep = "=".repeat(80);
-        let mut blocks = text.split(&format!("{sep}\n"));
+        let sep = format!("{}\n", "=".repeat(80));
+        let mut blocks = text.split(sep.as_str());
         let root = parse_fields(blocks.next().unwrap());
         let mut types = HashMap::new();
         for block in blocks {
@@ -155,7 +155,9 @@ impl Schema {
         for f in fields {
             let v = match f.len {
                 Len::Scalar => self.decode_one(&f.ty, c, pkg),
-                Len::Fixed(n) => Value::Array((0..n).map(|_| self.decode_one(&f.ty, c, pkg)).collect()),
+                Len::Fixed(n) => {
+                    Value::Array((0..n).map(|_| self.decode_one(&f.ty, c, pkg)).collect())
+                }
                 Len::Unbounded => {
                     let n = c.u32() as usize;
                     assert!(n <= c.data.len(), "absurd count");
@@ -172,13 +174,21 @@ impl Schema {
             "bool" => Value::Bool(c.take(1, 1)[0] != 0),
             "byte" | "uint8" | "char" => Value::UInt(u64::from(c.take(1, 1)[0])),
             "int8" => Value::Int(i64::from(c.take(1, 1)[0] as i8)),
-            "uint16" => Value::UInt(u64::from(u16::from_le_bytes(c.take(2, 2).try_into().unwrap()))),
-            "int16" => Value::Int(i64::from(i16::from_le_bytes(c.take(2, 2).try_into().unwrap()))),
+            "uint16" => Value::UInt(u64::from(u16::from_le_bytes(
+                c.take(2, 2).try_into().unwrap(),
+            ))),
+            "int16" => Value::Int(i64::from(i16::from_le_bytes(
+                c.take(2, 2).try_into().unwrap(),
+            ))),
             "uint32" => Value::UInt(u64::from(c.u32())),
-            "int32" => Value::Int(i64::from(i32::from_le_bytes(c.take(4, 4).try_into().unwrap()))),
+            "int32" => Value::Int(i64::from(i32::from_le_bytes(
+                c.take(4, 4).try_into().unwrap(),
+            ))),
             "uint64" => Value::UInt(u64::from_le_bytes(c.take(8, 8).try_into().unwrap())),
             "int64" => Value::Int(i64::from_le_bytes(c.take(8, 8).try_into().unwrap())),
-            "float32" => Value::Float(f64::from(f32::from_le_bytes(c.take(4, 4).try_into().unwrap()))),
+            "float32" => Value::Float(f64::from(f32::from_le_bytes(
+                c.take(4, 4).try_into().unwrap(),
+            ))),
             "float64" => Value::Float(f64::from_le_bytes(c.take(8, 8).try_into().unwrap())),
             "string" => {
                 let n = c.u32() as usize;

@@ -1,0 +1,119 @@
+//! The `fri-emulator` command line. See `config/fri-emulator.toml` for every setting; the
+//! flags override the file. The first line on stdout is `ready fri=ADDR netft=ADDR http=ADDR`
+//! once every socket is bound; status and events go to stderr.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use clap::Parser;
+use crate::io::{RunSettings, run};
+use crate::{EmulatorConfig, Scenario};
+
+/// Emulated KUKA KRC2lr + LWR4+ (FRI 1.x) and ATI Net F/T + Mini45, on loopback.
+#[derive(Debug, Parser)]
+#[command(name = "fri-emulator", version)]
+struct Cli {
+    /// Configuration file (default: built-in defaults, as in config/fri-emulator.toml).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Scenario file (config/scenarios/*.toml).
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Where measurements go (the daemon's FRI socket).
+    #[arg(long, value_name = "ADDR")]
+    remote: Option<SocketAddr>,
+    /// The KRC's FRI socket (port 0: the OS picks; see the ready line).
+    #[arg(long, value_name = "ADDR")]
+    fri_bind: Option<SocketAddr>,
+    /// The Net F/T RDT socket.
+    #[arg(long, value_name = "ADDR")]
+    netft_bind: Option<SocketAddr>,
+    /// The Net F/T web server.
+    #[arg(long, value_name = "ADDR")]
+    http_bind: Option<SocketAddr>,
+    /// FRI sample time, s (0.001..=0.1).
+    #[arg(long, value_name = "SECONDS")]
+    sample_time: Option<f64>,
+    /// Lockstep: next measurement right after each answer, simulated time.
+    #[arg(long)]
+    lockstep: bool,
+    /// Stop after this long (simulated in lockstep), then exit.
+    #[arg(long, value_name = "SECONDS")]
+    duration: Option<f64>,
+    /// Seed of all noise and faults.
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+    /// Write a JSON report here at exit.
+    #[arg(long, value_name = "FILE")]
+    report: Option<PathBuf>,
+    /// No status or event lines on stderr.
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn settings(cli: Cli) -> anyhow::Result<RunSettings> {
+    let mut config = match &cli.config {
+        Some(path) => EmulatorConfig::load(path)?,
+        None => EmulatorConfig::default(),
+    };
+    let scenario = match &cli.scenario {
+        Some(path) => Scenario::load(path)?,
+        None => Scenario::default(),
+    };
+    let n = &mut config.network;
+    n.remote = cli.remote.unwrap_or(n.remote);
+    n.fri_bind = cli.fri_bind.unwrap_or(n.fri_bind);
+    n.netft_bind = cli.netft_bind.unwrap_or(n.netft_bind);
+    n.http_bind = cli.http_bind.unwrap_or(n.http_bind);
+    let t = &mut config.timing;
+    t.sample_time_s = cli.sample_time.unwrap_or(t.sample_time_s);
+    t.lockstep |= cli.lockstep;
+    t.duration_s = cli.duration.unwrap_or(t.duration_s);
+    t.seed = cli.seed.unwrap_or(t.seed);
+    config.validate()?;
+    Ok(RunSettings {
+        config,
+        scenario,
+        report: cli.report,
+        quiet: cli.quiet,
+    })
+}
+
+/// Runs the emulator with command-line arguments (`args[0]` is the program name), as the
+/// `fri-emulator` binary does; `dq-admittance emulator ...` calls it in-process.
+pub fn main_from<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let settings = match settings(cli) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("fri-emulator: {e:#}");
+            return ExitCode::from(2);
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        if let Err(e) = signal_hook::flag::register(signal, stop.clone()) {
+            eprintln!("fri-emulator: warning: cannot handle signal {signal}: {e}");
+        }
+    }
+    match run(settings, stop) {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fri-emulator: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
