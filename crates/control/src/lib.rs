@@ -19,6 +19,7 @@ mod error;
 mod gains;
 mod inner;
 mod pinv;
+pub mod safety;
 pub mod simulation;
 pub mod stiffness;
 mod wrench;

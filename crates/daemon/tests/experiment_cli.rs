@@ -22,7 +22,10 @@ const METRICS: [&str; 9] = [
 ];
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dq-admittance-experiment-{}-{name}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!(
+        "dq-admittance-experiment-{}-{name}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
@@ -32,13 +35,31 @@ fn scratch(name: &str) -> PathBuf {
 fn run(seed: u64, dir: &std::path::Path, plots: bool) -> (String, String) {
     let json = dir.join(format!("seed{seed}.json"));
     let mut command = Command::new(BIN);
-    command.args(["experiment", "--samples", "5", "--duration", "6", "--seed", &seed.to_string(), "--json"]).arg(&json);
+    command
+        .args([
+            "experiment",
+            "--samples",
+            "5",
+            "--duration",
+            "6",
+            "--seed",
+            &seed.to_string(),
+            "--json",
+        ])
+        .arg(&json);
     if plots {
         command.arg("--plots").arg(dir.join("plots"));
     }
     let output = command.output().expect("binary runs");
-    assert!(output.status.success(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
-    (std::fs::read_to_string(&json).unwrap(), String::from_utf8(output.stdout).unwrap())
+    assert!(
+        output.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    (
+        std::fs::read_to_string(&json).unwrap(),
+        String::from_utf8(output.stdout).unwrap(),
+    )
 }
 
 fn number(v: &Value) -> f64 {
@@ -60,14 +81,24 @@ fn short_experiment_reports_everything_and_repeats() {
         assert_eq!(m["acim"].as_array().unwrap().len(), 5, "{key}");
         let p = number(&m["p_value"]);
         assert!((0.0..=1.0).contains(&p), "{key}: p = {p}");
-        assert!(stdout.contains(&format!("{:.4e}", p)), "table shows the p-value of {key}");
+        assert!(
+            stdout.contains(&format!("{:.4e}", p)),
+            "table shows the p-value of {key}"
+        );
     }
     // ACLog follows the desired dynamics much more closely: with 5 + 5 samples complete
     // separation gives p = 2/252.
-    for key in ["discrepancy_integral", "discrepancy_max", "discrepancy_mean"] {
+    for key in [
+        "discrepancy_integral",
+        "discrepancy_max",
+        "discrepancy_mean",
+    ] {
         let m = &statistical["metrics"][key];
         assert!(number(&m["p_value"]) < 0.05, "{key}");
-        assert!(number(&m["aclog_median"]) < 0.1 * number(&m["acim_median"]), "{key}");
+        assert!(
+            number(&m["aclog_median"]) < 0.1 * number(&m["acim_median"]),
+            "{key}"
+        );
     }
 
     // Special cases, both laws, the three required fields.
@@ -76,8 +107,16 @@ fn short_experiment_reports_everything_and_repeats() {
     for (i, case) in cases.iter().enumerate() {
         assert_eq!(case["case"], i + 1);
         for law in ["aclog", "acim"] {
-            for field in ["initial_error_norm", "final_error_norm", "rotation_travel_rad"] {
-                assert!(number(&case[law][field]).is_finite(), "case {} {law} {field}", i + 1);
+            for field in [
+                "initial_error_norm",
+                "final_error_norm",
+                "rotation_travel_rad",
+            ] {
+                assert!(
+                    number(&case[law][field]).is_finite(),
+                    "case {} {law} {field}",
+                    i + 1
+                );
             }
         }
     }
@@ -88,7 +127,9 @@ fn short_experiment_reports_everything_and_repeats() {
     assert!(number(&c1["acim"]["rotation_travel_rad"]) < 1e-6);
     assert!(number(&c1["aclog"]["final_error_norm"]) < 0.5 * pi);
     // Case 2: ACIm leaves the neighbourhood of pi much more slowly than ACLog.
-    assert!(number(&c2["acim"]["final_error_norm"]) > 2.0 * number(&c2["aclog"]["final_error_norm"]));
+    assert!(
+        number(&c2["acim"]["final_error_norm"]) > 2.0 * number(&c2["aclog"]["final_error_norm"])
+    );
     // Case 3: already at the pose (x_d^r = -1): nobody moves.
     for law in ["aclog", "acim"] {
         assert!(number(&c3[law]["initial_error_norm"]) < 1e-12);
@@ -121,7 +162,10 @@ fn short_experiment_reports_everything_and_repeats() {
         "fig7_special_cases.png",
     ] {
         let bytes = std::fs::read(dir.join("plots").join(file)).unwrap();
-        assert!(bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"), "{file}");
+        assert!(
+            bytes.len() > 10_000 && bytes.starts_with(b"\x89PNG"),
+            "{file}"
+        );
     }
 
     // Same seed: identical JSON; another seed: other poses.
@@ -134,8 +178,17 @@ fn short_experiment_reports_everything_and_repeats() {
 
 #[test]
 fn bad_flags_are_refused_with_status_2() {
-    for args in [["--samples", "0"], ["--duration", "-1"], ["--dt", "nan"], ["--sigma", "-0.5"]] {
-        let output = Command::new(BIN).arg("experiment").args(args).output().unwrap();
+    for args in [
+        ["--samples", "0"],
+        ["--duration", "-1"],
+        ["--dt", "nan"],
+        ["--sigma", "-0.5"],
+    ] {
+        let output = Command::new(BIN)
+            .arg("experiment")
+            .args(args)
+            .output()
+            .unwrap();
         assert_eq!(output.status.code(), Some(2), "{args:?}");
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert!(stderr.contains(args[0]), "{args:?}: {stderr}");

@@ -11,7 +11,14 @@ fn p_values_match_scipy() {
     assert!(cases.len() >= 8);
     for case in cases {
         let name = case["name"].as_str().unwrap();
-        let sample = |key: &str| -> Vec<f64> { case[key].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect() };
+        let sample = |key: &str| -> Vec<f64> {
+            case[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect()
+        };
         let (a, b) = (sample("a"), sample("b"));
         let result = rank_sum_test(&a, &b).unwrap();
         let method = match case["method"].as_str().unwrap() {
@@ -22,7 +29,11 @@ fn p_values_match_scipy() {
         assert_eq!(result.w, case["w"].as_f64().unwrap(), "{name}: W");
         let expected = case["p_value"].as_f64().unwrap();
         let relative = (result.p_value - expected).abs() / expected;
-        assert!(relative < 1e-9, "{name}: p = {} but scipy gives {expected}", result.p_value);
+        assert!(
+            relative < 1e-9,
+            "{name}: p = {} but scipy gives {expected}",
+            result.p_value
+        );
     }
 }
 

@@ -37,6 +37,13 @@ fn bench(c: &mut Criterion) {
         ..Command::default()
     };
 
+    // Calibration on this machine: copying the 916 bytes themselves.
+    c.bench_function("baseline_copy_916_bytes", |b| {
+        b.iter(|| {
+            let copy: [u8; 916] = *black_box(&bytes);
+            black_box(copy)
+        })
+    });
     c.bench_function("parse_measurement", |b| {
         b.iter(|| Measurement::parse(black_box(&bytes[..])))
     });

@@ -135,7 +135,8 @@ impl<const N: usize> SerialChain<N> {
         let effector_origin = x.translation();
         let mut jg = GeometricJacobian::<N>::zeros();
         for (i, z) in screws.iter().enumerate() {
-            // z = ½ (ω + ε (v_0 )) with v_0 the velocity of the point at the reference origin.
+            // z = ½ (ω + ε v_o), v_o the velocity of the body point at the reference origin;
+            // the effector origin p moves at v_o + ω × p.
             let angular = 2.0 * z.p;
             let linear: Vector3 = 2.0 * z.d + angular.cross(&effector_origin);
             jg.fixed_view_mut::<3, 1>(0, i).copy_from(&linear);

@@ -12,6 +12,8 @@
 //! one sin/cos pair per revolute joint; nothing here blocks or reads a clock. [`Lwr4`] is the
 //! 7-joint arm with its flange, limits and FRI joint names.
 
+#![warn(missing_docs)]
+
 mod chain;
 mod dh;
 mod error;

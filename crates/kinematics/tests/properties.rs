@@ -1,7 +1,7 @@
 //! Properties that need no external reference: the Jacobians are derivatives (checked by
 //! central finite differences), FK is unit, and G(x) J = the geometric Jacobian.
 
-use dq::{DualQuaternion, Matrix4, Matrix8, Quaternion, Vector3, Vector7};
+use dq::{DualQuaternion, Quaternion, Vector3, Vector7, generalized_jacobian};
 use kinematics::{DhParameters, JointType, Lwr4, SerialChain, unit_error};
 use nalgebra::{SMatrix, SVector};
 use proptest::prelude::*;
@@ -10,20 +10,6 @@ use proptest::prelude::*;
 /// error O(ε/h) ≈ 1e-10, so 1e-8 leaves a wide margin while still catching any wrong term.
 const H: f64 = 1e-6;
 const FD_TOLERANCE: f64 = 1e-8;
-
-/// DQ Robotics' `generalized_jacobian` (reference/dqrobotics.md §1.6), written locally
-/// because this test must not depend on the order in which the dq crate grows:
-/// `G = 2 [[C4 H⁻(D*), H⁻(P*)], [H⁻(P*), 0]]`.
-fn generalized_jacobian(x: &DualQuaternion) -> Matrix8 {
-    let c4 = Matrix4::from_diagonal(&nalgebra::Vector4::new(1.0, -1.0, -1.0, -1.0));
-    let hm_p = x.p.conj().haminus4();
-    let hm_d = x.d.conj().haminus4();
-    let mut g = Matrix8::zeros();
-    g.fixed_view_mut::<4, 4>(0, 0).copy_from(&(2.0 * c4 * hm_d));
-    g.fixed_view_mut::<4, 4>(0, 4).copy_from(&(2.0 * hm_p));
-    g.fixed_view_mut::<4, 4>(4, 0).copy_from(&(2.0 * hm_p));
-    g
-}
 
 fn unit_dq() -> impl Strategy<Value = DualQuaternion> {
     (

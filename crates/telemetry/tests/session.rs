@@ -91,7 +91,12 @@ fn floats(v: &Value) -> Vec<f64> {
 fn every_cycle_and_channel_reads_back() {
     let dir = tempfile::tempdir().unwrap();
     let n = 3000;
-    let (files, events) = write_session(dir.path(), n, LogOptions::default());
+    // Viewing channels at full rate here so each can be checked against its cycle.
+    let options = LogOptions {
+        view_decimation: 1,
+        ..LogOptions::default()
+    };
+    let (files, events) = write_session(dir.path(), n, options);
     assert_eq!(files.len(), 1);
     assert_eq!(
         files[0].file_name().unwrap().to_str().unwrap(),
@@ -443,4 +448,20 @@ fn bad_config_is_refused_by_name() {
     )
     .unwrap_err();
     assert!(err.to_string().contains("tf_decimation"), "{err}");
+}
+
+#[test]
+fn viewing_channels_follow_their_decimation() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = LogOptions {
+        view_decimation: 4,
+        tf_decimation: 25,
+        ..LogOptions::default()
+    };
+    let (files, _) = write_session(dir.path(), 1000, options);
+    let topics = decode_all_channels(&files[0]);
+    assert_eq!(topics[schemas::TOPIC_CONTROLLER_STATE].len(), 1000);
+    assert_eq!(topics[schemas::TOPIC_JOINT_STATES].len(), 250);
+    assert_eq!(topics[schemas::TOPIC_POSE_DESIRED].len(), 250);
+    assert_eq!(topics[schemas::TOPIC_TF].len(), 40);
 }

@@ -39,8 +39,8 @@ fn joints_links_and_origins_match_the_dh_chain() {
         assert_eq!(numbers(axis), [0.0, 0.0, 1.0]);
         let origin = robot::joint_origin(i);
         let (xyz, rpy) = (numbers(xyz), numbers(rpy));
-        for k in 0..3 {
-            assert!((xyz[k] - origin.translation[k]).abs() < 1e-9, "{name} xyz");
+        for (got, want) in xyz.iter().zip(origin.translation) {
+            assert!((got - want).abs() < 1e-9, "{name} xyz");
         }
         // Only roll is used: the origin rotation is Rx(roll) = (cos r/2, sin r/2, 0, 0).
         assert_eq!((rpy[1], rpy[2]), (0.0, 0.0));

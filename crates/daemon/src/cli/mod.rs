@@ -1,6 +1,11 @@
 //! Command-line interface: one variant of [`Command`] per subcommand, each in its own module.
 
+mod check_config;
+mod demo;
+mod emulator;
 mod kinematics;
+mod run;
+mod status;
 
 use std::process::ExitCode;
 
@@ -27,6 +32,22 @@ enum Command {
     /// Reproduce the paper's section IV-A and IV-D in simulation: ACLog against ACIm on random
     /// desired poses (Wilcoxon rank-sum tests), the four special cases and the unwinding cases.
     Experiment(dq_admittance::experiment::ExperimentArgs),
+    /// Run the daemon: FRI + Net F/T real-time loop, control socket, MCAP log.
+    Run(run::RunArgs),
+    /// Validate a configuration file and print the behaviour it implies (per-axis natural
+    /// frequency and damping ratio, inner-loop bandwidth); exit 1 naming every bad key.
+    CheckConfig(check_config::CheckConfigArgs),
+    /// Print the running daemon's status (control socket).
+    Status(status::SocketArgs),
+    /// Tare the force/torque sensor (arm still, tool attached, no contact).
+    Tare(status::SocketArgs),
+    /// Clear a latched fault (the controller restarts bumplessly from the measured pose).
+    ClearFault(status::SocketArgs),
+    /// Run the daemon against the emulator on loopback and print a summary.
+    Demo(demo::DemoArgs),
+    /// The fri-emulator, in this process (used by `demo`).
+    #[command(hide = true)]
+    Emulator(emulator::EmulatorArgs),
 }
 
 /// Runs the chosen subcommand and maps its outcome to the process exit status.
@@ -34,5 +55,12 @@ pub(crate) fn run(cli: Cli) -> ExitCode {
     match cli.command {
         Command::Kinematics(args) => kinematics::run(&args),
         Command::Experiment(args) => dq_admittance::experiment::run_cli(&args),
+        Command::Run(args) => run::run(&args),
+        Command::CheckConfig(args) => check_config::run(&args),
+        Command::Status(args) => status::run(&args, "status"),
+        Command::Tare(args) => status::run(&args, "tare"),
+        Command::ClearFault(args) => status::run(&args, "clear-fault"),
+        Command::Demo(args) => demo::run(&args),
+        Command::Emulator(args) => emulator::run(&args),
     }
 }

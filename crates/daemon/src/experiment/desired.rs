@@ -36,19 +36,31 @@ impl DesiredErrorDynamics {
         e0: &Vector6,
     ) -> Result<Self, ExperimentError> {
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(ExperimentError::InvalidParameter { name: "dt", reason: "must be positive and finite" });
+            return Err(ExperimentError::InvalidParameter {
+                name: "dt",
+                reason: "must be positive and finite",
+            });
         }
         let inertia_inv = inertia
             .cholesky()
-            .ok_or(ExperimentError::InvalidParameter { name: "M_d", reason: "not positive definite" })?
+            .ok_or(ExperimentError::InvalidParameter {
+                name: "M_d",
+                reason: "not positive definite",
+            })?
             .inverse();
         let mut a = Matrix12::zeros();
-        a.fixed_view_mut::<6, 6>(0, 6).copy_from(&Matrix6::identity());
-        a.fixed_view_mut::<6, 6>(6, 0).copy_from(&(-inertia_inv * stiffness));
-        a.fixed_view_mut::<6, 6>(6, 6).copy_from(&(-inertia_inv * damping));
+        a.fixed_view_mut::<6, 6>(0, 6)
+            .copy_from(&Matrix6::identity());
+        a.fixed_view_mut::<6, 6>(6, 0)
+            .copy_from(&(-inertia_inv * stiffness));
+        a.fixed_view_mut::<6, 6>(6, 6)
+            .copy_from(&(-inertia_inv * damping));
         let transition = (a * dt).exp();
         if transition.iter().any(|v| !v.is_finite()) {
-            return Err(ExperimentError::InvalidParameter { name: "B_d/K_d", reason: "non-finite transition matrix" });
+            return Err(ExperimentError::InvalidParameter {
+                name: "B_d/K_d",
+                reason: "non-finite transition matrix",
+            });
         }
         let mut state = Vector12::zeros();
         state.fixed_rows_mut::<6>(0).copy_from(e0);
@@ -81,9 +93,14 @@ mod tests {
     fn matches_the_closed_form_for_the_paper_gains() {
         let (m, b, k, dt) = (1.5, 300.0, 80.0, 0.005);
         let e0 = Vector6::new(0.3, -0.2, 1.1, 0.05, 0.0, -0.4);
-        let mut desired =
-            DesiredErrorDynamics::new(&(Matrix6::identity() * m), &(Matrix6::identity() * b), &(Matrix6::identity() * k), dt, &e0)
-                .unwrap();
+        let mut desired = DesiredErrorDynamics::new(
+            &(Matrix6::identity() * m),
+            &(Matrix6::identity() * b),
+            &(Matrix6::identity() * k),
+            dt,
+            &e0,
+        )
+        .unwrap();
         for step in 0..=7000 {
             let t = step as f64 * dt;
             let expected = e0 * scalar(m, b, k, t);

@@ -29,7 +29,15 @@ pub struct SignalAccumulator {
 impl SignalAccumulator {
     /// A new accumulator for samples `dt` seconds apart.
     pub fn new(dt: f64) -> Self {
-        Self { dt, previous: None, first: 0.0, integral_of_square: 0.0, integral: 0.0, max: f64::NEG_INFINITY, intervals: 0 }
+        Self {
+            dt,
+            previous: None,
+            first: 0.0,
+            integral_of_square: 0.0,
+            integral: 0.0,
+            max: f64::NEG_INFINITY,
+            intervals: 0,
+        }
     }
 
     /// Adds the next sample.
@@ -49,10 +57,22 @@ impl SignalAccumulator {
     /// The statistics so far (all zero before the first sample).
     pub fn summary(&self) -> SignalSummary {
         if self.previous.is_none() {
-            return SignalSummary { integral: 0.0, max: 0.0, mean: 0.0 };
+            return SignalSummary {
+                integral: 0.0,
+                max: 0.0,
+                mean: 0.0,
+            };
         }
-        let mean = if self.intervals == 0 { self.first } else { self.integral / (self.intervals as f64 * self.dt) };
-        SignalSummary { integral: self.integral_of_square.sqrt(), max: self.max, mean }
+        let mean = if self.intervals == 0 {
+            self.first
+        } else {
+            self.integral / (self.intervals as f64 * self.dt)
+        };
+        SignalSummary {
+            integral: self.integral_of_square.sqrt(),
+            max: self.max,
+            mean,
+        }
     }
 }
 
@@ -82,7 +102,11 @@ impl Default for PathTravel {
 impl PathTravel {
     /// No travel yet.
     pub fn new() -> Self {
-        Self { previous: None, rotation_rad: 0.0, translation_m: 0.0 }
+        Self {
+            previous: None,
+            rotation_rad: 0.0,
+            translation_m: 0.0,
+        }
     }
 
     /// Adds the next pose of the path.
@@ -127,9 +151,23 @@ mod tests {
     #[test]
     fn single_sample_and_empty() {
         let mut acc = SignalAccumulator::new(0.005);
-        assert_eq!(acc.summary(), SignalSummary { integral: 0.0, max: 0.0, mean: 0.0 });
+        assert_eq!(
+            acc.summary(),
+            SignalSummary {
+                integral: 0.0,
+                max: 0.0,
+                mean: 0.0
+            }
+        );
         acc.push(2.0);
-        assert_eq!(acc.summary(), SignalSummary { integral: 0.0, max: 2.0, mean: 2.0 });
+        assert_eq!(
+            acc.summary(),
+            SignalSummary {
+                integral: 0.0,
+                max: 2.0,
+                mean: 2.0
+            }
+        );
     }
 
     #[test]
@@ -138,7 +176,10 @@ mod tests {
         for k in 0..=400 {
             let angle = 2.0 * std::f64::consts::PI * k as f64 / 400.0;
             let r = Quaternion::from_axis_angle(&Vector3::z(), angle);
-            travel.push(&DualQuaternion::from_rotation_translation(r, &Vector3::new(0.3 * k as f64 / 400.0, 0.0, 0.0)));
+            travel.push(&DualQuaternion::from_rotation_translation(
+                r,
+                &Vector3::new(0.3 * k as f64 / 400.0, 0.0, 0.0),
+            ));
         }
         assert!((travel.rotation_rad() - 2.0 * std::f64::consts::PI).abs() < 1e-9);
         assert!((travel.translation_m() - 0.3).abs() < 1e-12);

@@ -131,16 +131,28 @@ impl ExperimentArgs {
     /// [`ExperimentError::InvalidParameter`] naming the flag.
     pub fn validate(&self) -> Result<(), ExperimentError> {
         if self.samples == 0 {
-            return Err(ExperimentError::InvalidParameter { name: "--samples", reason: "must be at least 1" });
+            return Err(ExperimentError::InvalidParameter {
+                name: "--samples",
+                reason: "must be at least 1",
+            });
         }
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.1) {
-            return Err(ExperimentError::InvalidParameter { name: "--dt", reason: "must be in (0, 0.1] s" });
+            return Err(ExperimentError::InvalidParameter {
+                name: "--dt",
+                reason: "must be in (0, 0.1] s",
+            });
         }
         if !(self.duration.is_finite() && self.duration >= self.dt && self.duration <= 3600.0) {
-            return Err(ExperimentError::InvalidParameter { name: "--duration", reason: "must be in [dt, 3600] s" });
+            return Err(ExperimentError::InvalidParameter {
+                name: "--duration",
+                reason: "must be in [dt, 3600] s",
+            });
         }
         if !(self.sigma.is_finite() && self.sigma >= 0.0) {
-            return Err(ExperimentError::InvalidParameter { name: "--sigma", reason: "must be finite and >= 0" });
+            return Err(ExperimentError::InvalidParameter {
+                name: "--sigma",
+                reason: "must be finite and >= 0",
+            });
         }
         Ok(())
     }
@@ -158,7 +170,11 @@ pub fn run_cli(args: &ExperimentArgs) -> std::process::ExitCode {
         Ok(_) => std::process::ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("dq-admittance experiment: {error}");
-            let status = if matches!(error, ExperimentError::InvalidParameter { .. }) { EXIT_BAD_INPUT } else { EXIT_FAILURE };
+            let status = if matches!(error, ExperimentError::InvalidParameter { .. }) {
+                EXIT_BAD_INPUT
+            } else {
+                EXIT_FAILURE
+            };
             std::process::ExitCode::from(status)
         }
     }

@@ -20,17 +20,24 @@ pub(super) const ACIM_COLOR: RGBColor = RGBColor(214, 39, 40);
 /// Registers the embedded font as "sans-serif" once.
 pub(super) fn ensure_font() -> Result<(), ExperimentError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| register_font("sans-serif", FontStyle::Normal, FONT).is_ok());
+    let ok =
+        *REGISTERED.get_or_init(|| register_font("sans-serif", FontStyle::Normal, FONT).is_ok());
     if ok {
         Ok(())
     } else {
-        Err(ExperimentError::Output { path: "assets/fonts/DejaVuSans.ttf".to_string(), reason: "invalid font".to_string() })
+        Err(ExperimentError::Output {
+            path: "assets/fonts/DejaVuSans.ttf".to_string(),
+            reason: "invalid font".to_string(),
+        })
     }
 }
 
 /// Maps a plotters error to [`ExperimentError::Output`] for `path`.
 pub(super) fn plot_error<E: std::fmt::Display>(path: &str) -> impl Fn(E) -> ExperimentError + '_ {
-    move |e| ExperimentError::Output { path: path.to_string(), reason: e.to_string() }
+    move |e| ExperimentError::Output {
+        path: path.to_string(),
+        reason: e.to_string(),
+    }
 }
 
 /// Tukey box-plot statistics (quartiles by R's default type 7, whiskers to the most extreme
@@ -60,14 +67,32 @@ impl BoxStats {
         }
         let mut sorted = values.to_vec();
         sorted.sort_by(f64::total_cmp);
-        let (q1, median, q3) = (quantile(&sorted, 0.25), quantile(&sorted, 0.5), quantile(&sorted, 0.75));
+        let (q1, median, q3) = (
+            quantile(&sorted, 0.25),
+            quantile(&sorted, 0.5),
+            quantile(&sorted, 0.75),
+        );
         let iqr = q3 - q1;
         let (fence_low, fence_high) = (q1 - 1.5 * iqr, q3 + 1.5 * iqr);
-        let inside = sorted.iter().copied().filter(|v| *v >= fence_low && *v <= fence_high);
+        let inside = sorted
+            .iter()
+            .copied()
+            .filter(|v| *v >= fence_low && *v <= fence_high);
         let whisker_low = inside.clone().fold(f64::INFINITY, f64::min);
         let whisker_high = inside.fold(f64::NEG_INFINITY, f64::max);
-        let outliers = sorted.iter().copied().filter(|v| *v < fence_low || *v > fence_high).collect();
-        Some(Self { q1, median, q3, whisker_low, whisker_high, outliers })
+        let outliers = sorted
+            .iter()
+            .copied()
+            .filter(|v| *v < fence_low || *v > fence_high)
+            .collect();
+        Some(Self {
+            q1,
+            median,
+            q3,
+            whisker_low,
+            whisker_high,
+            outliers,
+        })
     }
 }
 
@@ -81,7 +106,11 @@ pub(super) fn tick_label(v: f64) -> String {
     if (1e-2..1e4).contains(&a) {
         let text = format!("{v:.3}");
         let text = text.trim_end_matches('0').trim_end_matches('.');
-        if text == "-0" { "0".to_string() } else { text.to_string() }
+        if text == "-0" {
+            "0".to_string()
+        } else {
+            text.to_string()
+        }
     } else {
         format!("{v:.1e}")
     }
@@ -104,16 +133,30 @@ pub(super) fn draw_box_panel(
 ) -> Result<(), ExperimentError> {
     let err = plot_error(path);
     let all = aclog.iter().chain(acim).copied();
-    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
     let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
     let log_axis = lo > 0.0 && hi / lo > LOG_AXIS_RATIO;
     let map = |v: f64| if log_axis { v.log10() } else { v };
     let (lo_m, hi_m) = (map(lo), map(hi));
-    let pad = if hi_m > lo_m { 0.08 * (hi_m - lo_m) } else { 0.5 * hi_m.abs().max(1e-12) };
+    let pad = if hi_m > lo_m {
+        0.08 * (hi_m - lo_m)
+    } else {
+        0.5 * hi_m.abs().max(1e-12)
+    };
     // Non-negative metrics on a linear axis keep a zero floor.
-    let y_low = if !log_axis && lo >= 0.0 { (lo_m - pad).max(0.0) } else { lo_m - pad };
+    let y_low = if !log_axis && lo >= 0.0 {
+        (lo_m - pad).max(0.0)
+    } else {
+        lo_m - pad
+    };
     let y_range = y_low..(hi_m + pad);
-    let caption = if log_axis { format!("{title} (log axis)") } else { title.to_string() };
+    let caption = if log_axis {
+        format!("{title} (log axis)")
+    } else {
+        title.to_string()
+    };
     let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 18))
         .margin(10)
@@ -126,7 +169,13 @@ pub(super) fn draw_box_panel(
         2 if (x - 2.0).abs() < 1e-9 => "ACIm".to_string(),
         _ => String::new(),
     };
-    let y_names = |v: &f64| if log_axis { tick_label(10f64.powf(*v)) } else { tick_label(*v) };
+    let y_names = |v: &f64| {
+        if log_axis {
+            tick_label(10f64.powf(*v))
+        } else {
+            tick_label(*v)
+        }
+    };
     chart
         .configure_mesh()
         .disable_x_mesh()
@@ -138,25 +187,43 @@ pub(super) fn draw_box_panel(
         .draw()
         .map_err(&err)?;
     for (x, values, color) in [(1.0, aclog, ACLOG_COLOR), (2.0, acim, ACIM_COLOR)] {
-        let Some(stats) = BoxStats::of(values) else { continue };
+        let Some(stats) = BoxStats::of(values) else {
+            continue;
+        };
         let (q1, median, q3) = (map(stats.q1), map(stats.median), map(stats.q3));
         let (w_lo, w_hi) = (map(stats.whisker_low), map(stats.whisker_high));
         let half = 0.22;
         chart
-            .draw_series(std::iter::once(Rectangle::new([(x - half, q1), (x + half, q3)], color.mix(0.25).filled())))
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x - half, q1), (x + half, q3)],
+                color.mix(0.25).filled(),
+            )))
             .map_err(&err)?;
         let stroke = color.stroke_width(2);
         let lines = [
-            vec![(x - half, q1), (x + half, q1), (x + half, q3), (x - half, q3), (x - half, q1)],
+            vec![
+                (x - half, q1),
+                (x + half, q1),
+                (x + half, q3),
+                (x - half, q3),
+                (x - half, q1),
+            ],
             vec![(x - half, median), (x + half, median)],
             vec![(x, q3), (x, w_hi)],
             vec![(x, q1), (x, w_lo)],
             vec![(x - half / 2.0, w_hi), (x + half / 2.0, w_hi)],
             vec![(x - half / 2.0, w_lo), (x + half / 2.0, w_lo)],
         ];
-        chart.draw_series(lines.into_iter().map(|l| PathElement::new(l, stroke))).map_err(&err)?;
         chart
-            .draw_series(stats.outliers.iter().map(|&v| Circle::new((x, map(v)), 3, color.stroke_width(1))))
+            .draw_series(lines.into_iter().map(|l| PathElement::new(l, stroke)))
+            .map_err(&err)?;
+        chart
+            .draw_series(
+                stats
+                    .outliers
+                    .iter()
+                    .map(|&v| Circle::new((x, map(v)), 3, color.stroke_width(1))),
+            )
             .map_err(&err)?;
     }
     Ok(())

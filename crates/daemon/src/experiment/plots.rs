@@ -7,7 +7,9 @@ use dq::{DualQuaternion, Vector3};
 use plotters::prelude::*;
 
 use super::ExperimentError;
-use super::plot_helpers::{ACIM_COLOR, ACLOG_COLOR, draw_box_panel, ensure_font, plot_error, tick_label};
+use super::plot_helpers::{
+    ACIM_COLOR, ACLOG_COLOR, draw_box_panel, ensure_font, plot_error, tick_label,
+};
 use super::report::ExperimentReport;
 use super::runs::ErrorSeries;
 use super::special_cases::CaseTraces;
@@ -25,8 +27,10 @@ pub fn write_all(
     unwinding: &[UnwindingPaths],
 ) -> Result<Vec<String>, ExperimentError> {
     ensure_font()?;
-    std::fs::create_dir_all(dir)
-        .map_err(|e| ExperimentError::Output { path: dir.display().to_string(), reason: e.to_string() })?;
+    std::fs::create_dir_all(dir).map_err(|e| ExperimentError::Output {
+        path: dir.display().to_string(),
+        reason: e.to_string(),
+    })?;
     let m = &report.statistical.metrics;
     let mut files = Vec::new();
     let boxes: [(&str, &str, [(&str, &str, &MetricComparison); 3]); 3] = [
@@ -34,7 +38,11 @@ pub fn write_all(
             "fig5_error_discrepancy.png",
             "Fig. 5: error dynamics discrepancy",
             [
-                ("(a) sqrt(∫ ẽ² dt)", "sqrt(∫ ẽ² dt)", &m.discrepancy_integral),
+                (
+                    "(a) sqrt(∫ ẽ² dt)",
+                    "sqrt(∫ ẽ² dt)",
+                    &m.discrepancy_integral,
+                ),
                 ("(b) max ẽ", "max ẽ", &m.discrepancy_max),
                 ("(c) mean ẽ", "mean ẽ", &m.discrepancy_mean),
             ],
@@ -43,7 +51,11 @@ pub fn write_all(
             "fig6_outer_effort.png",
             "Fig. 6: outer-loop control signal ẍ_r",
             [
-                ("(a) sqrt(∫ ‖ẍ_r‖² dt)", "sqrt(∫ ‖ẍ_r‖² dt)", &m.outer_effort_integral),
+                (
+                    "(a) sqrt(∫ ‖ẍ_r‖² dt)",
+                    "sqrt(∫ ‖ẍ_r‖² dt)",
+                    &m.outer_effort_integral,
+                ),
                 ("(b) max ‖ẍ_r‖", "max ‖ẍ_r‖", &m.outer_effort_max),
                 ("(c) mean ‖ẍ_r‖", "mean ‖ẍ_r‖", &m.outer_effort_mean),
             ],
@@ -52,7 +64,11 @@ pub fn write_all(
             "fig6_inner_effort.png",
             "Inner-loop control signal u (section IV-D.5)",
             [
-                ("(a) sqrt(∫ ‖u‖² dt)", "sqrt(∫ ‖u‖² dt)", &m.inner_effort_integral),
+                (
+                    "(a) sqrt(∫ ‖u‖² dt)",
+                    "sqrt(∫ ‖u‖² dt)",
+                    &m.inner_effort_integral,
+                ),
                 ("(b) max ‖u‖", "max ‖u‖", &m.inner_effort_max),
                 ("(c) mean ‖u‖", "mean ‖u‖", &m.inner_effort_mean),
             ],
@@ -72,13 +88,21 @@ pub fn write_all(
     Ok(files)
 }
 
-fn box_figure(path: &Path, title: &str, samples: usize, panels: &[(&str, &str, &MetricComparison); 3]) -> Result<(), ExperimentError> {
+fn box_figure(
+    path: &Path,
+    title: &str,
+    samples: usize,
+    panels: &[(&str, &str, &MetricComparison); 3],
+) -> Result<(), ExperimentError> {
     let name = path.display().to_string();
     let err = plot_error(&name);
     let root = BitMapBackend::new(path, (1500, 520)).into_drawing_area();
     root.fill(&WHITE).map_err(&err)?;
     let root = root
-        .titled(&format!("{title} ({samples} desired poses, Wilcoxon rank-sum p-values)"), ("sans-serif", 22))
+        .titled(
+            &format!("{title} ({samples} desired poses, Wilcoxon rank-sum p-values)"),
+            ("sans-serif", 22),
+        )
         .map_err(&err)?;
     for (area, (caption, y_label, metric)) in root.split_evenly((1, 3)).iter().zip(panels) {
         let caption = format!("{caption}   p = {:.3e}", metric.p_value);
@@ -93,12 +117,17 @@ fn special_cases_figure(path: &Path, traces: &[CaseTraces]) -> Result<(), Experi
     let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
     root.fill(&WHITE).map_err(&err)?;
     let root = root
-        .titled("Fig. 7: error norm ‖e(t)‖ in free motion, special cases (closed loop)", ("sans-serif", 22))
+        .titled(
+            "Fig. 7: error norm ‖e(t)‖ in free motion, special cases (closed loop)",
+            ("sans-serif", 22),
+        )
         .map_err(&err)?;
     let letters = ["(a)", "(b)", "(c)", "(d)"];
     for ((area, trace), letter) in root.split_evenly((2, 2)).iter().zip(traces).zip(letters) {
-        let series: [(&str, &ErrorSeries, ShapeStyle); 2] =
-            [("ACLog", &trace.aclog, ACLOG_COLOR.stroke_width(2)), ("ACIm", &trace.acim, ACIM_COLOR.stroke_width(2))];
+        let series: [(&str, &ErrorSeries, ShapeStyle); 2] = [
+            ("ACLog", &trace.aclog, ACLOG_COLOR.stroke_width(2)),
+            ("ACIm", &trace.acim, ACIM_COLOR.stroke_width(2)),
+        ];
         let t_max = trace.aclog.t.last().copied().unwrap_or(1.0).max(1e-3);
         let y_max = series
             .iter()
@@ -122,14 +151,24 @@ fn special_cases_figure(path: &Path, traces: &[CaseTraces]) -> Result<(), Experi
             .draw()
             .map_err(&err)?;
         for (label, s, style) in series {
-            let points: Vec<(f64, f64)> = s.t.iter().copied().zip(s.error_norm.iter().copied()).collect();
+            let points: Vec<(f64, f64)> =
+                s.t.iter()
+                    .copied()
+                    .zip(s.error_norm.iter().copied())
+                    .collect();
             chart
                 .draw_series(LineSeries::new(points, style))
                 .map_err(&err)?
                 .label(label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
-        let desired: Vec<(f64, f64)> = trace.aclog.t.iter().copied().zip(trace.aclog.desired_norm.iter().copied()).collect();
+        let desired: Vec<(f64, f64)> = trace
+            .aclog
+            .t
+            .iter()
+            .copied()
+            .zip(trace.aclog.desired_norm.iter().copied())
+            .collect();
         let dashed = BLACK.stroke_width(1);
         chart
             .draw_series(DashedLineSeries::new(desired, 6, 4, dashed))
@@ -170,19 +209,35 @@ fn unwinding_figure(path: &Path, cases: &[UnwindingPaths]) -> Result<(), Experim
         .map_err(&err)?;
     let mut panels = Vec::new();
     for case in cases {
-        panels.push((format!("{} case, without eq. 17", case.case), &case.without_switching));
-        panels.push((format!("{} case, with eq. 17", case.case), &case.with_switching));
+        panels.push((
+            format!("{} case, without eq. 17", case.case),
+            &case.without_switching,
+        ));
+        panels.push((
+            format!("{} case, with eq. 17", case.case),
+            &case.with_switching,
+        ));
     }
     let letters = ["(a)", "(b)", "(c)", "(d)"];
-    for ((area, (title, poses)), letter) in root.split_evenly((2, 2)).iter().zip(&panels).zip(letters) {
+    for ((area, (title, poses)), letter) in
+        root.split_evenly((2, 2)).iter().zip(&panels).zip(letters)
+    {
         let mut travel = super::metrics::PathTravel::new();
         poses.iter().for_each(|p| travel.push(p));
         // Square window around everything drawn.
         let points: Vec<Vector3> = poses
             .iter()
-            .flat_map(|p| [p.translation(), p.translation() + rotate(p, &(Vector3::x() * AXIS_LENGTH))])
+            .flat_map(|p| {
+                [
+                    p.translation(),
+                    p.translation() + rotate(p, &(Vector3::x() * AXIS_LENGTH)),
+                ]
+            })
             .collect();
-        let (mut lo, mut hi) = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+        let (mut lo, mut hi) = (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        );
         for p in &points {
             lo = lo.inf(p);
             hi = hi.sup(p);
@@ -190,11 +245,17 @@ fn unwinding_figure(path: &Path, cases: &[UnwindingPaths]) -> Result<(), Experim
         let half = 0.5 * (hi - lo).x.max((hi - lo).y).max(2.0 * AXIS_LENGTH) + 0.05;
         let centre = 0.5 * (lo + hi);
         let mut chart = ChartBuilder::on(area)
-            .caption(format!("{letter} {title}: turned {:.3} rad", travel.rotation_rad()), ("sans-serif", 17))
+            .caption(
+                format!("{letter} {title}: turned {:.3} rad", travel.rotation_rad()),
+                ("sans-serif", 17),
+            )
             .margin(12)
             .x_label_area_size(40)
             .y_label_area_size(55)
-            .build_cartesian_2d((centre.x - half)..(centre.x + half), (centre.y - half)..(centre.y + half))
+            .build_cartesian_2d(
+                (centre.x - half)..(centre.x + half),
+                (centre.y - half)..(centre.y + half),
+            )
             .map_err(&err)?;
         chart
             .configure_mesh()
@@ -205,8 +266,13 @@ fn unwinding_figure(path: &Path, cases: &[UnwindingPaths]) -> Result<(), Experim
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(&err)?;
-        let origin_path: Vec<(f64, f64)> = poses.iter().map(|p| (p.translation().x, p.translation().y)).collect();
-        chart.draw_series(LineSeries::new(origin_path, BLACK.stroke_width(2))).map_err(&err)?;
+        let origin_path: Vec<(f64, f64)> = poses
+            .iter()
+            .map(|p| (p.translation().x, p.translation().y))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(origin_path, BLACK.stroke_width(2)))
+            .map_err(&err)?;
         let tip_path: Vec<(f64, f64)> = poses
             .iter()
             .map(|p| {
@@ -214,7 +280,9 @@ fn unwinding_figure(path: &Path, cases: &[UnwindingPaths]) -> Result<(), Experim
                 (tip.x, tip.y)
             })
             .collect();
-        chart.draw_series(LineSeries::new(tip_path, RED.mix(0.5).stroke_width(1))).map_err(&err)?;
+        chart
+            .draw_series(LineSeries::new(tip_path, RED.mix(0.5).stroke_width(1)))
+            .map_err(&err)?;
         let last = poses.len().saturating_sub(1);
         let picks = (0..=FRAMES_DRAWN).map(|i| frame_index(i, last));
         for (i, index) in picks.enumerate() {

@@ -85,7 +85,12 @@ impl ExperimentReport {
             error_definition: "e = 2 vec6(log x_d^r), x_d^r = x_r* x_d taken the short way (eq. 17); e_d solves \
                                M_d e'' + B_d e' + diag(K_phi, K_p) e = 0 exactly from e(0), e'(0) = 0",
         };
-        Self { settings, statistical, special_cases, unwinding }
+        Self {
+            settings,
+            statistical,
+            special_cases,
+            unwinding,
+        }
     }
 }
 
@@ -94,7 +99,10 @@ impl ExperimentReport {
 /// # Errors
 /// [`ExperimentError::Output`] if the file cannot be written.
 pub fn write_json(report: &ExperimentReport, path: &Path) -> Result<(), ExperimentError> {
-    let output = |reason: String| ExperimentError::Output { path: path.display().to_string(), reason };
+    let output = |reason: String| ExperimentError::Output {
+        path: path.display().to_string(),
+        reason,
+    };
     let text = serde_json::to_string_pretty(report).map_err(|e| output(e.to_string()))?;
     std::fs::write(path, text + "\n").map_err(|e| output(e.to_string()))
 }
@@ -130,7 +138,11 @@ pub fn render_table(report: &ExperimentReport) -> String {
         set.dt_s * 1e3,
         st.rejected_draws
     );
-    let _ = writeln!(s, "{:<32} {:>12} {:>12} {:>12}  {:<8}", "metric (median)", "ACLog", "ACIm", "p-value", "p<0.05");
+    let _ = writeln!(
+        s,
+        "{:<32} {:>12} {:>12} {:>12}  {:<8}",
+        "metric (median)", "ACLog", "ACIm", "p-value", "p<0.05"
+    );
     for (key, m) in st.metrics.named() {
         let _ = writeln!(
             s,
@@ -143,7 +155,10 @@ pub fn render_table(report: &ExperimentReport) -> String {
         );
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "Special cases (section IV-D.6, closed loop, x_d = x0 x_d^r)");
+    let _ = writeln!(
+        s,
+        "Special cases (section IV-D.6, closed loop, x_d = x0 x_d^r)"
+    );
     let _ = writeln!(
         s,
         "{:<5} {:<6} {:>10} {:>12} {:>12} {:>12} {:>10}",
@@ -151,20 +166,41 @@ pub fn render_table(report: &ExperimentReport) -> String {
     );
     for case in &report.special_cases {
         for (law, o) in [("ACLog", &case.aclog), ("ACIm", &case.acim)] {
-            let settle = o.settling_time_s.map_or_else(|| "-".to_string(), |t| format!("{t:.2}"));
+            let settle = o
+                .settling_time_s
+                .map_or_else(|| "-".to_string(), |t| format!("{t:.2}"));
             let _ = writeln!(
                 s,
                 "{:<5} {:<6} {:>10.4} {:>12.4e} {:>12.4e} {:>12.4} {:>10}",
-                case.case, law, o.initial_error_norm, o.final_error_norm, o.final_tracking_error_norm, o.rotation_travel_rad, settle
+                case.case,
+                law,
+                o.initial_error_norm,
+                o.final_error_norm,
+                o.final_tracking_error_norm,
+                o.rotation_travel_rad,
+                settle
             );
         }
     }
-    let _ = writeln!(s, "  (|e_x(T)|: the measured end-effector's final error; settle: |e| <= 2% of |e(0)| for good)");
+    let _ = writeln!(
+        s,
+        "  (|e_x(T)|: the measured end-effector's final error; settle: |e| <= 2% of |e(0)| for good)"
+    );
     let _ = writeln!(s);
-    let _ = writeln!(s, "Unwinding (section IV-A, Fig. 2, free-flying body under ACLog)");
-    let _ = writeln!(s, "{:<12} {:<18} {:>12} {:>12} {:>12}", "case", "eq. 17", "turned rad", "path m", "|e(T)|");
+    let _ = writeln!(
+        s,
+        "Unwinding (section IV-A, Fig. 2, free-flying body under ACLog)"
+    );
+    let _ = writeln!(
+        s,
+        "{:<12} {:<18} {:>12} {:>12} {:>12}",
+        "case", "eq. 17", "turned rad", "path m", "|e(T)|"
+    );
     for case in &report.unwinding {
-        for (mode, o) in [("with switching", &case.with_switching), ("without switching", &case.without_switching)] {
+        for (mode, o) in [
+            ("with switching", &case.with_switching),
+            ("without switching", &case.without_switching),
+        ] {
             let _ = writeln!(
                 s,
                 "{:<12} {:<18} {:>12.4} {:>12.4} {:>12.4e}",

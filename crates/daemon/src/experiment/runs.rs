@@ -6,7 +6,9 @@
 //! There is no wrench (free motion), so x_r evolves under the admittance law alone and the
 //! inner loop only follows it.
 
-use control::{Admittance, AdmittanceLaw, ControlInput, Controller, Dissipation, GainSpec, Gains, Wrench};
+use control::{
+    Admittance, AdmittanceLaw, ControlInput, Controller, Dissipation, GainSpec, Gains, Wrench,
+};
 use dq::{DualQuaternion, Matrix6, Vector6};
 use kinematics::Lwr4;
 
@@ -58,11 +60,20 @@ impl Setup {
             DissipationArg::NullSpace => Dissipation::NullSpace,
             DissipationArg::Printed => Dissipation::Printed,
         };
-        let gains = Gains::new(spec)
-            .map_err(|_| ExperimentError::InvalidParameter { name: "gains", reason: "refused by the control crate" })?;
+        let gains = Gains::new(spec).map_err(|_| ExperimentError::InvalidParameter {
+            name: "gains",
+            reason: "refused by the control crate",
+        })?;
         let robot = Lwr4::with_flange();
         let x0 = robot.fk(&Q0.into());
-        Ok(Self { robot, gains, dt: args.dt, duration: args.duration, q0: Q0, x0 })
+        Ok(Self {
+            robot,
+            gains,
+            dt: args.dt,
+            duration: args.duration,
+            q0: Q0,
+            x0,
+        })
     }
 
     /// Number of control steps in a run.
@@ -82,10 +93,16 @@ impl Setup {
     pub fn desired_dynamics(&self, e0: &Vector6) -> Result<DesiredErrorDynamics, ExperimentError> {
         let spec = self.gains.spec().admittance;
         let mut inertia = Matrix6::zeros();
-        inertia.fixed_view_mut::<3, 3>(0, 0).copy_from(&spec.inertia);
-        inertia.fixed_view_mut::<3, 3>(3, 3).copy_from(&(dq::Matrix3::identity() * spec.mass));
+        inertia
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&spec.inertia);
+        inertia
+            .fixed_view_mut::<3, 3>(3, 3)
+            .copy_from(&(dq::Matrix3::identity() * spec.mass));
         let mut stiffness = Matrix6::zeros();
-        stiffness.fixed_view_mut::<3, 3>(0, 0).copy_from(&spec.k_phi);
+        stiffness
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&spec.k_phi);
         stiffness.fixed_view_mut::<3, 3>(3, 3).copy_from(&spec.k_p);
         DesiredErrorDynamics::new(&inertia, &spec.damping, &stiffness, self.dt, e0)
     }
@@ -157,8 +174,13 @@ pub fn closed_loop(
     keep_series: bool,
 ) -> Result<ClosedLoopRun, ExperimentError> {
     let gains = setup.gains_for(law, true);
-    let fault = |time: f64, fault: String| ExperimentError::ControlFault { run: label.to_string(), time, fault };
-    let mut controller = Controller::new(setup.robot, setup.q0, Some(*x_d)).map_err(|f| fault(0.0, f.to_string()))?;
+    let fault = |time: f64, fault: String| ExperimentError::ControlFault {
+        run: label.to_string(),
+        time,
+        fault,
+    };
+    let mut controller = Controller::new(setup.robot, setup.q0, Some(*x_d))
+        .map_err(|f| fault(0.0, f.to_string()))?;
     let limits = *setup.robot.limits();
     let e0 = pose_error(&controller.x_r(), x_d);
     let mut desired = setup.desired_dynamics(&e0)?;
@@ -179,9 +201,18 @@ pub fn closed_loop(
     for k in 0..steps {
         let t = k as f64 * setup.dt;
         if let Some(series) = series.as_mut().filter(|_| k % SERIES_DECIMATION == 0) {
-            series.push(t, error_norm, desired.error().norm(), pose_error(&x, x_d).norm());
+            series.push(
+                t,
+                error_norm,
+                desired.error().norm(),
+                pose_error(&x, x_d).norm(),
+            );
         }
-        let input = ControlInput { q_measured, wrench_base: Wrench::ZERO, dt: setup.dt };
+        let input = ControlInput {
+            q_measured,
+            wrench_base: Wrench::ZERO,
+            dt: setup.dt,
+        };
         let output = controller.step(&input, &gains);
         if let Some(f) = output.fault {
             return Err(fault(t, f.to_string()));
@@ -203,7 +234,12 @@ pub fn closed_loop(
     }
     let final_tracking_error_norm = pose_error(&x, x_d).norm();
     if let Some(series) = series.as_mut() {
-        series.push(steps as f64 * setup.dt, error_norm, desired.error().norm(), final_tracking_error_norm);
+        series.push(
+            steps as f64 * setup.dt,
+            error_norm,
+            desired.error().norm(),
+            final_tracking_error_norm,
+        );
     }
     Ok(ClosedLoopRun {
         discrepancy: discrepancy.summary(),
@@ -242,7 +278,12 @@ pub struct FreeBodyRun {
 ///
 /// # Errors
 /// [`ExperimentError::ControlFault`] if the outer loop produces a non-finite state.
-pub fn free_body(setup: &Setup, x_dr: &DualQuaternion, switching: bool, label: &str) -> Result<FreeBodyRun, ExperimentError> {
+pub fn free_body(
+    setup: &Setup,
+    x_dr: &DualQuaternion,
+    switching: bool,
+    label: &str,
+) -> Result<FreeBodyRun, ExperimentError> {
     let gains = setup.gains_for(AdmittanceLaw::AcLog, switching);
     let x_d = *x_dr;
     let mut body = Admittance::at_rest(DualQuaternion::ONE);
@@ -252,8 +293,14 @@ pub fn free_body(setup: &Setup, x_dr: &DualQuaternion, switching: bool, label: &
     let initial_error_norm = pose_error(&body.x_r, &x_d).norm();
     let mut switched_at_start = false;
     for k in 0..setup.steps() {
-        let fault = |reason: String| ExperimentError::ControlFault { run: label.to_string(), time: k as f64 * setup.dt, fault: reason };
-        let step = body.step(&x_d, &Wrench::ZERO, &gains, setup.dt).map_err(|f| fault(f.to_string()))?;
+        let fault = |reason: String| ExperimentError::ControlFault {
+            run: label.to_string(),
+            time: k as f64 * setup.dt,
+            fault: reason,
+        };
+        let step = body
+            .step(&x_d, &Wrench::ZERO, &gains, setup.dt)
+            .map_err(|f| fault(f.to_string()))?;
         if k == 0 {
             switched_at_start = step.switched;
         }

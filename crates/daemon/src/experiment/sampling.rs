@@ -40,8 +40,10 @@ pub fn draw_configurations(
     limits: &JointLimits<7>,
     seed: u64,
 ) -> Result<JointSamples, ExperimentError> {
-    let normal = Normal::new(0.0, sigma)
-        .map_err(|_| ExperimentError::InvalidParameter { name: "sigma", reason: "must be finite and non-negative" })?;
+    let normal = Normal::new(0.0, sigma).map_err(|_| ExperimentError::InvalidParameter {
+        name: "sigma",
+        reason: "must be finite and non-negative",
+    })?;
     let mut rng = ChaCha20Rng::seed_from_u64(seed);
     let mut configurations = Vec::with_capacity(count);
     let mut rejected = 0;
@@ -49,7 +51,8 @@ pub fn draw_configurations(
         let mut accepted = None;
         for _ in 0..MAX_DRAWS_PER_SAMPLE {
             let q: [f64; 7] = std::array::from_fn(|i| q0[i] + normal.sample(&mut rng));
-            let inside = (0..7).all(|i| q[i] >= limits.position_lower[i] && q[i] <= limits.position_upper[i]);
+            let inside = (0..7)
+                .all(|i| q[i] >= limits.position_lower[i] && q[i] <= limits.position_upper[i]);
             if inside {
                 accepted = Some(q);
                 break;
@@ -58,7 +61,10 @@ pub fn draw_configurations(
         }
         configurations.push(accepted.ok_or(ExperimentError::SamplingFailed { sample })?);
     }
-    Ok(JointSamples { configurations, rejected })
+    Ok(JointSamples {
+        configurations,
+        rejected,
+    })
 }
 
 #[cfg(test)]
@@ -86,7 +92,12 @@ mod tests {
         let samples = draw_configurations(&Q0, 0.5, 4000, &JointLimits::lwr4(), 1).unwrap();
         let n = samples.configurations.len() as f64;
         let mean = samples.configurations.iter().map(|q| q[0]).sum::<f64>() / n;
-        let var = samples.configurations.iter().map(|q| (q[0] - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        let var = samples
+            .configurations
+            .iter()
+            .map(|q| (q[0] - mean).powi(2))
+            .sum::<f64>()
+            / (n - 1.0);
         assert!(mean.abs() < 0.03, "mean {mean}");
         assert!((var.sqrt() - 0.5).abs() < 0.02, "sd {}", var.sqrt());
     }

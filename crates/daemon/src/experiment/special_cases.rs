@@ -14,17 +14,38 @@ pub const SETTLING_FRACTION: f64 = 0.02;
 
 /// `cos(a) + k sin(a)`: a rotation of 2a about z.
 fn about_z(half_angle: f64) -> DualQuaternion {
-    DualQuaternion::from_rotation(Quaternion::new(half_angle.cos(), 0.0, 0.0, half_angle.sin()))
+    DualQuaternion::from_rotation(Quaternion::new(
+        half_angle.cos(),
+        0.0,
+        0.0,
+        half_angle.sin(),
+    ))
 }
 
 /// The four cases: (number, description, x_d^r).
 pub fn cases() -> [(u8, &'static str, DualQuaternion); 4] {
     use std::f64::consts::PI;
     [
-        (1, "x_d^r = cos(pi/2) + k sin(pi/2): rotation of pi about z (ACIm's unstable equilibrium)", about_z(PI / 2.0)),
-        (2, "x_d^r = cos(pi/2 - 0.002) + k sin(pi/2 - 0.002): rotation of pi - 0.004 about z", about_z(PI / 2.0 - 0.002)),
-        (3, "x_d^r = -1: the desired pose already reached, on the -1 side", -DualQuaternion::ONE),
-        (4, "x_d^r = cos(pi + 0.5) + k sin(pi + 0.5): closer to -1 than to 1 (1 rad the short way)", about_z(PI + 0.5)),
+        (
+            1,
+            "x_d^r = cos(pi/2) + k sin(pi/2): rotation of pi about z (ACIm's unstable equilibrium)",
+            about_z(PI / 2.0),
+        ),
+        (
+            2,
+            "x_d^r = cos(pi/2 - 0.002) + k sin(pi/2 - 0.002): rotation of pi - 0.004 about z",
+            about_z(PI / 2.0 - 0.002),
+        ),
+        (
+            3,
+            "x_d^r = -1: the desired pose already reached, on the -1 side",
+            -DualQuaternion::ONE,
+        ),
+        (
+            4,
+            "x_d^r = cos(pi + 0.5) + k sin(pi + 0.5): closer to -1 than to 1 (1 rad the short way)",
+            about_z(PI + 0.5),
+        ),
     ]
 }
 
@@ -51,7 +72,10 @@ impl CaseOutcome {
             final_error_norm: run.final_error_norm,
             rotation_travel_rad: run.rotation_travel_rad,
             final_tracking_error_norm: run.final_tracking_error_norm,
-            settling_time_s: run.series.as_ref().and_then(|s| settling_time(s, run.initial_error_norm)),
+            settling_time_s: run
+                .series
+                .as_ref()
+                .and_then(|s| settling_time(s, run.initial_error_norm)),
         }
     }
 }
@@ -105,8 +129,20 @@ pub fn run(setup: &Setup) -> Result<(Vec<SpecialCase>, Vec<CaseTraces>), Experim
     let mut traces = Vec::new();
     for (case, description, x_dr) in cases() {
         let x_d = setup.x0 * x_dr;
-        let aclog = runs::closed_loop(setup, AdmittanceLaw::AcLog, &x_d, &format!("case {case} ACLog"), true)?;
-        let acim = runs::closed_loop(setup, AdmittanceLaw::AcIm, &x_d, &format!("case {case} ACIm"), true)?;
+        let aclog = runs::closed_loop(
+            setup,
+            AdmittanceLaw::AcLog,
+            &x_d,
+            &format!("case {case} ACLog"),
+            true,
+        )?;
+        let acim = runs::closed_loop(
+            setup,
+            AdmittanceLaw::AcIm,
+            &x_d,
+            &format!("case {case} ACIm"),
+            true,
+        )?;
         let x_dr_vec = x_dr.vec8();
         cases_out.push(SpecialCase {
             case,
@@ -115,7 +151,11 @@ pub fn run(setup: &Setup) -> Result<(Vec<SpecialCase>, Vec<CaseTraces>), Experim
             aclog: CaseOutcome::from_run(&aclog),
             acim: CaseOutcome::from_run(&acim),
         });
-        traces.push(CaseTraces { case, aclog: aclog.series.unwrap_or_default(), acim: acim.series.unwrap_or_default() });
+        traces.push(CaseTraces {
+            case,
+            aclog: aclog.series.unwrap_or_default(),
+            acim: acim.series.unwrap_or_default(),
+        });
     }
     Ok((cases_out, traces))
 }
@@ -126,7 +166,10 @@ mod tests {
 
     #[test]
     fn case_displacements_have_the_paper_angles() {
-        let angles: Vec<f64> = cases().iter().map(|(_, _, x)| super::super::metrics::rotation_angle_short(x)).collect();
+        let angles: Vec<f64> = cases()
+            .iter()
+            .map(|(_, _, x)| super::super::metrics::rotation_angle_short(x))
+            .collect();
         let pi = std::f64::consts::PI;
         assert!((angles[0] - pi).abs() < 1e-12);
         assert!((angles[1] - (pi - 0.004)).abs() < 1e-12);
@@ -144,7 +187,10 @@ mod tests {
         };
         assert_eq!(settling_time(&series, 1.0), Some(3.0));
         assert_eq!(settling_time(&series, 0.0), None);
-        let never = ErrorSeries { error_norm: vec![1.0; 5], ..series.clone() };
+        let never = ErrorSeries {
+            error_norm: vec![1.0; 5],
+            ..series.clone()
+        };
         assert_eq!(settling_time(&never, 1.0), None);
     }
 }

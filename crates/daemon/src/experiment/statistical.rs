@@ -133,30 +133,56 @@ fn compare(aclog: Vec<f64>, acim: Vec<f64>) -> Result<MetricComparison, Experime
 /// # Errors
 /// Sampling, controller or test errors.
 pub fn run(setup: &Setup, args: &ExperimentArgs) -> Result<StatisticalReport, ExperimentError> {
-    let draws = draw_configurations(&setup.q0, args.sigma, args.samples, setup.robot.limits(), args.seed)?;
+    let draws = draw_configurations(
+        &setup.q0,
+        args.sigma,
+        args.samples,
+        setup.robot.limits(),
+        args.seed,
+    )?;
     let (mut aclog_runs, mut acim_runs) = (Vec::new(), Vec::new());
     let mut sample_details = Vec::new();
     for (i, q_d) in draws.configurations.iter().enumerate() {
         let x_d = setup.robot.fk(&(*q_d).into());
-        let aclog = runs::closed_loop(setup, AdmittanceLaw::AcLog, &x_d, &format!("sample {i} ACLog"), false)?;
-        let acim = runs::closed_loop(setup, AdmittanceLaw::AcIm, &x_d, &format!("sample {i} ACIm"), false)?;
+        let aclog = runs::closed_loop(
+            setup,
+            AdmittanceLaw::AcLog,
+            &x_d,
+            &format!("sample {i} ACLog"),
+            false,
+        )?;
+        let acim = runs::closed_loop(
+            setup,
+            AdmittanceLaw::AcIm,
+            &x_d,
+            &format!("sample {i} ACIm"),
+            false,
+        )?;
         sample_details.push(SampleInfo {
             q_d: *q_d,
             initial_error_norm: aclog.initial_error_norm,
             initial_rotation_rad: super::metrics::rotation_angle_short(&(setup.x0.conj() * x_d)),
             final_error_norm: [aclog.final_error_norm, acim.final_error_norm],
-            final_tracking_error_norm: [aclog.final_tracking_error_norm, acim.final_tracking_error_norm],
+            final_tracking_error_norm: [
+                aclog.final_tracking_error_norm,
+                acim.final_tracking_error_norm,
+            ],
             saturated_steps: [aclog.saturated_steps, acim.saturated_steps],
             joint_limit_excess_rad: [aclog.joint_limit_excess_rad, acim.joint_limit_excess_rad],
         });
         aclog_runs.push(aclog);
         acim_runs.push(acim);
     }
-    let column = |runs: &[ClosedLoopRun], pick: fn(&ClosedLoopRun) -> SignalSummary, field: fn(&SignalSummary) -> f64| {
+    let column = |runs: &[ClosedLoopRun],
+                  pick: fn(&ClosedLoopRun) -> SignalSummary,
+                  field: fn(&SignalSummary) -> f64| {
         runs.iter().map(|r| field(&pick(r))).collect::<Vec<f64>>()
     };
     let metric = |pick: fn(&ClosedLoopRun) -> SignalSummary, field: fn(&SignalSummary) -> f64| {
-        compare(column(&aclog_runs, pick, field), column(&acim_runs, pick, field))
+        compare(
+            column(&aclog_runs, pick, field),
+            column(&acim_runs, pick, field),
+        )
     };
     let integral = |s: &SignalSummary| s.integral;
     let max = |s: &SignalSummary| s.max;

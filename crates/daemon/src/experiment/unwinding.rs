@@ -18,8 +18,16 @@ pub fn cases() -> [(&'static str, &'static str, DualQuaternion); 2] {
     // −1 − ε ½ 0.3 î: the identity rotation (as −1) and a translation of 0.3 m along x.
     let translation = DualQuaternion::new(-Quaternion::ONE, Quaternion::new(0.0, -0.15, 0.0, 0.0));
     [
-        ("rotation", "x_d1^r = cos(pi + 0.1) + k sin(pi + 0.1): a rotation of 0.2 rad the short way", rotation),
-        ("translation", "x_d2^r = -1 - eps (1/2) 0.3 i: a pure translation of 0.3 m along x", translation),
+        (
+            "rotation",
+            "x_d1^r = cos(pi + 0.1) + k sin(pi + 0.1): a rotation of 0.2 rad the short way",
+            rotation,
+        ),
+        (
+            "translation",
+            "x_d2^r = -1 - eps (1/2) 0.3 i: a pure translation of 0.3 m along x",
+            translation,
+        ),
     ]
 }
 
@@ -84,8 +92,18 @@ pub fn run(setup: &Setup) -> Result<(Vec<UnwindingCase>, Vec<UnwindingPaths>), E
     let mut out = Vec::new();
     let mut paths = Vec::new();
     for (case, description, x_dr) in cases() {
-        let with = runs::free_body(setup, &x_dr, true, &format!("unwinding {case} with switching"))?;
-        let without = runs::free_body(setup, &x_dr, false, &format!("unwinding {case} without switching"))?;
+        let with = runs::free_body(
+            setup,
+            &x_dr,
+            true,
+            &format!("unwinding {case} with switching"),
+        )?;
+        let without = runs::free_body(
+            setup,
+            &x_dr,
+            false,
+            &format!("unwinding {case} without switching"),
+        )?;
         let v = x_dr.vec8();
         out.push(UnwindingCase {
             case,
@@ -94,7 +112,11 @@ pub fn run(setup: &Setup) -> Result<(Vec<UnwindingCase>, Vec<UnwindingPaths>), E
             with_switching: UnwindingOutcome::from_run(&with),
             without_switching: UnwindingOutcome::from_run(&without),
         });
-        paths.push(UnwindingPaths { case, with_switching: with.path, without_switching: without.path });
+        paths.push(UnwindingPaths {
+            case,
+            with_switching: with.path,
+            without_switching: without.path,
+        });
     }
     Ok((out, paths))
 }

@@ -46,7 +46,10 @@ pub fn rank_sum_test(a: &[f64], b: &[f64]) -> Result<RankSum, ExperimentError> {
             return Err(ExperimentError::EmptySample { sample: name });
         }
         if let Some(index) = sample.iter().position(|v| !v.is_finite()) {
-            return Err(ExperimentError::NonFiniteSample { sample: name, index });
+            return Err(ExperimentError::NonFiniteSample {
+                sample: name,
+                index,
+            });
         }
     }
     let (m, n) = (a.len(), b.len());
@@ -61,15 +64,24 @@ pub fn rank_sum_test(a: &[f64], b: &[f64]) -> Result<RankSum, ExperimentError> {
         let total: f64 = counts.iter().map(|&c| c as f64).sum();
         let half = (m * n) as f64 / 2.0;
         // R: if W > mn/2 take P(U >= W) else P(U <= W); p = min(1, 2 P).
-        let tail: u128 = if w > half { counts[w_int..].iter().sum() } else { counts[..=w_int].iter().sum() };
+        let tail: u128 = if w > half {
+            counts[w_int..].iter().sum()
+        } else {
+            counts[..=w_int].iter().sum()
+        };
         let p_value = (2.0 * tail as f64 / total).min(1.0);
-        return Ok(RankSum { w, p_value, method: RankSumMethod::Exact });
+        return Ok(RankSum {
+            w,
+            p_value,
+            method: RankSumMethod::Exact,
+        });
     }
 
     let (mf, nf) = (m as f64, n as f64);
     let total = mf + nf;
     let z = w - mf * nf / 2.0;
-    let sigma = ((mf * nf / 12.0) * ((total + 1.0) - ranks.tie_sum / (total * (total - 1.0)))).sqrt();
+    let sigma =
+        ((mf * nf / 12.0) * ((total + 1.0) - ranks.tie_sum / (total * (total - 1.0)))).sqrt();
     let p_value = if sigma > 0.0 {
         let correction = 0.5 * z.signum() * f64::from(z != 0.0);
         let z = (z - correction) / sigma;
@@ -79,7 +91,11 @@ pub fn rank_sum_test(a: &[f64], b: &[f64]) -> Result<RankSum, ExperimentError> {
         // Every value tied: no evidence of a difference.
         1.0
     };
-    Ok(RankSum { w, p_value, method: RankSumMethod::NormalApproximation })
+    Ok(RankSum {
+        w,
+        p_value,
+        method: RankSumMethod::NormalApproximation,
+    })
 }
 
 /// Average ranks of the pooled sample `a ++ b` and the tie statistics.
@@ -117,7 +133,11 @@ impl AverageRanks {
             }
             start = end;
         }
-        Self { ranks, has_ties, tie_sum }
+        Self {
+            ranks,
+            has_ties,
+            tie_sum,
+        }
     }
 }
 
@@ -142,7 +162,9 @@ fn u_distribution(m: usize, n: usize) -> Vec<u128> {
             poly[k] += poly[k - i];
         }
     }
-    poly.into_iter().map(|c| u128::try_from(c).unwrap_or(0)).collect()
+    poly.into_iter()
+        .map(|c| u128::try_from(c).unwrap_or(0))
+        .collect()
 }
 
 #[cfg(test)]
@@ -184,10 +206,16 @@ mod tests {
 
     #[test]
     fn bad_input_is_a_typed_error() {
-        assert_eq!(rank_sum_test(&[], &[1.0]), Err(ExperimentError::EmptySample { sample: "a" }));
+        assert_eq!(
+            rank_sum_test(&[], &[1.0]),
+            Err(ExperimentError::EmptySample { sample: "a" })
+        );
         assert_eq!(
             rank_sum_test(&[1.0], &[2.0, f64::NAN]),
-            Err(ExperimentError::NonFiniteSample { sample: "b", index: 1 })
+            Err(ExperimentError::NonFiniteSample {
+                sample: "b",
+                index: 1
+            })
         );
     }
 

@@ -1,8 +1,8 @@
 //! The command datagram `tFriCmdData` (376 bytes, remote -> KRC).
 
 use super::{
-    CMD_DATAGRAM_ID, CMD_SIZE, Header, KrlData, check_header, field, get_f32s, get_krl, get_u32,
-    out_slice, put_f32s, put_header, put_krl, put_u32,
+    CMD_DATAGRAM_ID, CMD_SIZE, Header, KrlData, as_array, check_header, field, get_f32s, get_krl,
+    get_u32, out_slice, put_f32s, put_header, put_krl, put_u32,
 };
 use crate::geometry::IDENTITY_FRAME;
 use crate::{CmdFlags, DatagramKind, FriError};
@@ -66,7 +66,7 @@ impl Command {
     /// `datagramId` 0x1005 and `packetSize` 376. cmdFlags are kept as received.
     pub fn parse(bytes: &[u8]) -> Result<Self, FriError> {
         let head = check_header(bytes, DatagramKind::Command, CMD_SIZE, CMD_DATAGRAM_ID)?;
-        let b = bytes;
+        let b: &[u8] = as_array::<CMD_SIZE>(bytes, DatagramKind::Command)?;
         Ok(Self {
             head,
             krl: get_krl(b),

@@ -3,8 +3,8 @@
 use nalgebra::{Matrix4, SMatrix};
 
 use super::{
-    Header, KrlData, MSR_DATAGRAM_ID, MSR_SIZE, check_header, field, get_f32, get_f32s, get_krl,
-    get_u16, get_u32, out_slice, put_f32s, put_header, put_krl, put_u16, put_u32,
+    Header, KrlData, MSR_DATAGRAM_ID, MSR_SIZE, as_array, check_header, field, get_f32, get_f32s,
+    get_krl, get_u16, get_u32, out_slice, put_f32s, put_header, put_krl, put_u16, put_u32,
 };
 use crate::geometry::{frame_to_matrix4, jacobian_xyz, mass_matrix, zyx_to_xyz};
 use crate::{DatagramKind, FriControl, FriError, FriQuality, FriState};
@@ -130,7 +130,7 @@ impl Measurement {
     /// `packetSize` 916, and `intf.state`, `intf.quality`, `robot.control` known values.
     pub fn parse(bytes: &[u8]) -> Result<Self, FriError> {
         let head = check_header(bytes, DatagramKind::Measurement, MSR_SIZE, MSR_DATAGRAM_ID)?;
-        let b = bytes;
+        let b: &[u8] = as_array::<MSR_SIZE>(bytes, DatagramKind::Measurement)?;
         let intf = InterfaceState {
             timestamp: get_f32(b, field::INTF_TIMESTAMP),
             state: FriState::from_wire(get_u16(b, field::INTF_STATE))?,

@@ -86,8 +86,26 @@ fn get_f32(b: &[u8], off: usize) -> f32 {
 }
 
 #[inline(always)]
+fn get_words<const N: usize>(b: &[u8], off: usize) -> [u32; N] {
+    // One range check, then a straight copy (a memcpy on little-endian targets).
+    let mut out = [0u32; N];
+    if let Some(src) = b.get(off..off + 4 * N) {
+        for (dst, c) in out.iter_mut().zip(src.chunks_exact(4)) {
+            *dst = u32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+        }
+    }
+    out
+}
+
+#[inline(always)]
 fn get_f32s<const N: usize>(b: &[u8], off: usize) -> [f32; N] {
-    core::array::from_fn(|i| get_f32(b, off + 4 * i))
+    let mut out = [0.0f32; N];
+    if let Some(src) = b.get(off..off + 4 * N) {
+        for (dst, c) in out.iter_mut().zip(src.chunks_exact(4)) {
+            *dst = f32::from_bits(u32::from_le_bytes([c[0], c[1], c[2], c[3]]));
+        }
+    }
+    out
 }
 
 #[inline(always)]
@@ -101,10 +119,17 @@ fn put_u32(b: &mut [u8], off: usize, v: u32) {
 }
 
 #[inline(always)]
-fn put_f32s(b: &mut [u8], off: usize, v: &[f32]) {
-    for (i, x) in v.iter().enumerate() {
-        put_u32(b, off + 4 * i, x.to_bits());
+fn put_words(b: &mut [u8], off: usize, v: impl ExactSizeIterator<Item = u32>) {
+    if let Some(dst) = b.get_mut(off..off + 4 * v.len()) {
+        for (d, x) in dst.chunks_exact_mut(4).zip(v) {
+            d.copy_from_slice(&x.to_le_bytes());
+        }
     }
+}
+
+#[inline(always)]
+fn put_f32s(b: &mut [u8], off: usize, v: &[f32]) {
+    put_words(b, off, v.iter().map(|x| x.to_bits()));
 }
 
 /// Checks length, `datagramId` and `packetSize`, and reads the sequence counters.
@@ -168,7 +193,7 @@ fn put_header(b: &mut [u8], head: &Header, size: usize, id: u16) {
 fn get_krl(b: &[u8]) -> KrlData {
     KrlData {
         real: get_f32s(b, field::KRL_REAL_DATA),
-        int: core::array::from_fn(|i| get_u32(b, field::KRL_INT_DATA + 4 * i) as i32),
+        int: get_words::<16>(b, field::KRL_INT_DATA).map(|x| x as i32),
         bools: get_u16(b, field::KRL_BOOL_DATA),
         fill: get_u16(b, field::KRL_FILL),
     }
@@ -176,11 +201,18 @@ fn get_krl(b: &[u8]) -> KrlData {
 
 fn put_krl(b: &mut [u8], krl: &KrlData) {
     put_f32s(b, field::KRL_REAL_DATA, &krl.real);
-    for (i, v) in krl.int.iter().enumerate() {
-        put_u32(b, field::KRL_INT_DATA + 4 * i, *v as u32);
-    }
+    put_words(b, field::KRL_INT_DATA, krl.int.iter().map(|&x| x as u32));
     put_u16(b, field::KRL_BOOL_DATA, krl.bools);
     put_u16(b, field::KRL_FILL, krl.fill);
+}
+
+/// The checked input as a fixed-size array, so the optimiser knows every offset is in range.
+fn as_array<const N: usize>(b: &[u8], datagram: DatagramKind) -> Result<&[u8; N], FriError> {
+    b.try_into().map_err(|_| FriError::Truncated {
+        datagram,
+        expected: N,
+        actual: b.len(),
+    })
 }
 
 /// Returns the first `size` bytes of `out`, or the error naming the shortfall.

@@ -356,8 +356,12 @@ impl SessionLogWriter {
         }
         self.rotate_if_due(rec.stamp_ns)?;
         self.account_losses(rec)?;
-        let view = rec.cycle % u64::from(self.options.view_decimation) == 0;
-        let tf = rec.cycle % u64::from(self.options.tf_decimation) == 0;
+        let view = rec
+            .cycle
+            .is_multiple_of(u64::from(self.options.view_decimation));
+        let tf = rec
+            .cycle
+            .is_multiple_of(u64::from(self.options.tf_decimation));
         let chunk_limit = self.options.chunk_duration.as_nanos();
         self.with_segment(|seg, buf| {
             seg.write_cycle(rec, view, tf, buf)?;

@@ -1,0 +1,378 @@
+//! The safety supervisor (design.md §4): checks every cycle's inputs and the controller's
+//! command against fixed bounds, latches the first violation as a [`Fault`], and brings the
+//! command to a hold ([`Hold`]) until the operator clears it.
+//!
+//! Pure like the rest of the crate: no clock (time is `dt` and the cycle index), no heap,
+//! `Copy` state, no panic on any input (a non-finite value is a fault, never a crash).
+
+mod hold;
+
+pub use hold::Hold;
+
+use dq::DualQuaternion;
+
+use crate::{ControlOutput, Wrench};
+
+/// What was violated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FaultKind {
+    /// Joint position (plus braking distance) beyond the limit minus the margin; the joint index.
+    JointPosition(u8),
+    /// Commanded joint speed beyond its limit; the joint index.
+    JointVelocity(u8),
+    /// Commanded joint acceleration beyond its limit; the joint index.
+    JointAcceleration(u8),
+    /// `‖p_r − p_d‖` beyond the workspace bound (m).
+    Translation,
+    /// Rotation angle between `x_r` and `x_d` beyond the bound (rad).
+    Rotation,
+    /// Conditioned force norm beyond the limit (N).
+    Force,
+    /// Conditioned torque norm beyond the limit (Nm).
+    Torque,
+    /// A measured value or the command is NaN or infinite, or the controller reported a fault.
+    NonFinite,
+    /// No new force/torque sample for too long.
+    SensorStale,
+    /// The sensor reports saturation or over-range.
+    SensorSaturated,
+    /// The sensor reports another error.
+    SensorError,
+    /// FRI quality fell below OK while commanding.
+    FriQuality,
+    /// The KRC left command mode without our request.
+    Fallback,
+}
+
+impl FaultKind {
+    /// A stable bit per kind (the log's `fault_flags`).
+    pub fn bit(self) -> u32 {
+        match self {
+            Self::JointPosition(_) => 1 << 0,
+            Self::JointVelocity(_) => 1 << 1,
+            Self::JointAcceleration(_) => 1 << 2,
+            Self::Translation => 1 << 3,
+            Self::Rotation => 1 << 4,
+            Self::Force => 1 << 5,
+            Self::Torque => 1 << 6,
+            Self::NonFinite => 1 << 7,
+            Self::SensorStale => 1 << 8,
+            Self::SensorSaturated => 1 << 9,
+            Self::SensorError => 1 << 10,
+            Self::FriQuality => 1 << 11,
+            Self::Fallback => 1 << 12,
+        }
+    }
+
+    /// Short snake-case name (status output, logs).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::JointPosition(_) => "joint_position",
+            Self::JointVelocity(_) => "joint_velocity",
+            Self::JointAcceleration(_) => "joint_acceleration",
+            Self::Translation => "translation",
+            Self::Rotation => "rotation",
+            Self::Force => "force",
+            Self::Torque => "torque",
+            Self::NonFinite => "non_finite",
+            Self::SensorStale => "sensor_stale",
+            Self::SensorSaturated => "sensor_saturated",
+            Self::SensorError => "sensor_error",
+            Self::FriQuality => "fri_quality",
+            Self::Fallback => "fallback",
+        }
+    }
+}
+
+/// A latched violation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fault {
+    /// What.
+    pub kind: FaultKind,
+    /// Cycle it was detected in.
+    pub cycle: u64,
+    /// The offending value (unit of the kind; NaN for non-finite and boolean faults).
+    pub value: f64,
+    /// The bound it crossed (same unit; NaN where there is none).
+    pub limit: f64,
+}
+
+/// The supervisor's bounds. Units: rad, rad/s, rad/s², m, N, Nm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SafetyConfig {
+    /// Lower joint position limits of the arm.
+    pub position_lower: [f64; 7],
+    /// Upper joint position limits of the arm.
+    pub position_upper: [f64; 7],
+    /// Margin kept inside the limits (before the braking distance), ≥ 0.
+    pub position_margin: f64,
+    /// Joint speed limits, > 0.
+    pub joint_velocity: [f64; 7],
+    /// Joint acceleration limits, > 0.
+    pub joint_acceleration: [f64; 7],
+    /// Largest `‖p_r − p_d‖`, > 0.
+    pub max_translation: f64,
+    /// Largest rotation angle of `x_r* x_d`, > 0.
+    pub max_rotation: f64,
+    /// Largest conditioned force norm, > 0.
+    pub max_force: f64,
+    /// Largest conditioned torque norm, > 0.
+    pub max_torque: f64,
+    /// Deceleration to a hold and for the braking distance, > 0.
+    pub hold_deceleration: f64,
+}
+
+/// A bound of [`SafetyConfig`] is not finite or out of range.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("safety limit {field} must be finite and {requirement}")]
+pub struct SafetyConfigError {
+    /// The field.
+    pub field: &'static str,
+    /// What it must be.
+    pub requirement: &'static str,
+}
+
+impl SafetyConfig {
+    /// Checks every bound.
+    ///
+    /// # Errors
+    /// The first bad field.
+    pub fn validate(&self) -> Result<(), SafetyConfigError> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let bad = |field, requirement| Err(SafetyConfigError { field, requirement });
+        for (lo, hi) in self.position_lower.iter().zip(&self.position_upper) {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return bad("position limits", "lower < upper");
+            }
+        }
+        if !(self.position_margin.is_finite() && self.position_margin >= 0.0) {
+            return bad("position_margin", ">= 0");
+        }
+        if !self.joint_velocity.iter().all(|v| positive(*v)) {
+            return bad("joint_velocity", "> 0");
+        }
+        if !self.joint_acceleration.iter().all(|v| positive(*v)) {
+            return bad("joint_acceleration", "> 0");
+        }
+        let scalars = [
+            ("max_translation", self.max_translation),
+            ("max_rotation", self.max_rotation),
+            ("max_force", self.max_force),
+            ("max_torque", self.max_torque),
+            ("hold_deceleration", self.hold_deceleration),
+        ];
+        for (field, v) in scalars {
+            if !positive(v) {
+                return bad(field, "> 0");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Health of the force/torque input this cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensorHealth {
+    /// A usable wrench.
+    Ok,
+    /// No new sample for too long.
+    Stale,
+    /// Saturated or over range.
+    Saturated,
+    /// Device error, or a non-finite conditioned value.
+    Error,
+}
+
+/// The inputs checked before the controller runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreCheck {
+    /// Measured joints, rad.
+    pub q_measured: [f64; 7],
+    /// Conditioned wrench at the effector, base frame.
+    pub wrench: Wrench,
+    /// Sensor state.
+    pub sensor: SensorHealth,
+    /// FRI quality is OK or better.
+    pub quality_ok: bool,
+    /// The KRC left command mode without being asked.
+    pub fallback: bool,
+}
+
+/// Relative slack on rate limits: the controller saturates exactly at the limit, so only a
+/// real excess (not rounding) is a fault.
+const RATE_SLACK: f64 = 1e-6;
+
+/// Latches the first violation; see the module doc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Supervisor {
+    config: SafetyConfig,
+    fault: Option<Fault>,
+}
+
+impl Supervisor {
+    /// A supervisor with no fault.
+    ///
+    /// # Errors
+    /// A bad bound.
+    pub fn new(config: SafetyConfig) -> Result<Self, SafetyConfigError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            fault: None,
+        })
+    }
+
+    /// Bounds in use.
+    pub fn config(&self) -> &SafetyConfig {
+        &self.config
+    }
+
+    /// New bounds (a reload); a latched fault stays.
+    ///
+    /// # Errors
+    /// A bad bound (the old ones stay).
+    pub fn set_config(&mut self, config: SafetyConfig) -> Result<(), SafetyConfigError> {
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// The latched fault.
+    pub fn fault(&self) -> Option<Fault> {
+        self.fault
+    }
+
+    /// Clears the latched fault (an operator action).
+    pub fn clear(&mut self) -> Option<Fault> {
+        self.fault.take()
+    }
+
+    /// Latches `fault` unless one is latched already; returns the latched one.
+    pub fn latch(&mut self, fault: Fault) -> Fault {
+        *self.fault.get_or_insert(fault)
+    }
+
+    /// Checks the measured inputs; latches and returns the first violation.
+    pub fn check_inputs(&mut self, cycle: u64, input: &PreCheck) -> Option<Fault> {
+        let fault = |kind, value, limit| Fault {
+            kind,
+            cycle,
+            value,
+            limit,
+        };
+        let found = if input.fallback {
+            Some(fault(FaultKind::Fallback, f64::NAN, f64::NAN))
+        } else if !input.quality_ok {
+            Some(fault(FaultKind::FriQuality, f64::NAN, f64::NAN))
+        } else if input.q_measured.iter().any(|q| !q.is_finite()) {
+            Some(fault(FaultKind::NonFinite, f64::NAN, f64::NAN))
+        } else {
+            match input.sensor {
+                SensorHealth::Stale => Some(fault(FaultKind::SensorStale, f64::NAN, f64::NAN)),
+                SensorHealth::Saturated => {
+                    Some(fault(FaultKind::SensorSaturated, f64::NAN, f64::NAN))
+                }
+                SensorHealth::Error => Some(fault(FaultKind::SensorError, f64::NAN, f64::NAN)),
+                SensorHealth::Ok => self.check_wrench(cycle, &input.wrench),
+            }
+        };
+        found.map(|f| self.latch(f))
+    }
+
+    fn check_wrench(&self, cycle: u64, w: &Wrench) -> Option<Fault> {
+        let f = w.force.norm();
+        let t = w.torque.norm();
+        let fault = |kind, value, limit| Fault {
+            kind,
+            cycle,
+            value,
+            limit,
+        };
+        if !(f.is_finite() && t.is_finite()) {
+            Some(fault(FaultKind::NonFinite, f64::NAN, f64::NAN))
+        } else if f > self.config.max_force {
+            Some(fault(FaultKind::Force, f, self.config.max_force))
+        } else if t > self.config.max_torque {
+            Some(fault(FaultKind::Torque, t, self.config.max_torque))
+        } else {
+            None
+        }
+    }
+
+    /// Checks the controller's command against the previous command's joint velocity
+    /// `qdot_previous` (rad/s) over `dt` (s); latches and returns the first violation.
+    pub fn check_command(
+        &mut self,
+        cycle: u64,
+        out: &ControlOutput,
+        qdot_previous: &[f64; 7],
+        dt: f64,
+    ) -> Option<Fault> {
+        let found = self.command_violation(cycle, out, qdot_previous, dt);
+        found.map(|f| self.latch(f))
+    }
+
+    fn command_violation(
+        &self,
+        cycle: u64,
+        out: &ControlOutput,
+        qdot_previous: &[f64; 7],
+        dt: f64,
+    ) -> Option<Fault> {
+        let c = &self.config;
+        let fault = |kind, value, limit| Fault {
+            kind,
+            cycle,
+            value,
+            limit,
+        };
+        let finite = out.q_cmd.iter().chain(&out.qdot_cmd).all(|v| v.is_finite())
+            && out.x_r.is_finite()
+            && out.x_d.is_finite();
+        if out.fault.is_some() || !finite || !(dt.is_finite() && dt > 0.0) {
+            return Some(fault(FaultKind::NonFinite, f64::NAN, f64::NAN));
+        }
+        for j in 0..7 {
+            let (q, v) = (out.q_cmd[j], out.qdot_cmd[j]);
+            let braking = v * v.abs() / (2.0 * c.hold_deceleration);
+            let stop = q + braking;
+            let lo = c.position_lower[j] + c.position_margin;
+            let hi = c.position_upper[j] - c.position_margin;
+            if stop < lo {
+                return Some(fault(FaultKind::JointPosition(j as u8), stop, lo));
+            }
+            if stop > hi {
+                return Some(fault(FaultKind::JointPosition(j as u8), stop, hi));
+            }
+            let v_lim = c.joint_velocity[j];
+            if v.abs() > v_lim * (1.0 + RATE_SLACK) {
+                return Some(fault(FaultKind::JointVelocity(j as u8), v.abs(), v_lim));
+            }
+            let a = (v - qdot_previous[j]).abs() / dt;
+            let a_lim = c.joint_acceleration[j];
+            if a > a_lim * (1.0 + RATE_SLACK) + 1e-9 {
+                return Some(fault(FaultKind::JointAcceleration(j as u8), a, a_lim));
+            }
+        }
+        let (translation, rotation) = displacement(&out.x_r, &out.x_d);
+        if translation > c.max_translation {
+            return Some(fault(FaultKind::Translation, translation, c.max_translation));
+        }
+        if rotation > c.max_rotation {
+            return Some(fault(FaultKind::Rotation, rotation, c.max_rotation));
+        }
+        None
+    }
+}
+
+/// `(‖p_a − p_b‖, rotation angle from a to b)`, m and rad in `[0, π]`.
+pub fn displacement(a: &DualQuaternion, b: &DualQuaternion) -> (f64, f64) {
+    let translation = (a.translation() - b.translation()).norm();
+    let angle = (a.conj() * *b).rotation_angle();
+    let tau = core::f64::consts::TAU;
+    let angle = angle.rem_euclid(tau);
+    (translation, angle.min(tau - angle))
+}
+
+#[cfg(test)]
+mod tests;

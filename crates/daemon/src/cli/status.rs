@@ -1,0 +1,89 @@
+//! `dq-admittance status`, `tare` and `clear-fault`: requests on the control socket.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use dq_admittance::side::control_socket::request;
+use serde_json::Value;
+
+/// Where the control socket is.
+#[derive(Debug, clap::Args)]
+pub(crate) struct SocketArgs {
+    /// Control socket (default: `control_socket.path` of --config).
+    #[arg(long, value_name = "PATH")]
+    socket: Option<PathBuf>,
+    /// Configuration file to take the socket path from.
+    #[arg(long, value_name = "PATH", default_value = super::run::DEFAULT_CONFIG)]
+    config: PathBuf,
+    /// Print the raw JSON reply.
+    #[arg(long)]
+    json: bool,
+}
+
+fn socket_path(args: &SocketArgs) -> Result<PathBuf, String> {
+    if let Some(p) = &args.socket {
+        return Ok(p.clone());
+    }
+    dq_admittance::config::Config::load(&args.config)
+        .map(|c| c.control_socket.path)
+        .map_err(|e| format!("{e}\n(use --socket PATH)"))
+}
+
+/// Sends `cmd` and prints the reply.
+pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
+    let path = match socket_path(args) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("dq-admittance: {e}");
+            return ExitCode::from(super::EXIT_BAD_INPUT);
+        }
+    };
+    let reply = match request(&path, cmd) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("dq-admittance: {e:#}");
+            return ExitCode::from(super::EXIT_IO);
+        }
+    };
+    let ok = reply.get("ok").and_then(Value::as_bool).unwrap_or(false);
+    if args.json {
+        println!("{reply}");
+    } else if let Some(status) = reply.get("status") {
+        print_status(status);
+    } else if let Some(m) = reply.get("message").and_then(Value::as_str) {
+        println!("{m}");
+    } else if let Some(e) = reply.get("error").and_then(Value::as_str) {
+        eprintln!("dq-admittance: {e}");
+    }
+    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+}
+
+fn print_status(s: &Value) {
+    let g = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
+    let lat = g("latency_us");
+    println!("state:            {}", g("state"));
+    println!("FRI:              {} quality {}", g("fri_state"), g("fri_quality"));
+    match s.get("fault") {
+        Some(Value::Null) | None => println!("fault:            none"),
+        Some(f) => println!("fault:            {f}"),
+    }
+    println!("cycles:           {} ({} in command mode)", g("cycles"), g("command_cycles"));
+    println!(
+        "latency (us):     p50 {} p99 {} p99.9 {} max {}",
+        lat["p50"], lat["p99"], lat["p99_9"], lat["max"]
+    );
+    println!("deadline misses:  {}", g("deadline_misses"));
+    println!("sensor losses:    {}", g("sensor_losses"));
+    println!("log drops:        {}", g("log_drops"));
+    println!(
+        "ignored:          {} foreign / {} malformed FRI, {} foreign / {} malformed RDT",
+        g("foreign_fri"),
+        g("malformed_fri"),
+        g("foreign_netft"),
+        g("malformed_netft")
+    );
+    println!("gains:            {}", g("gains"));
+    if let Some(r) = s.get("last_reload").filter(|r| !r.is_null()) {
+        println!("last reload:      {r}");
+    }
+}

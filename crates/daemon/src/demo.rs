@@ -1,0 +1,242 @@
+//! `dq-admittance demo`: the emulator as a child process on loopback (ports the OS picks),
+//! the daemon in this process against it, progress once a second, and a summary.
+
+use std::io::{BufRead as _, BufReader};
+use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+
+use crate::config::Config;
+use crate::rt::monitor::f64_of;
+use crate::rt::{KrlChoice, MonitorSnapshot};
+use crate::side::launch::{LaunchOptions, Overrides, launch};
+
+/// Scenarios shipped in `config/scenarios/`.
+pub const SCENARIOS: [(&str, &str); 9] = [
+    ("push-release", include_str!("../../../config/scenarios/push-release.toml")),
+    ("hand-guiding", include_str!("../../../config/scenarios/hand-guiding.toml")),
+    ("wall", include_str!("../../../config/scenarios/wall.toml")),
+    ("network-faults", include_str!("../../../config/scenarios/network-faults.toml")),
+    ("foreign-and-garbage", include_str!("../../../config/scenarios/foreign-and-garbage.toml")),
+    ("sensor-dropout", include_str!("../../../config/scenarios/sensor-dropout.toml")),
+    ("sensor-saturation", include_str!("../../../config/scenarios/sensor-saturation.toml")),
+    ("answer-blackout", include_str!("../../../config/scenarios/answer-blackout.toml")),
+    ("wrench-beyond-limit", include_str!("../../../config/scenarios/wrench-beyond-limit.toml")),
+];
+
+/// Demo settings.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Scenario name (see [`SCENARIOS`]).
+    pub scenario: String,
+    /// Emulated run length, s (default: the scenario's).
+    pub seconds: Option<f64>,
+    /// Lockstep emulation (simulated time, as fast as the daemon answers).
+    pub lockstep: bool,
+    /// Where the MCAP log goes (default: a `dq-admittance-demo` folder in the temp dir).
+    pub log_dir: Option<PathBuf>,
+    /// Print progress lines.
+    pub progress: bool,
+}
+
+/// What the demo measured.
+#[derive(Debug, Clone)]
+pub struct DemoSummary {
+    /// Final counters.
+    pub snapshot: MonitorSnapshot,
+    /// Stiffness K_p along translation, N/m (first diagonal entry).
+    pub stiffness_n_per_m: f64,
+    /// Log files.
+    pub log_files: Vec<PathBuf>,
+    /// Log directory.
+    pub log_dir: PathBuf,
+}
+
+impl DemoSummary {
+    /// Text for the terminal.
+    pub fn render(&self) -> String {
+        let s = &self.snapshot;
+        let max_d = f64_of(s.max_displacement_m);
+        let force = f64_of(s.force_at_max_n);
+        let predicted = force / self.stiffness_n_per_m;
+        let mut out = String::new();
+        out.push_str(&format!("cycles:            {} ({} in command mode)\n", s.cycles, s.command_cycles));
+        out.push_str(&format!(
+            "response latency:  p50 {} us, p99 {} us, p99.9 {} us, max {:.1} us\n",
+            s.latency_p50_us,
+            s.latency_p99_us,
+            s.latency_p999_us,
+            s.latency_max_ns as f64 / 1000.0
+        ));
+        out.push_str(&format!(
+            "deadline misses:   {} (receive timeouts {}, lost measurements {})\n",
+            s.deadline_misses, s.receive_timeouts, s.lost_measurements
+        ));
+        out.push_str(&format!(
+            "displacement:      largest {:.4} m at |F| = {:.2} N; stiffness predicts {:.4} m ({:+.1} %)\n",
+            max_d,
+            force,
+            predicted,
+            if predicted > 0.0 { 100.0 * (max_d - predicted) / predicted } else { 0.0 }
+        ));
+        out.push_str(&format!(
+            "faults:            {}\n",
+            if s.fault_bits == 0 { "none".to_owned() } else { crate::side::status::fault_name(s.fault_bits).to_owned() }
+        ));
+        out.push_str(&format!("log drops:         {}\n", s.log_drops));
+        if self.log_files.is_empty() {
+            out.push_str(&format!("log:               none written (dir {})\n", self.log_dir.display()));
+        }
+        for f in &self.log_files {
+            out.push_str(&format!("log:               {}\n", f.display()));
+        }
+        out
+    }
+}
+
+/// The emulator command: `fri-emulator` next to this executable, else this executable's
+/// hidden `emulator` subcommand.
+fn emulator_command() -> anyhow::Result<Command> {
+    let exe = std::env::current_exe().context("locating the current executable")?;
+    let sibling = exe.with_file_name("fri-emulator");
+    if sibling.is_file() {
+        return Ok(Command::new(sibling));
+    }
+    let mut c = Command::new(exe);
+    c.arg("emulator");
+    Ok(c)
+}
+
+/// Addresses from the emulator's `ready fri=.. netft=.. http=..` line.
+fn parse_ready(line: &str) -> Option<(SocketAddr, SocketAddr, SocketAddr)> {
+    let mut fri = None;
+    let mut netft = None;
+    let mut http = None;
+    for part in line.strip_prefix("ready ")?.split_whitespace() {
+        let (k, v) = part.split_once('=')?;
+        let a = v.parse().ok()?;
+        match k {
+            "fri" => fri = Some(a),
+            "netft" => netft = Some(a),
+            "http" => http = Some(a),
+            _ => {}
+        }
+    }
+    Some((fri?, netft?, http?))
+}
+
+struct KillOnDrop(Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+        }
+        let _ = self.0.wait();
+    }
+}
+
+/// Runs the demo.
+///
+/// # Errors
+/// Unknown scenario, the emulator failing to start, or the daemon failing to start.
+pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
+    let scenario = SCENARIOS
+        .iter()
+        .find(|(n, _)| *n == options.scenario)
+        .map(|(_, t)| *t)
+        .with_context(|| {
+            let names: Vec<&str> = SCENARIOS.iter().map(|(n, _)| *n).collect();
+            format!("unknown scenario {:?} (one of {})", options.scenario, names.join(", "))
+        })?;
+    let work = std::env::temp_dir().join(format!("dq-admittance-demo-{}", std::process::id()));
+    std::fs::create_dir_all(&work)?;
+    let scenario_path = work.join("scenario.toml");
+    std::fs::write(&scenario_path, scenario)?;
+    let log_dir = options
+        .log_dir
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join("dq-admittance-demo"));
+
+    // The daemon's port, picked by the OS, is handed to the emulator as its remote.
+    let probe = UdpSocket::bind((Ipv4Addr::LOCALHOST, 0))?;
+    let daemon_addr = probe.local_addr()?;
+    drop(probe);
+
+    let mut cmd = emulator_command()?;
+    cmd.args(["--scenario"]).arg(&scenario_path);
+    cmd.args(["--remote", &daemon_addr.to_string()]);
+    cmd.args(["--fri-bind", "127.0.0.1:0", "--netft-bind", "127.0.0.1:0", "--http-bind", "127.0.0.1:0"]);
+    cmd.args(["--sample-time", "0.005", "--quiet"]);
+    if options.lockstep {
+        cmd.arg("--lockstep");
+    }
+    if let Some(s) = options.seconds {
+        cmd.args(["--duration", &s.to_string()]);
+    }
+    cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
+    let mut child = KillOnDrop(cmd.spawn().context("starting the emulator")?);
+    let stdout = child.0.stdout.take().context("emulator stdout")?;
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line)?;
+    let (fri, netft, http) =
+        parse_ready(line.trim()).with_context(|| format!("emulator did not report ready: {line:?}"))?;
+
+    let text = crate::config::SHIPPED_CONFIG.replace("require = true", "require = false");
+    let config = Config::from_toml_str(&text, "demo (shipped config)")
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let overrides = Overrides {
+        fri_bind: Some(daemon_addr),
+        robot: Some(fri.ip()),
+        netft: Some(netft),
+        netft_http: Some(http),
+        log_dir: Some(log_dir.clone()),
+        control_socket: Some(work.join("control.sock")),
+    };
+    let config = overrides.apply(config);
+    let stiffness = config.gains.spec().admittance.k_p[(0, 0)];
+    let daemon = launch(LaunchOptions {
+        config_path: None,
+        config,
+        config_text: text,
+        overrides,
+        robot_port: Some(fri.port()),
+        krl: KrlChoice::Auto,
+    })?;
+    if options.progress {
+        eprintln!("demo: emulator {fri} (RDT {netft}), daemon {daemon_addr}; scenario {}", options.scenario);
+    }
+    let started = Instant::now();
+    let limit = Duration::from_secs_f64(options.seconds.unwrap_or(60.0) * 20.0 + 30.0);
+    let mut last = Instant::now();
+    while !daemon.is_finished() {
+        std::thread::sleep(Duration::from_millis(50));
+        let emulator_done = !matches!(child.0.try_wait(), Ok(None));
+        if emulator_done || started.elapsed() > limit {
+            break;
+        }
+        if options.progress && last.elapsed() >= Duration::from_secs(1) {
+            last = Instant::now();
+            let s = daemon.snapshot();
+            eprintln!(
+                "demo: {} | displacement {:.4} m",
+                crate::side::status::one_line(&s),
+                (f64_of(s.displacement_x).powi(2) + f64_of(s.displacement_y).powi(2) + f64_of(s.displacement_z).powi(2)).sqrt()
+            );
+        }
+    }
+    let snapshot = daemon.snapshot();
+    daemon.shutdown();
+    drop(child);
+    let outcome = daemon.wait();
+    let _ = std::fs::remove_dir_all(&work);
+    Ok(DemoSummary {
+        snapshot,
+        stiffness_n_per_m: stiffness,
+        log_files: outcome.log_files,
+        log_dir,
+    })
+}

@@ -1,0 +1,308 @@
+//! The RT thread (design.md §2): paced by the FRI receive, one measurement in, one command
+//! out, one [`CycleRecord`] pushed to the side thread. Everything it needs is built here,
+//! before the loop; the loop itself ([`cycle`]) does not allocate, lock or block except in
+//! the one receive.
+
+mod cycle;
+pub mod latency;
+pub mod monitor;
+mod record;
+pub mod sys;
+
+use std::net::{IpAddr, SocketAddr, UdpSocket};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use control::Gains;
+use control::safety::SafetyConfig;
+use crossbeam_channel::{Receiver, Sender, bounded};
+use telemetry::{CycleRecord, Event};
+
+use crate::config::{Config, SafetyLimits};
+pub use monitor::{Monitor, MonitorSnapshot, RtState};
+
+thread_local! {
+    static IN_RT_LOOP: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// True on the RT thread while its loop runs (for allocation checks: a counting allocator in
+/// a test counts only where this holds).
+pub fn in_rt_loop() -> bool {
+    IN_RT_LOOP.try_with(std::cell::Cell::get).unwrap_or(false)
+}
+
+fn set_in_rt_loop(on: bool) {
+    let _ = IN_RT_LOOP.try_with(|c| c.set(on));
+}
+
+/// Records buffered between the RT and the side thread: more than a second at 1 kHz.
+pub const LOG_CHANNEL_CAPACITY: usize = 4096;
+/// Events buffered (faults, mode changes).
+pub const EVENT_CHANNEL_CAPACITY: usize = 256;
+
+/// Which measurements count as the robot's: the configured address, and a port if one is
+/// pinned (`--robot-address IP:PORT`; on loopback every sender shares the address).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RobotFilter {
+    /// The KRC's address.
+    pub ip: IpAddr,
+    /// Its source port, if pinned.
+    pub port: Option<u16>,
+}
+
+impl RobotFilter {
+    /// Whether `source` is the robot.
+    pub fn accepts(&self, source: &SocketAddr) -> bool {
+        source.ip() == self.ip && self.port.is_none_or(|p| p == source.port())
+    }
+}
+
+/// The KRL program convention on the KRC (`--krl`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum KrlChoice {
+    /// KRL enters command mode by itself; leaving it is the KRC's fallback.
+    #[default]
+    Auto,
+    /// Stanford request/acknowledge: we ask for command mode and ask to leave it.
+    Stanford,
+}
+
+/// Side -> RT.
+#[derive(Debug, Clone, Copy)]
+pub enum RtCommand {
+    /// New gains and limits, blended in over `ramp_s`.
+    Update {
+        /// Validated gains.
+        gains: Gains,
+        /// Supervisor bounds.
+        safety: SafetyConfig,
+        /// Ramp, s.
+        ramp_s: f64,
+    },
+    /// Tare the sensor (average `samples` new records).
+    Tare {
+        /// Records to average.
+        samples: u32,
+    },
+    /// Clear a latched fault.
+    ClearFault,
+    /// Decelerate to a hold, leave command mode, end the loop.
+    Shutdown,
+}
+
+/// Channels and shared state of a running RT thread.
+#[derive(Debug)]
+pub struct RtHandles {
+    /// The thread (returns when the loop ends).
+    pub thread: JoinHandle<()>,
+    /// Commands to the loop.
+    pub commands: Sender<RtCommand>,
+    /// Old gain sets handed back after a swap (freed here, off the RT thread).
+    pub gains_back: Receiver<Gains>,
+    /// One record per cycle.
+    pub records: Receiver<CycleRecord>,
+    /// Events.
+    pub events: Receiver<Event>,
+    /// Published counters.
+    pub monitor: Arc<Monitor>,
+}
+
+/// Why the RT thread did not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RtStartError {
+    /// A socket could not be set up.
+    #[error("{what}: {source}")]
+    Socket {
+        /// Which socket and step.
+        what: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// `realtime.require = true` and one real-time setting failed.
+    #[error(
+        "realtime.require = true and {setting} failed: {reason} (set realtime.require = false to run without it)"
+    )]
+    Realtime {
+        /// `SCHED_FIFO priority N`, `CPU affinity N` or `mlockall`.
+        setting: String,
+        /// The OS error.
+        reason: String,
+    },
+    /// The sensor or controller could not be configured.
+    #[error("{0}")]
+    Setup(String),
+}
+
+/// Everything the loop is built from.
+#[derive(Debug, Clone)]
+pub struct RtSettings {
+    /// Validated configuration (overrides applied).
+    pub config: Config,
+    /// Robot source filter.
+    pub robot: RobotFilter,
+    /// KRL convention.
+    pub krl: KrlChoice,
+    /// Sensor calibration (from the box or the file).
+    pub calibration: netft::Calibration,
+}
+
+/// The supervisor's bounds from the configuration.
+pub fn safety_config(limits: &SafetyLimits, robot: &kinematics::Lwr4) -> SafetyConfig {
+    let l = robot.limits();
+    SafetyConfig {
+        position_lower: l.position_lower.into(),
+        position_upper: l.position_upper.into(),
+        position_margin: limits.joint_position_margin,
+        joint_velocity: limits.joint_velocity.into(),
+        joint_acceleration: limits.joint_acceleration.into(),
+        max_translation: limits.max_translation_m,
+        max_rotation: limits.max_rotation_rad,
+        max_force: limits.max_force_n,
+        max_torque: limits.max_torque_nm,
+        hold_deceleration: limits.hold_deceleration,
+    }
+}
+
+/// Bound sockets of the RT thread.
+#[derive(Debug)]
+pub struct RtSockets {
+    /// FRI (blocking with a timeout, kernel timestamps).
+    pub fri: UdpSocket,
+    /// RDT (non-blocking).
+    pub netft: UdpSocket,
+}
+
+impl RtSockets {
+    /// Binds both sockets.
+    ///
+    /// # Errors
+    /// Binding or configuring either socket.
+    pub fn bind(config: &Config) -> Result<Self, RtStartError> {
+        let err = |what: String| move |source: std::io::Error| RtStartError::Socket { what, source };
+        let n = &config.network;
+        let fri = UdpSocket::bind(n.fri_bind)
+            .map_err(err(format!("binding network.fri_bind {}", n.fri_bind)))?;
+        sys::enable_timestamps(&fri).map_err(err("SO_TIMESTAMPNS on the FRI socket".into()))?;
+        let timeout = Duration::from_secs_f64((4.0 * config.robot.sample_time_s).max(0.002));
+        fri.set_read_timeout(Some(timeout))
+            .map_err(err("SO_RCVTIMEO on the FRI socket".into()))?;
+        let netft = UdpSocket::bind(n.sensor_bind)
+            .map_err(err(format!("binding network.sensor_bind {}", n.sensor_bind)))?;
+        netft
+            .set_nonblocking(true)
+            .map_err(err("non-blocking RDT socket".into()))?;
+        Ok(Self { fri, netft })
+    }
+
+    /// The FRI socket's bound address.
+    pub fn fri_addr(&self) -> Option<SocketAddr> {
+        self.fri.local_addr().ok()
+    }
+}
+
+/// Applies SCHED_FIFO, affinity and mlockall on the calling thread. With `require`, the
+/// first failure is an error naming it; without, failures are warnings (returned).
+///
+/// # Errors
+/// [`RtStartError::Realtime`] when required and one failed.
+pub fn apply_realtime(config: &crate::config::RealtimeConfig) -> Result<Vec<String>, RtStartError> {
+    let mut failures = Vec::new();
+    let steps: [(String, Box<dyn Fn() -> std::io::Result<()> + '_>); 3] = [
+        (
+            format!("SCHED_FIFO priority {}", config.priority),
+            Box::new(|| sys::set_fifo(config.priority)),
+        ),
+        (
+            format!("CPU affinity {}", config.cpu),
+            Box::new(|| sys::set_affinity(config.cpu)),
+        ),
+        (
+            "mlockall".to_owned(),
+            Box::new(|| {
+                if config.lock_memory {
+                    sys::lock_memory()
+                } else {
+                    Ok(())
+                }
+            }),
+        ),
+    ];
+    for (setting, step) in steps {
+        if let Err(e) = step() {
+            if config.require {
+                return Err(RtStartError::Realtime {
+                    setting,
+                    reason: e.to_string(),
+                });
+            }
+            failures.push(format!("{setting} failed: {e}"));
+        }
+    }
+    Ok(failures)
+}
+
+/// Starts the RT thread. Real-time setup happens on the thread itself; its outcome is
+/// returned here before the loop runs (so `require = true` refuses to start).
+///
+/// # Errors
+/// Real-time setup (when required) or building the loop's state failed.
+pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtStartError> {
+    let (commands, commands_rx) = bounded::<RtCommand>(16);
+    let (gains_back_tx, gains_back) = bounded::<Gains>(16);
+    let (records_tx, records) = bounded::<CycleRecord>(LOG_CHANNEL_CAPACITY);
+    let (events_tx, events) = bounded::<Event>(EVENT_CHANNEL_CAPACITY);
+    let monitor = Arc::new(Monitor::default());
+    let (setup_tx, setup_rx) = bounded::<Result<Vec<String>, RtStartError>>(1);
+    let thread_monitor = monitor.clone();
+    let thread = std::thread::Builder::new()
+        .name("dq-rt".into())
+        .spawn(move || {
+            let realtime = apply_realtime(&settings.config.realtime);
+            let channels = cycle::Channels {
+                commands: commands_rx,
+                gains_back: gains_back_tx,
+                records: records_tx,
+                events: events_tx,
+            };
+            let built = realtime.and_then(|warnings| {
+                cycle::RtLoop::new(settings, sockets, channels, thread_monitor)
+                    .map(|l| (l, warnings))
+            });
+            match built {
+                Ok((mut rt_loop, warnings)) => {
+                    let _ = setup_tx.send(Ok(warnings));
+                    set_in_rt_loop(true);
+                    rt_loop.run();
+                    set_in_rt_loop(false);
+                }
+                Err(e) => {
+                    let _ = setup_tx.send(Err(e));
+                }
+            }
+        })
+        .map_err(|e| RtStartError::Setup(format!("spawning the RT thread: {e}")))?;
+    match setup_rx.recv() {
+        Ok(Ok(warnings)) => {
+            for w in warnings {
+                eprintln!("dq-admittance: WARNING: real time not available: {w}; running without it (realtime.require = false)");
+            }
+        }
+        Ok(Err(e)) => {
+            let _ = thread.join();
+            return Err(e);
+        }
+        Err(_) => {
+            let _ = thread.join();
+            return Err(RtStartError::Setup("the RT thread ended during setup".into()));
+        }
+    }
+    Ok(RtHandles {
+        thread,
+        commands,
+        gains_back,
+        records,
+        events,
+        monitor,
+    })
+}

@@ -1,0 +1,150 @@
+//! What the RT thread publishes for the side thread (status, watchdog, demo): plain atomics,
+//! stored with `Relaxed` every cycle (no locks, no heap). Floats are stored as their bits.
+
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+
+/// Supervisor state codes (the log's `ControllerOutputs::state`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RtState {
+    /// Before the first measurement.
+    Starting = 0,
+    /// Measurements arrive; the KRC is in monitor mode (the session mirrors).
+    Monitor = 1,
+    /// Command mode: the admittance controller drives the arm.
+    Commanding = 2,
+    /// A fault is latched: the command decelerates to a hold.
+    Fault = 3,
+    /// Shutting down: decelerating to a hold, then leaving command mode.
+    Stopping = 4,
+    /// The loop has ended.
+    Stopped = 5,
+}
+
+impl RtState {
+    /// From the stored code.
+    pub fn from_code(code: u64) -> Self {
+        match code {
+            1 => Self::Monitor,
+            2 => Self::Commanding,
+            3 => Self::Fault,
+            4 => Self::Stopping,
+            5 => Self::Stopped,
+            _ => Self::Starting,
+        }
+    }
+}
+
+macro_rules! monitor {
+    ($($(#[$doc:meta])* $name:ident),* $(,)?) => {
+        /// Counters and latest values of the RT loop.
+        #[derive(Debug, Default)]
+        pub struct Monitor {
+            $($(#[$doc])* pub $name: AtomicU64,)*
+        }
+
+        /// A consistent-enough copy of [`Monitor`] (each field read once).
+        #[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+        pub struct MonitorSnapshot {
+            $($(#[$doc])* pub $name: u64,)*
+        }
+
+        impl Monitor {
+            /// Reads every field.
+            pub fn snapshot(&self) -> MonitorSnapshot {
+                MonitorSnapshot { $($name: self.$name.load(Relaxed),)* }
+            }
+        }
+    };
+}
+
+monitor! {
+    /// Fresh measurements processed (the heartbeat).
+    cycles,
+    /// [`RtState`] code.
+    state,
+    /// `intf.state` of the last measurement.
+    fri_state,
+    /// `intf.quality` of the last measurement.
+    fri_quality,
+    /// Cycles in command mode.
+    command_cycles,
+    /// Latched fault bits (0: none).
+    fault_bits,
+    /// Cycle of the latched fault.
+    fault_cycle,
+    /// Value of the latched fault (f64 bits).
+    fault_value,
+    /// Limit of the latched fault (f64 bits).
+    fault_limit,
+    /// Joint of a joint fault + 1 (0: not a joint fault).
+    fault_joint,
+    /// Faults latched since start.
+    faults_total,
+    /// Response time (kernel receive to send) p50, µs.
+    latency_p50_us,
+    /// p99, µs.
+    latency_p99_us,
+    /// p99.9, µs.
+    latency_p999_us,
+    /// Maximum, ns.
+    latency_max_ns,
+    /// Responses later than the sample time, plus measurements lost in transit.
+    deadline_misses,
+    /// Receive timeouts (no measurement within 4 sample times).
+    receive_timeouts,
+    /// Measurements lost (gaps in sendSeqCount).
+    lost_measurements,
+    /// Duplicated or reordered measurements (not answered).
+    stale_measurements,
+    /// FRI datagrams from a foreign source.
+    foreign_fri,
+    /// FRI datagrams that failed to parse.
+    malformed_fri,
+    /// RDT datagrams from a foreign source.
+    foreign_netft,
+    /// RDT datagrams that failed to parse.
+    malformed_netft,
+    /// RDT records lost (sequence gaps).
+    sensor_losses,
+    /// Cycles without a new RDT record.
+    sensor_held_cycles,
+    /// Cycle records dropped because the log channel was full.
+    log_drops,
+    /// Gain sets applied (reloads whose ramp started).
+    gain_updates,
+    /// A gain ramp is in progress (1/0).
+    ramping,
+    /// Tares completed.
+    tares,
+    /// Translation of x from x_d, base x/y/z (f64 bits), m.
+    displacement_x,
+    /// y.
+    displacement_y,
+    /// z.
+    displacement_z,
+    /// Rotation angle of x from x_d (f64 bits), rad.
+    rotation_rad,
+    /// Conditioned force in the base frame, x/y/z (f64 bits), N.
+    force_x,
+    /// y.
+    force_y,
+    /// z.
+    force_z,
+    /// Largest |p - p_d| seen in command mode (f64 bits), m.
+    max_displacement_m,
+    /// |F| (N) when the largest displacement was seen (f64 bits).
+    force_at_max_n,
+    /// Largest joint command step between two cycles (f64 bits), rad.
+    max_command_step_rad,
+}
+
+/// Stores an f64.
+pub fn store_f64(a: &AtomicU64, v: f64) {
+    a.store(v.to_bits(), Relaxed);
+}
+
+/// Reads an f64 stored with [`store_f64`].
+pub fn f64_of(bits: u64) -> f64 {
+    f64::from_bits(bits)
+}

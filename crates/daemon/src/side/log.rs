@@ -1,0 +1,146 @@
+//! The MCAP session log on the side thread: records and events from the RT channels into
+//! `telemetry::SessionLogWriter`. An error (disk full) stops logging with a clear message;
+//! control goes on and the channels keep being drained.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crossbeam_channel::Receiver;
+use telemetry::{CycleRecord, Event, EventKind, LogOptions, SessionLogWriter};
+
+use super::{ReloadOutcome, SideOutcome};
+use crate::config::Config;
+
+/// The robot description attached to every log file.
+const URDF: &str = include_str!("../../../../config/lwr4plus.urdf");
+/// Flight recorder length, s.
+const FLIGHT_RECORDER_S: f64 = 2.0;
+
+/// The writer, or why there is none.
+#[derive(Debug)]
+pub(super) struct Logger {
+    writer: Option<SessionLogWriter>,
+    error: Option<String>,
+    paths: Vec<PathBuf>,
+}
+
+impl Logger {
+    pub(super) fn start(config: &Config, text: &str) -> Self {
+        let l = &config.logging;
+        if !l.enabled {
+            return Self {
+                writer: None,
+                error: None,
+                paths: Vec::new(),
+            };
+        }
+        let dt = config.robot.sample_time_s;
+        let rate = 1.0 / dt;
+        let options = LogOptions {
+            max_file_bytes: l.rotate_size_mb.saturating_mul(1 << 20).max(64 * 1024),
+            max_file_duration: Duration::from_secs_f64(l.rotate_duration_s.max(1.0)),
+            tf_decimation: ((rate / l.tf_rate_hz.max(1e-3)).round() as u32).max(1),
+            flight_recorder_cycles: (FLIGHT_RECORDER_S / dt).ceil() as usize,
+            ..LogOptions::default()
+        };
+        match SessionLogWriter::create(&l.dir, text, URDF, options) {
+            Ok(w) => {
+                let paths = w.paths().to_vec();
+                Self {
+                    writer: Some(w),
+                    error: None,
+                    paths,
+                }
+            }
+            Err(e) => {
+                let msg = format!("logging disabled: cannot start a log in {}: {e}", l.dir.display());
+                eprintln!("dq-admittance: {msg}");
+                Self {
+                    writer: None,
+                    error: Some(msg),
+                    paths: Vec::new(),
+                }
+            }
+        }
+    }
+
+    pub(super) fn paths(&self) -> Vec<PathBuf> {
+        self.paths.clone()
+    }
+
+    pub(super) fn error(&self) -> Option<String> {
+        self.error.clone()
+    }
+
+    fn fail(&mut self, e: &telemetry::TelemetryError) {
+        let msg = format!("logging stopped: {e}; control goes on without a log");
+        eprintln!("dq-admittance: {msg}");
+        self.error = Some(msg);
+        if let Some(w) = self.writer.take() {
+            self.paths = w.paths().to_vec();
+        }
+    }
+
+    /// Drains both channels (all records, then events, in order of arrival per channel).
+    pub(super) fn drain(&mut self, records: &Receiver<CycleRecord>, events: &Receiver<Event>) {
+        while let Ok(rec) = records.try_recv() {
+            if let Some(w) = self.writer.as_mut()
+                && let Err(e) = w.write_cycle(&rec)
+            {
+                self.fail(&e);
+            }
+        }
+        while let Ok(ev) = events.try_recv() {
+            if let EventKind::Fault { flags } = ev.kind {
+                eprintln!(
+                    "dq-admittance: FAULT {} at cycle {}: holding; `dq-admittance clear-fault` to resume",
+                    super::status::fault_name(u64::from(flags)),
+                    ev.cycle
+                );
+            }
+            self.event(&ev);
+        }
+        if let Some(w) = &self.writer {
+            self.paths = w.paths().to_vec();
+        }
+    }
+
+    fn event(&mut self, ev: &Event) {
+        if let Some(w) = self.writer.as_mut()
+            && let Err(e) = w.write_event(ev)
+        {
+            self.fail(&e);
+        }
+    }
+
+    pub(super) fn reload(&mut self, outcome: &ReloadOutcome, text: &str) {
+        let stamp_ns = crate::rt::sys::realtime_ns();
+        self.event(&Event {
+            stamp_ns,
+            cycle: 0,
+            kind: EventKind::Reload {
+                accepted: outcome.accepted,
+            },
+        });
+        if outcome.accepted
+            && !outcome.changed.is_empty()
+            && let Some(w) = self.writer.as_mut()
+            && let Err(e) = w.config_changed(text)
+        {
+            self.fail(&e);
+        }
+    }
+
+    pub(super) fn finish(mut self) -> SideOutcome {
+        if let Some(w) = self.writer.take() {
+            match w.finish() {
+                Ok(paths) => self.paths = paths,
+                Err(e) => self.error = Some(format!("finishing the log: {e}")),
+            }
+        }
+        SideOutcome {
+            log_files: self.paths,
+            log_error: self.error,
+        }
+    }
+}

@@ -1,0 +1,258 @@
+//! The side thread (design.md §5): a tokio current-thread runtime on its own std thread.
+//! It drains the RT thread's records into the MCAP log, handles SIGHUP (reload), SIGTERM and
+//! SIGINT (orderly stop), serves the control socket and talks to systemd.
+
+pub mod control_socket;
+pub mod launch;
+mod log;
+pub mod notify;
+pub mod status;
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::Sender;
+use tokio::signal::unix::{SignalKind, signal};
+
+use crate::config::{Config, reload};
+use crate::rt::{Monitor, RtCommand, RtHandles, RtState, safety_config};
+pub use status::{ReloadOutcome, SideState};
+
+/// How often the log channel is drained.
+const DRAIN_EVERY: Duration = Duration::from_millis(20);
+
+/// What the side thread needs besides the RT handles.
+#[derive(Debug, Clone)]
+pub struct SideSettings {
+    /// The file SIGHUP re-reads (`None`: reload refused, e.g. the demo's in-memory config).
+    pub config_path: Option<PathBuf>,
+    /// The running configuration (overrides applied).
+    pub config: Config,
+    /// Its text (logged).
+    pub config_text: String,
+    /// Applies the command-line overrides to a freshly read configuration.
+    pub overrides: launch::Overrides,
+}
+
+/// How the side thread ended.
+#[derive(Debug, Clone)]
+pub struct SideOutcome {
+    /// Log files written.
+    pub log_files: Vec<PathBuf>,
+    /// Why logging stopped early, if it did.
+    pub log_error: Option<String>,
+}
+
+/// A running side thread.
+#[derive(Debug)]
+pub struct SideHandle {
+    /// The thread; joins when the RT loop has ended and the log is finished.
+    pub thread: std::thread::JoinHandle<SideOutcome>,
+    /// Shared state (status).
+    pub state: Arc<Mutex<SideState>>,
+    /// Commands to the RT thread.
+    pub commands: Sender<RtCommand>,
+    /// RT counters.
+    pub monitor: Arc<Monitor>,
+}
+
+/// Starts the side thread; the control socket is bound before this returns.
+///
+/// # Errors
+/// Binding the control socket or building the runtime failed.
+pub fn start(settings: SideSettings, rt: RtHandles) -> anyhow::Result<SideHandle> {
+    let listener = control_socket::bind(&settings.config.control_socket.path)?;
+    let state = Arc::new(Mutex::new(SideState::new(&settings.config)));
+    let commands = rt.commands.clone();
+    let monitor = rt.monitor.clone();
+    let thread_state = state.clone();
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    let thread = std::thread::Builder::new()
+        .name("dq-side".into())
+        .spawn(move || runtime.block_on(side_main(settings, rt, listener, thread_state)))?;
+    Ok(SideHandle {
+        thread,
+        state,
+        commands,
+        monitor,
+    })
+}
+
+async fn side_main(
+    mut settings: SideSettings,
+    rt: RtHandles,
+    listener: std::os::unix::net::UnixListener,
+    state: Arc<Mutex<SideState>>,
+) -> SideOutcome {
+    let RtHandles {
+        thread: rt_thread,
+        commands,
+        gains_back,
+        records,
+        events,
+        monitor,
+    } = rt;
+    let notifier = notify::Notifier::from_env();
+    let mut logger = log::Logger::start(&settings.config, &settings.config_text);
+    if let Ok(mut s) = state.lock() {
+        s.log_files = logger.paths();
+        s.log_error = logger.error();
+    }
+    let listener = match tokio::net::UnixListener::from_std(listener) {
+        Ok(l) => Some(l),
+        Err(e) => {
+            eprintln!("dq-admittance: control socket unusable: {e}");
+            None
+        }
+    };
+    let (mut hup, mut term, mut int) = match (
+        signal(SignalKind::hangup()),
+        signal(SignalKind::terminate()),
+        signal(SignalKind::interrupt()),
+    ) {
+        (Ok(h), Ok(t), Ok(i)) => (h, t, i),
+        _ => {
+            eprintln!("dq-admittance: cannot install signal handlers; stopping");
+            let _ = commands.send(RtCommand::Shutdown);
+            let _ = rt_thread.join();
+            return logger.finish();
+        }
+    };
+    notifier.notify(&format!(
+        "READY=1\nSTATUS=running; FRI on {}",
+        settings.config.network.fri_bind
+    ));
+    let watchdog = notify::watchdog_interval();
+    let mut last_watchdog = Instant::now();
+    let mut last_heartbeat = 0u64;
+    let mut last_status = Instant::now();
+    let mut tick = tokio::time::interval(DRAIN_EVERY);
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {
+                logger.drain(&records, &events);
+                while gains_back.try_recv().is_ok() {}
+                let snap = monitor.snapshot();
+                let heartbeat = snap.cycles + snap.receive_timeouts;
+                if let Some(period) = watchdog
+                    && last_watchdog.elapsed() >= period
+                    && heartbeat != last_heartbeat
+                {
+                    notifier.notify("WATCHDOG=1");
+                    last_watchdog = Instant::now();
+                    last_heartbeat = heartbeat;
+                }
+                if notifier.enabled() && last_status.elapsed() >= Duration::from_secs(1) {
+                    last_status = Instant::now();
+                    notifier.notify(&format!("STATUS={}", status::one_line(&snap)));
+                }
+                if rt_thread.is_finished() || RtState::from_code(snap.state) == RtState::Stopped {
+                    break;
+                }
+            }
+            _ = hup.recv() => {
+                let outcome = reload_config(&mut settings, &commands);
+                logger.reload(&outcome, &settings.config_text);
+                eprintln!("dq-admittance: reload: {}", outcome.message);
+                if let Ok(mut s) = state.lock() {
+                    if outcome.accepted {
+                        s.set_gains(&settings.config);
+                    }
+                    s.last_reload = Some(outcome);
+                }
+            }
+            _ = term.recv() => request_stop(&commands, &notifier, "SIGTERM"),
+            _ = int.recv() => request_stop(&commands, &notifier, "SIGINT"),
+            accepted = accept(listener.as_ref()) => {
+                if let Some(stream) = accepted {
+                    let ctx = control_socket::Context {
+                        monitor: monitor.clone(),
+                        state: state.clone(),
+                        commands: commands.clone(),
+                        tare_samples: settings.config.sensor.conditioning.tare_samples,
+                    };
+                    tokio::spawn(control_socket::serve(stream, ctx));
+                }
+            }
+        }
+    }
+    let _ = rt_thread.join();
+    logger.drain(&records, &events);
+    notifier.notify("STOPPING=1");
+    let outcome = logger.finish();
+    if let Ok(mut s) = state.lock() {
+        s.log_files = outcome.log_files.clone();
+    }
+    outcome
+}
+
+async fn accept(listener: Option<&tokio::net::UnixListener>) -> Option<tokio::net::UnixStream> {
+    match listener {
+        Some(l) => l.accept().await.ok().map(|(s, _)| s),
+        None => std::future::pending().await,
+    }
+}
+
+fn request_stop(commands: &Sender<RtCommand>, notifier: &notify::Notifier, why: &str) {
+    eprintln!("dq-admittance: {why}: decelerating to a hold and leaving command mode");
+    notifier.notify("STOPPING=1\nSTATUS=stopping");
+    let _ = commands.send(RtCommand::Shutdown);
+}
+
+/// Re-reads and validates the whole file; sends live changes (ramped); refuses restart keys.
+fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> ReloadOutcome {
+    let refused = |message: String| ReloadOutcome {
+        accepted: false,
+        message,
+        changed: Vec::new(),
+    };
+    let Some(path) = settings.config_path.clone() else {
+        return refused("no configuration file to re-read (started without --config)".into());
+    };
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) => return refused(format!("{}: cannot read the file: {e}; old gains kept", path.display())),
+    };
+    let new = match Config::from_toml_str(&text, &path.display().to_string()) {
+        Ok(c) => settings.overrides.apply(c),
+        Err(e) => return refused(format!("{e}\nold gains kept")),
+    };
+    let update = match reload::plan(&settings.config, &new) {
+        Ok(u) => u,
+        Err(keys) => return refused(format!("{}; old gains kept", reload::refusal_message(&keys))),
+    };
+    if update.is_empty() {
+        return ReloadOutcome {
+            accepted: true,
+            message: "no changes".into(),
+            changed: Vec::new(),
+        };
+    }
+    let safety = safety_config(&update.limits, &new.robot.model);
+    if commands
+        .send(RtCommand::Update {
+            gains: update.gains,
+            safety,
+            ramp_s: update.ramp_s,
+        })
+        .is_err()
+    {
+        return refused("the RT thread has stopped".into());
+    }
+    let changed: Vec<String> = update.changed.iter().map(|k| (*k).to_owned()).collect();
+    settings.config = new;
+    settings.config_text = text;
+    ReloadOutcome {
+        accepted: true,
+        message: format!(
+            "applied {} over {} s: {}",
+            changed.len(),
+            update.ramp_s,
+            changed.join(", ")
+        ),
+        changed,
+    }
+}

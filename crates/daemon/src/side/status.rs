@@ -1,0 +1,171 @@
+//! The status report (`dq-admittance status`): RT counters plus what the side thread knows.
+
+use std::path::PathBuf;
+
+use control::safety::FaultKind;
+use serde_json::{Value, json};
+
+use crate::config::Config;
+use crate::rt::monitor::f64_of;
+use crate::rt::{MonitorSnapshot, RtState};
+
+/// Result of the last reload.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ReloadOutcome {
+    /// Whether the new file was taken.
+    pub accepted: bool,
+    /// What happened (the errors, or the keys applied).
+    pub message: String,
+    /// Keys applied.
+    pub changed: Vec<String>,
+}
+
+/// Side-thread state shown by `status`.
+#[derive(Debug, Clone)]
+pub struct SideState {
+    /// Current gains, as the operator reads them.
+    pub gains: Value,
+    /// Last reload.
+    pub last_reload: Option<ReloadOutcome>,
+    /// Log files.
+    pub log_files: Vec<PathBuf>,
+    /// Why logging stopped.
+    pub log_error: Option<String>,
+}
+
+impl SideState {
+    /// From the starting configuration.
+    pub fn new(config: &Config) -> Self {
+        let mut s = Self {
+            gains: Value::Null,
+            last_reload: None,
+            log_files: Vec::new(),
+            log_error: None,
+        };
+        s.set_gains(config);
+        s
+    }
+
+    /// Records the gains of `config`.
+    pub fn set_gains(&mut self, config: &Config) {
+        let spec = config.gains.spec();
+        let a = &spec.admittance;
+        let diag3 = |m: &dq::Matrix3| [m[(0, 0)], m[(1, 1)], m[(2, 2)]];
+        let diag6 = |m: &dq::Matrix6| (0..6).map(|i| m[(i, i)]).collect::<Vec<_>>();
+        self.gains = json!({
+            "law": format!("{:?}", spec.options.law),
+            "mass_kg": a.mass,
+            "inertia_diag": diag3(&a.inertia),
+            "damping_diag": diag6(&a.damping),
+            "stiffness_translation_diag": diag3(&a.k_p),
+            "stiffness_rotation_diag": diag3(&a.k_phi),
+            "inner_k_p_diag": diag6(&spec.inner.k_p),
+            "inner_k_d_diag": diag6(&spec.inner.k_d),
+            "k_dis": spec.inner.k_dis,
+        });
+    }
+}
+
+const KINDS: [FaultKind; 13] = [
+    FaultKind::JointPosition(0),
+    FaultKind::JointVelocity(0),
+    FaultKind::JointAcceleration(0),
+    FaultKind::Translation,
+    FaultKind::Rotation,
+    FaultKind::Force,
+    FaultKind::Torque,
+    FaultKind::NonFinite,
+    FaultKind::SensorStale,
+    FaultKind::SensorSaturated,
+    FaultKind::SensorError,
+    FaultKind::FriQuality,
+    FaultKind::Fallback,
+];
+
+/// Name of a fault bit.
+pub fn fault_name(bits: u64) -> &'static str {
+    KINDS
+        .iter()
+        .find(|k| u64::from(k.bit()) == bits)
+        .map_or("unknown", |k| k.name())
+}
+
+fn quality_name(q: u64) -> &'static str {
+    match q {
+        0 => "UNACCEPTABLE",
+        1 => "BAD",
+        2 => "OK",
+        3 => "PERFECT",
+        _ => "?",
+    }
+}
+
+fn finite_or_null(v: f64) -> Value {
+    if v.is_finite() { json!(v) } else { Value::Null }
+}
+
+/// The full status as JSON.
+pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
+    let fault = (s.fault_bits != 0).then(|| {
+        json!({
+            "kind": fault_name(s.fault_bits),
+            "joint": s.fault_joint.checked_sub(1),
+            "cycle": s.fault_cycle,
+            "value": finite_or_null(f64_of(s.fault_value)),
+            "limit": finite_or_null(f64_of(s.fault_limit)),
+        })
+    });
+    json!({
+        "state": RtState::from_code(s.state),
+        "fri_state": if s.fri_state == 2 { "command" } else if s.fri_state == 1 { "monitor" } else { "off" },
+        "fri_quality": quality_name(s.fri_quality),
+        "fault": fault,
+        "faults_total": s.faults_total,
+        "cycles": s.cycles,
+        "command_cycles": s.command_cycles,
+        "latency_us": {
+            "p50": s.latency_p50_us,
+            "p99": s.latency_p99_us,
+            "p99_9": s.latency_p999_us,
+            "max": s.latency_max_ns as f64 / 1000.0,
+        },
+        "deadline_misses": s.deadline_misses,
+        "receive_timeouts": s.receive_timeouts,
+        "lost_measurements": s.lost_measurements,
+        "stale_measurements": s.stale_measurements,
+        "foreign_fri": s.foreign_fri,
+        "malformed_fri": s.malformed_fri,
+        "foreign_netft": s.foreign_netft,
+        "malformed_netft": s.malformed_netft,
+        "sensor_losses": s.sensor_losses,
+        "sensor_held_cycles": s.sensor_held_cycles,
+        "log_drops": s.log_drops,
+        "gain_updates": s.gain_updates,
+        "ramping": s.ramping != 0,
+        "tares": s.tares,
+        "displacement_m": [f64_of(s.displacement_x), f64_of(s.displacement_y), f64_of(s.displacement_z)],
+        "rotation_rad": f64_of(s.rotation_rad),
+        "force_n": [f64_of(s.force_x), f64_of(s.force_y), f64_of(s.force_z)],
+        "max_displacement_m": f64_of(s.max_displacement_m),
+        "force_at_max_n": f64_of(s.force_at_max_n),
+        "max_command_step_rad": f64_of(s.max_command_step_rad),
+        "gains": side.gains,
+        "last_reload": side.last_reload,
+        "log_files": side.log_files,
+        "log_error": side.log_error,
+    })
+}
+
+/// One line for `STATUS=` and progress output.
+pub fn one_line(s: &MonitorSnapshot) -> String {
+    let fault = if s.fault_bits == 0 { "none" } else { fault_name(s.fault_bits) };
+    format!(
+        "{:?}, quality {}, fault {fault}, {} cycles, latency p50 {} us p99 {} us, {} misses",
+        RtState::from_code(s.state),
+        quality_name(s.fri_quality),
+        s.cycles,
+        s.latency_p50_us,
+        s.latency_p99_us,
+        s.deadline_misses
+    )
+}

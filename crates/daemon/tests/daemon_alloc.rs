@@ -1,0 +1,107 @@
+//! No heap allocation on the RT thread over more than 10 000 cycles against the emulator
+//! (lockstep, loopback): a counting global allocator counts only where
+//! `dq_admittance::rt::in_rt_loop()` holds.
+#![allow(unsafe_code)]
+
+mod daemon_common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::io::{BufRead as _, BufReader};
+use std::net::UdpSocket;
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use dq_admittance::config::Config;
+use dq_admittance::rt::KrlChoice;
+use dq_admittance::side::launch::{LaunchOptions, Overrides, launch};
+
+struct Counting;
+
+static RT_ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+
+// SAFETY: forwards to the system allocator; the count is a relaxed atomic add.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if dq_admittance::rt::in_rt_loop() {
+            RT_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as ours.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        if dq_admittance::rt::in_rt_loop() {
+            RT_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as ours.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if dq_admittance::rt::in_rt_loop() {
+            RT_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as ours.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn rt_loop_does_not_allocate_over_10000_cycles() {
+    let dir = tempfile::tempdir().unwrap();
+    let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let daemon_addr = probe.local_addr().unwrap();
+    drop(probe);
+    let mut emulator = Command::new(daemon_common::EXE)
+        .arg("emulator")
+        .arg("--scenario")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/scenarios/push-release.toml"))
+        .args(["--remote", &daemon_addr.to_string(), "--fri-bind", "127.0.0.1:0"])
+        .args(["--netft-bind", "127.0.0.1:0", "--http-bind", "127.0.0.1:0"])
+        .args(["--lockstep", "--quiet", "--duration", "55"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(emulator.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    let addr = |key: &str| -> std::net::SocketAddr {
+        line.split_whitespace()
+            .find_map(|p| p.strip_prefix(&format!("{key}=")).map(|v| v.parse().unwrap()))
+            .unwrap()
+    };
+    let text = daemon_common::config_text(dir.path());
+    let config = Config::from_toml_str(&text, "test").unwrap();
+    let overrides = Overrides {
+        fri_bind: Some(daemon_addr),
+        netft: Some(addr("netft")),
+        netft_http: Some(addr("http")),
+        ..Overrides::default()
+    };
+    let config = overrides.apply(config);
+    let daemon = launch(LaunchOptions {
+        config_path: None,
+        config,
+        config_text: text,
+        overrides,
+        robot_port: Some(addr("fri").port()),
+        krl: KrlChoice::Auto,
+    })
+    .unwrap();
+    let t0 = Instant::now();
+    while daemon.snapshot().cycles < 10_500 {
+        assert!(t0.elapsed() < Duration::from_secs(900), "too slow: {:?}", daemon.snapshot());
+        assert!(matches!(emulator.try_wait(), Ok(None)), "emulator ended early: {:?}", daemon.snapshot());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let snapshot = daemon.snapshot();
+    let allocations = RT_ALLOCATIONS.load(Ordering::Relaxed);
+    daemon.shutdown();
+    let _ = emulator.kill();
+    let _ = emulator.wait();
+    let _ = daemon.wait();
+    assert!(snapshot.command_cycles > 10_000, "{snapshot:?}");
+    assert_eq!(snapshot.fault_bits, 0, "{snapshot:?}");
+    assert_eq!(allocations, 0, "heap operations on the RT thread");
+}

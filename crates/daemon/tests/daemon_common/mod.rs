@@ -1,0 +1,209 @@
+//! Shared rig for the loopback tests: the emulator (`dq-admittance emulator`, lockstep) and
+//! the daemon (`dq-admittance run`) as child processes on 127.0.0.1 with OS-picked ports.
+#![allow(dead_code, unreachable_pub)]
+
+use std::io::{BufRead as _, BufReader};
+use std::net::{SocketAddr, UdpSocket};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+pub const EXE: &str = env!("CARGO_BIN_EXE_dq-admittance");
+const SHIPPED: &str = include_str!("../../../../config/dq-admittance.toml");
+const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/scenarios/");
+
+pub struct Rig {
+    pub emulator: Child,
+    pub daemon: Child,
+    pub dir: tempfile::TempDir,
+    pub socket: PathBuf,
+    pub config_path: PathBuf,
+    pub config_text: String,
+}
+
+pub struct RigOptions<'a> {
+    pub scenario: &'a str,
+    pub duration_s: Option<f64>,
+    pub stanford: bool,
+    /// Real time at 1 ms instead of lockstep at 5 ms.
+    pub realtime_1ms: bool,
+    pub edit: &'a dyn Fn(String) -> String,
+}
+
+fn ready(line: &str, key: &str) -> SocketAddr {
+    line.split_whitespace()
+        .find_map(|p| p.strip_prefix(&format!("{key}=")).map(|v| v.parse().unwrap()))
+        .unwrap_or_else(|| panic!("no {key} in {line:?}"))
+}
+
+/// The daemon's config for the rig: the shipped file, no real-time requirement, files in `dir`.
+pub fn config_text(dir: &std::path::Path) -> String {
+    SHIPPED
+        .replace("require = true", "require = false")
+        .replace("robot_address = \"192.168.0.20\"", "robot_address = \"127.0.0.1\"")
+        .replace(
+            "path = \"/run/dq-admittance/control.sock\"",
+            &format!("path = \"{}\"", dir.join("control.sock").display()),
+        )
+        .replace(
+            "dir = \"/var/log/dq-admittance\"",
+            &format!("dir = \"{}\"", dir.join("logs").display()),
+        )
+}
+
+impl Rig {
+    pub fn start(o: RigOptions<'_>) -> Rig {
+        let dir = tempfile::tempdir().unwrap();
+        let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let daemon_addr = probe.local_addr().unwrap();
+        drop(probe);
+        let mut emu = Command::new(EXE);
+        emu.arg("emulator")
+            .arg("--scenario")
+            .arg(format!("{SCENARIOS}{}.toml", o.scenario))
+            .args(["--remote", &daemon_addr.to_string()])
+            .args(["--fri-bind", "127.0.0.1:0", "--netft-bind", "127.0.0.1:0"])
+            .args(["--http-bind", "127.0.0.1:0", "--quiet"]);
+        if o.realtime_1ms {
+            emu.args(["--sample-time", "0.001"]);
+        } else {
+            emu.arg("--lockstep");
+        }
+        if o.stanford {
+            let path = dir.path().join("emulator.toml");
+            std::fs::write(&path, "[krl]\nconvention = \"stanford\"\n").unwrap();
+            emu.arg("--config").arg(path);
+        }
+        if let Some(d) = o.duration_s {
+            emu.args(["--duration", &d.to_string()]);
+        }
+        let mut emulator = emu.stdout(Stdio::piped()).spawn().unwrap();
+        let mut line = String::new();
+        BufReader::new(emulator.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let (fri, netft, http) = (ready(&line, "fri"), ready(&line, "netft"), ready(&line, "http"));
+        let mut text = (o.edit)(config_text(dir.path()));
+        if o.realtime_1ms {
+            text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
+        }
+        let config_path = dir.path().join("dq-admittance.toml");
+        std::fs::write(&config_path, &text).unwrap();
+        let daemon = Command::new(EXE)
+            .arg("run")
+            .arg("--config")
+            .arg(&config_path)
+            .args(["--fri-bind", &daemon_addr.to_string()])
+            .args(["--netft", &netft.to_string(), "--netft-http", &http.to_string()])
+            .args(["--robot-address", &fri.to_string()])
+            .args(["--krl", if o.stanford { "stanford" } else { "auto" }])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let socket = dir.path().join("control.sock");
+        let mut rig = Rig {
+            emulator,
+            daemon,
+            dir,
+            socket,
+            config_path,
+            config_text: text,
+        };
+        let t0 = Instant::now();
+        while rig.try_status().is_none() {
+            assert!(t0.elapsed() < Duration::from_secs(60), "daemon did not come up");
+            if let Ok(Some(s)) = rig.daemon.try_wait() {
+                panic!("daemon exited early: {s}: {}", rig.daemon_stderr());
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        rig
+    }
+
+    pub fn daemon_stderr(&mut self) -> String {
+        let mut s = String::new();
+        if let Some(mut e) = self.daemon.stderr.take() {
+            use std::io::Read as _;
+            let _ = e.read_to_string(&mut s);
+        }
+        s
+    }
+
+    pub fn request(&self, cmd: &str) -> Option<Value> {
+        use std::io::Write as _;
+        let mut stream = std::os::unix::net::UnixStream::connect(&self.socket).ok()?;
+        stream.set_read_timeout(Some(Duration::from_secs(5))).ok()?;
+        writeln!(stream, "{{\"cmd\":\"{cmd}\"}}").ok()?;
+        let mut line = String::new();
+        BufReader::new(stream).read_line(&mut line).ok()?;
+        serde_json::from_str(&line).ok()
+    }
+
+    pub fn try_status(&self) -> Option<Value> {
+        self.request("status").map(|r| r["status"].clone())
+    }
+
+    pub fn status(&self) -> Value {
+        self.try_status().expect("status")
+    }
+
+    /// Polls the status every 10 ms until `pred` holds; panics after `timeout`.
+    pub fn wait_for(&self, what: &str, timeout: Duration, pred: impl Fn(&Value) -> bool) -> Value {
+        let t0 = Instant::now();
+        loop {
+            if let Some(s) = self.try_status()
+                && pred(&s)
+            {
+                return s;
+            }
+            assert!(t0.elapsed() < timeout, "timed out waiting for {what}: {:?}", self.try_status());
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    pub fn signal(&self, sig: &str) {
+        let ok = Command::new("kill")
+            .args([&format!("-{sig}"), &self.daemon.id().to_string()])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok, "kill -{sig}");
+    }
+
+    /// Waits for the daemon to exit (bounded).
+    pub fn wait_exit(&mut self, timeout: Duration) -> std::process::ExitStatus {
+        let t0 = Instant::now();
+        loop {
+            if let Some(s) = self.daemon.try_wait().unwrap() {
+                return s;
+            }
+            assert!(t0.elapsed() < timeout, "daemon did not exit");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Rig {
+    fn drop(&mut self) {
+        for c in [&mut self.daemon, &mut self.emulator] {
+            if matches!(c.try_wait(), Ok(None)) {
+                let _ = c.kill();
+            }
+            let _ = c.wait();
+        }
+    }
+}
+
+pub fn f(v: &Value) -> f64 {
+    v.as_f64().unwrap_or(f64::NAN)
+}
+
+pub fn u(v: &Value) -> u64 {
+    v.as_u64().unwrap_or(0)
+}
+
+pub fn no_change(s: String) -> String {
+    s
+}

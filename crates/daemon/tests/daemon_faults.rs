@@ -1,0 +1,62 @@
+//! Faults against the emulator (lockstep, loopback UDP).
+
+mod daemon_common;
+
+use std::time::Duration;
+
+use daemon_common::{Rig, RigOptions, no_change, u};
+
+const LONG: Duration = Duration::from_secs(900);
+
+fn run_scenario(scenario: &str, duration_s: f64) -> (Rig, serde_json::Value) {
+    let mut rig = Rig::start(RigOptions {
+        scenario,
+        duration_s: Some(duration_s),
+        stanford: false,
+        realtime_1ms: false,
+        edit: &no_change,
+    });
+    let t0 = std::time::Instant::now();
+    while matches!(rig.emulator.try_wait(), Ok(None)) {
+        assert!(t0.elapsed() < LONG);
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let status = rig.status();
+    (rig, status)
+}
+
+#[test]
+fn sensor_dropout_latches_a_stale_fault_and_holds() {
+    let (rig, s) = run_scenario("sensor-dropout", 6.0);
+    assert_eq!(s["fault"]["kind"], "sensor_stale", "{s}");
+    assert_eq!(s["state"], "fault");
+    // Held: clear-fault resumes (bumplessly) while the emulator is gone we only check the reply.
+    let reply = rig.request("clear-fault").unwrap();
+    assert_eq!(reply["ok"], true, "{reply}");
+}
+
+#[test]
+fn wrench_beyond_limit_latches_a_force_fault() {
+    let (_rig, s) = run_scenario("wrench-beyond-limit", 5.0);
+    assert_eq!(s["fault"]["kind"], "force", "{s}");
+    assert!(s["fault"]["value"].as_f64().unwrap() > 80.0);
+}
+
+#[test]
+fn packet_loss_and_malformed_datagrams_are_counted_and_control_goes_on() {
+    let (_rig, s) = run_scenario("network-faults", 12.0);
+    assert!(u(&s["lost_measurements"]) > 0, "{s}");
+    assert!(u(&s["malformed_fri"]) > 0, "{s}");
+    assert!(u(&s["malformed_netft"]) > 0, "{s}");
+    assert!(u(&s["deadline_misses"]) >= u(&s["lost_measurements"]));
+    assert!(u(&s["command_cycles"]) > 1000, "{s}");
+}
+
+#[test]
+fn foreign_datagrams_are_ignored() {
+    let (_rig, s) = run_scenario("foreign-and-garbage", 6.0);
+    assert!(u(&s["foreign_fri"]) > 0, "{s}");
+    assert!(u(&s["foreign_netft"]) > 0, "{s}");
+    assert!(u(&s["malformed_fri"]) > 0, "{s}");
+    assert!(s["fault"].is_null(), "a foreign packet reached the controller: {s}");
+}
