@@ -86,15 +86,14 @@ fn short_experiment_reports_everything_and_repeats() {
             "table shows the p-value of {key}"
         );
     }
-    // ACLog follows the desired dynamics much more closely: with 5 + 5 samples complete
-    // separation gives p = 2/252.
+    // ACLog follows the desired dynamics more closely (the p-value needs more samples: see
+    // `default_statistical_comparison_is_significant`).
     for key in [
         "discrepancy_integral",
         "discrepancy_max",
         "discrepancy_mean",
     ] {
         let m = &statistical["metrics"][key];
-        assert!(number(&m["p_value"]) < 0.05, "{key}");
         assert!(
             number(&m["aclog_median"]) < 0.1 * number(&m["acim_median"]),
             "{key}"
@@ -184,13 +183,48 @@ fn bad_flags_are_refused_with_status_2() {
         ["--dt", "nan"],
         ["--sigma", "-0.5"],
     ] {
+        // `--flag=value` so that clap takes "-1" as a value, not a flag.
+        let flag = format!("{}={}", args[0], args[1]);
         let output = Command::new(BIN)
-            .arg("experiment")
-            .args(args)
+            .args(["experiment", &flag])
             .output()
             .unwrap();
         assert_eq!(output.status.code(), Some(2), "{args:?}");
         let stderr = String::from_utf8_lossy(&output.stderr);
         assert!(stderr.contains(args[0]), "{args:?}: {stderr}");
     }
+}
+
+/// The paper's comparison at its defaults (30 poses, 35 s): ACLog's discrepancy is
+/// significantly below ACIm's (about 20 s in a debug build).
+#[test]
+fn default_statistical_comparison_is_significant() {
+    let dir = scratch("default");
+    let json = dir.join("default.json");
+    let output = Command::new(BIN)
+        .args(["experiment", "--json"])
+        .arg(&json)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let metrics = &report["statistical"]["metrics"];
+    assert_eq!(report["statistical"]["samples"], 30);
+    for key in [
+        "discrepancy_integral",
+        "discrepancy_max",
+        "discrepancy_mean",
+    ] {
+        let m = &metrics[key];
+        assert!(number(&m["p_value"]) < 0.05, "{key}: p = {}", m["p_value"]);
+        assert!(
+            number(&m["aclog_median"]) < number(&m["acim_median"]),
+            "{key}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -217,16 +217,18 @@ pub fn behaviour(config: &Config) -> Behaviour {
 
     let mut notes = Vec::new();
     let mut warnings = Vec::new();
-    let scale = k_lin.amax().max(1.0);
+    // Relative size of the largest off-diagonal entry; the stiffness is a finite difference,
+    // so its tolerance is looser.
+    let relative = |m: &Matrix6| off_diagonal_max(m) / m.amax().max(f64::MIN_POSITIVE);
     let coupled = [
-        ("M_d", off_diagonal_max(m_d)),
-        ("B_d", off_diagonal_max(b_d)),
-        ("the linearised stiffness", off_diagonal_max(&k_lin) / scale * 1e3),
-        ("K_P", off_diagonal_max(&spec.inner.k_p)),
-        ("K_D", off_diagonal_max(&spec.inner.k_d)),
+        ("M_d", relative(m_d), 1e-12),
+        ("B_d", relative(b_d), 1e-12),
+        ("the linearised stiffness", relative(&k_lin), 1e-6),
+        ("K_P", relative(&spec.inner.k_p), 1e-12),
+        ("K_D", relative(&spec.inner.k_d), 1e-12),
     ];
-    for (name, off) in coupled {
-        if off > 1e-9 {
+    for (name, off, tolerance) in coupled {
+        if off > tolerance {
             notes.push(format!(
                 "{name} is not diagonal: per-axis values use its diagonal entries (coupled modes not shown)"
             ));
@@ -495,5 +497,6 @@ mod tests {
         }
         assert!(b.bandwidth_ratio > MIN_BANDWIDTH_RATIO);
         assert!(b.warnings.is_empty(), "{:?}", b.warnings);
+        assert!(b.notes.iter().all(|n| !n.contains("not diagonal")), "{:?}", b.notes);
     }
 }

@@ -25,13 +25,16 @@ impl ConfigIssue {
 }
 
 /// Every problem found in one file (never empty when returned as an error).
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct ConfigErrors {
     /// Where the text came from (a path, or a name given by the caller).
     pub source: String,
     /// The problems, in file order.
     pub issues: Vec<ConfigIssue>,
 }
+
+// Written out because thiserror would take the `source` field as the error source.
+impl std::error::Error for ConfigErrors {}
 
 impl ConfigErrors {
     pub(crate) fn single(source: &str, issue: ConfigIssue) -> Self {

@@ -9,7 +9,7 @@ use nalgebra::SMatrix;
 use super::reader::Sink;
 
 /// The configuration key holding the controller's matrix or field `name`.
-pub fn config_key(name: &str) -> Option<&'static str> {
+pub(crate) fn config_key(name: &str) -> Option<&'static str> {
     Some(match name {
         "inertia" => "admittance.inertia",
         "mass" => "admittance.mass_kg",
@@ -175,7 +175,7 @@ fn report(e: &GainError, detail: Detail, sink: &mut Sink) {
         (GainError::NotPositiveDefinite { matrix }, _) => {
             (matrix, "must be symmetric positive definite".to_owned())
         }
-        (GainError::NotPositive { field, value }, Detail::Joint(Some((i, x)))) => (
+        (GainError::NotPositive { field, .. }, Detail::Joint(Some((i, x)))) => (
             field,
             format!(
                 "must be > 0 for every joint: joint {} ({}) is {x:?}",

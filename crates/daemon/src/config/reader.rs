@@ -194,11 +194,6 @@ pub(crate) struct Section<'r, 'a> {
 }
 
 impl<'r, 'a> Section<'r, 'a> {
-    /// The sink (for cross-key checks after reading).
-    pub(crate) fn sink(&mut self) -> &mut Sink {
-        self.sink
-    }
-
     /// Whether the key is present in the file.
     pub(crate) fn has(&self, name: &str) -> bool {
         self.table

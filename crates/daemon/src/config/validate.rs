@@ -15,9 +15,9 @@ use super::{
 };
 
 /// FRI cycle times the KRC supports (s).
-pub const SAMPLE_TIME_RANGE_S: (f64, f64) = (0.001, 0.1);
+pub(crate) const SAMPLE_TIME_RANGE_S: (f64, f64) = (0.001, 0.1);
 /// RDT rates the Net F/T accepts (Hz).
-pub const RDT_RATE_RANGE_HZ: (i64, i64) = (1, 7000);
+pub(crate) const RDT_RATE_RANGE_HZ: (i64, i64) = (1, 7000);
 
 pub(super) fn from_toml_str(text: &str, source: &str) -> Result<Config, ConfigErrors> {
     let doc = Document::parse(text).map_err(|issues| ConfigErrors {

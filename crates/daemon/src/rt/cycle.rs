@@ -386,7 +386,6 @@ impl RtLoop {
             | (u32::from(self.hold.is_some()) << 2);
         r.output.fault_flags = self.supervisor.fault().map_or(0, |f| f.kind.bit());
         r.output.joint_position_command = self.session.last_joint_command();
-        r.output.joint_velocity_command = self.last_qdot;
         r.timing.receive_to_send_ns = u32::try_from(response_ns).unwrap_or(u32::MAX);
         r.timing.compute_ns = u32::try_from(compute_ns).unwrap_or(u32::MAX);
         r.timing.period_ns = u32::try_from(period_ns).unwrap_or(u32::MAX);
