@@ -8,9 +8,9 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use clap::Parser;
 use crate::io::{RunSettings, run};
 use crate::{EmulatorConfig, Scenario};
+use clap::Parser;
 
 /// Emulated KUKA KRC2lr + LWR4+ (FRI 1.x) and ATI Net F/T + Mini45, on loopback.
 #[derive(Debug, Parser)]

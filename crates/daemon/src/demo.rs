@@ -16,15 +16,39 @@ use crate::side::launch::{LaunchOptions, Overrides, launch};
 
 /// Scenarios shipped in `config/scenarios/`.
 pub const SCENARIOS: [(&str, &str); 9] = [
-    ("push-release", include_str!("../../../config/scenarios/push-release.toml")),
-    ("hand-guiding", include_str!("../../../config/scenarios/hand-guiding.toml")),
+    (
+        "push-release",
+        include_str!("../../../config/scenarios/push-release.toml"),
+    ),
+    (
+        "hand-guiding",
+        include_str!("../../../config/scenarios/hand-guiding.toml"),
+    ),
     ("wall", include_str!("../../../config/scenarios/wall.toml")),
-    ("network-faults", include_str!("../../../config/scenarios/network-faults.toml")),
-    ("foreign-and-garbage", include_str!("../../../config/scenarios/foreign-and-garbage.toml")),
-    ("sensor-dropout", include_str!("../../../config/scenarios/sensor-dropout.toml")),
-    ("sensor-saturation", include_str!("../../../config/scenarios/sensor-saturation.toml")),
-    ("answer-blackout", include_str!("../../../config/scenarios/answer-blackout.toml")),
-    ("wrench-beyond-limit", include_str!("../../../config/scenarios/wrench-beyond-limit.toml")),
+    (
+        "network-faults",
+        include_str!("../../../config/scenarios/network-faults.toml"),
+    ),
+    (
+        "foreign-and-garbage",
+        include_str!("../../../config/scenarios/foreign-and-garbage.toml"),
+    ),
+    (
+        "sensor-dropout",
+        include_str!("../../../config/scenarios/sensor-dropout.toml"),
+    ),
+    (
+        "sensor-saturation",
+        include_str!("../../../config/scenarios/sensor-saturation.toml"),
+    ),
+    (
+        "answer-blackout",
+        include_str!("../../../config/scenarios/answer-blackout.toml"),
+    ),
+    (
+        "wrench-beyond-limit",
+        include_str!("../../../config/scenarios/wrench-beyond-limit.toml"),
+    ),
 ];
 
 /// Demo settings.
@@ -63,7 +87,10 @@ impl DemoSummary {
         let force = f64_of(s.force_at_max_n);
         let predicted = force / self.stiffness_n_per_m;
         let mut out = String::new();
-        out.push_str(&format!("cycles:            {} ({} in command mode)\n", s.cycles, s.command_cycles));
+        out.push_str(&format!(
+            "cycles:            {} ({} in command mode)\n",
+            s.cycles, s.command_cycles
+        ));
         out.push_str(&format!(
             "response latency:  p50 {} us, p99 {} us, p99.9 {} us, max {:.1} us\n",
             s.latency_p50_us,
@@ -84,11 +111,18 @@ impl DemoSummary {
         ));
         out.push_str(&format!(
             "faults:            {}\n",
-            if s.fault_bits == 0 { "none".to_owned() } else { crate::side::status::fault_name(s.fault_bits).to_owned() }
+            if s.fault_bits == 0 {
+                "none".to_owned()
+            } else {
+                crate::side::status::fault_name(s.fault_bits).to_owned()
+            }
         ));
         out.push_str(&format!("log drops:         {}\n", s.log_drops));
         if self.log_files.is_empty() {
-            out.push_str(&format!("log:               none written (dir {})\n", self.log_dir.display()));
+            out.push_str(&format!(
+                "log:               none written (dir {})\n",
+                self.log_dir.display()
+            ));
         }
         for f in &self.log_files {
             out.push_str(&format!("log:               {}\n", f.display()));
@@ -150,7 +184,11 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         .map(|(_, t)| *t)
         .with_context(|| {
             let names: Vec<&str> = SCENARIOS.iter().map(|(n, _)| *n).collect();
-            format!("unknown scenario {:?} (one of {})", options.scenario, names.join(", "))
+            format!(
+                "unknown scenario {:?} (one of {})",
+                options.scenario,
+                names.join(", ")
+            )
         })?;
     let work = std::env::temp_dir().join(format!("dq-admittance-demo-{}", std::process::id()));
     std::fs::create_dir_all(&work)?;
@@ -169,7 +207,14 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     let mut cmd = emulator_command()?;
     cmd.args(["--scenario"]).arg(&scenario_path);
     cmd.args(["--remote", &daemon_addr.to_string()]);
-    cmd.args(["--fri-bind", "127.0.0.1:0", "--netft-bind", "127.0.0.1:0", "--http-bind", "127.0.0.1:0"]);
+    cmd.args([
+        "--fri-bind",
+        "127.0.0.1:0",
+        "--netft-bind",
+        "127.0.0.1:0",
+        "--http-bind",
+        "127.0.0.1:0",
+    ]);
     cmd.args(["--sample-time", "0.005", "--quiet"]);
     if options.lockstep {
         cmd.arg("--lockstep");
@@ -182,8 +227,8 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     let stdout = child.0.stdout.take().context("emulator stdout")?;
     let mut line = String::new();
     BufReader::new(stdout).read_line(&mut line)?;
-    let (fri, netft, http) =
-        parse_ready(line.trim()).with_context(|| format!("emulator did not report ready: {line:?}"))?;
+    let (fri, netft, http) = parse_ready(line.trim())
+        .with_context(|| format!("emulator did not report ready: {line:?}"))?;
 
     let text = crate::config::SHIPPED_CONFIG.replace("require = true", "require = false");
     let config = Config::from_toml_str(&text, "demo (shipped config)")
@@ -207,7 +252,10 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         krl: KrlChoice::Auto,
     })?;
     if options.progress {
-        eprintln!("demo: emulator {fri} (RDT {netft}), daemon {daemon_addr}; scenario {}", options.scenario);
+        eprintln!(
+            "demo: emulator {fri} (RDT {netft}), daemon {daemon_addr}; scenario {}",
+            options.scenario
+        );
     }
     let started = Instant::now();
     let limit = Duration::from_secs_f64(options.seconds.unwrap_or(60.0) * 20.0 + 30.0);
@@ -224,7 +272,10 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
             eprintln!(
                 "demo: {} | displacement {:.4} m",
                 crate::side::status::one_line(&s),
-                (f64_of(s.displacement_x).powi(2) + f64_of(s.displacement_y).powi(2) + f64_of(s.displacement_z).powi(2)).sqrt()
+                (f64_of(s.displacement_x).powi(2)
+                    + f64_of(s.displacement_y).powi(2)
+                    + f64_of(s.displacement_z).powi(2))
+                .sqrt()
             );
         }
     }

@@ -1,6 +1,6 @@
 //! The dq-admittance daemon library (work in progress).
 pub mod config;
+pub mod demo;
 pub mod experiment;
 pub mod rt;
 pub mod side;
-pub mod demo;

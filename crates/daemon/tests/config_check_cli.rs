@@ -23,7 +23,10 @@ fn check(path: &Path, json: bool) -> Output {
 
 /// Writes the shipped file with one edit into the test's temp dir.
 fn edited(name: &str, from: &str, to: &str) -> PathBuf {
-    assert!(SHIPPED_CONFIG.contains(from), "`{from}` not in the shipped file");
+    assert!(
+        SHIPPED_CONFIG.contains(from),
+        "`{from}` not in the shipped file"
+    );
     let path = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("config-check-{name}.toml"));
     std::fs::write(&path, SHIPPED_CONFIG.replacen(from, to, 1)).unwrap();
     path
@@ -42,21 +45,32 @@ fn stderr(o: &Output) -> String {
 fn shipped_config_passes_with_the_papers_behaviour() {
     let o = check(&shipped_path(), false);
     let out = String::from_utf8(o.stdout).unwrap();
-    assert_eq!(o.status.code(), Some(0), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(out.contains("law: aclog"), "{out}");
     assert!(out.contains("sample time: 0.005 s"), "{out}");
     // ω_n = √(80/1.5) ≈ 7.303 rad/s, ζ = 300/(2√(80·1.5)) ≈ 13.693 on every admittance axis.
-    let rows: Vec<&str> = out
-        .lines()
-        .filter(|l| l.contains("overdamped"))
-        .collect();
+    let rows: Vec<&str> = out.lines().filter(|l| l.contains("overdamped")).collect();
     assert_eq!(rows.len(), 6, "{out}");
     for row in rows {
         assert!(row.contains(" 7.303 ") && row.contains(" 13.693 "), "{row}");
     }
-    assert_eq!(out.lines().filter(|l| l.contains("critically damped")).count(), 6, "{out}");
+    assert_eq!(
+        out.lines()
+            .filter(|l| l.contains("critically damped"))
+            .count(),
+        6,
+        "{out}"
+    );
     assert!(!out.contains("warning:"), "{out}");
-    assert!(out.contains("effector (last DH frame): translation [0.0, 0.0, 0.078]"), "{out}");
+    assert!(
+        out.contains("effector (last DH frame): translation [0.0, 0.0, 0.078]"),
+        "{out}"
+    );
 }
 
 #[test]
@@ -73,8 +87,14 @@ fn json_output_has_the_same_numbers() {
         let wn = a["natural_frequency_rad_s"].as_f64().unwrap();
         let zeta = a["damping_ratio"].as_f64().unwrap();
         assert!((wn - (80.0f64 / 1.5).sqrt()).abs() < 1e-5, "{a}");
-        assert!((zeta - 300.0 / (2.0 * (80.0f64 * 1.5).sqrt())).abs() < 1e-5, "{a}");
-        assert!((a["natural_frequency_hz"].as_f64().unwrap() - wn / std::f64::consts::TAU).abs() < 1e-12);
+        assert!(
+            (zeta - 300.0 / (2.0 * (80.0f64 * 1.5).sqrt())).abs() < 1e-5,
+            "{a}"
+        );
+        assert!(
+            (a["natural_frequency_hz"].as_f64().unwrap() - wn / std::f64::consts::TAU).abs()
+                < 1e-12
+        );
     }
     for a in b["inner_loop"].as_array().unwrap() {
         assert!((a["natural_frequency_rad_s"].as_f64().unwrap() - 5.0).abs() < 1e-12);
@@ -86,7 +106,11 @@ fn json_output_has_the_same_numbers() {
 
 #[test]
 fn typo_fails_naming_key_and_line() {
-    let p = edited("typo", "stiffness_rotation = 80.0", "stifness_rotation = 80.0");
+    let p = edited(
+        "typo",
+        "stiffness_rotation = 80.0",
+        "stifness_rotation = 80.0",
+    );
     let o = check(&p, false);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
@@ -122,16 +146,37 @@ fn non_spd_stiffness_fails_naming_the_key() {
 #[test]
 fn bad_address_non_unit_quaternion_and_nan_are_refused() {
     for (name, from, to, key, message) in [
-        ("address", "sensor_address = \"192.168.1.1:49152\"", "sensor_address = \"192.168.1:49152\"", "network.sensor_address", "expected an address and port"),
-        ("quaternion", "mount_rotation = [1.0, 0.0, 0.0, 0.0]", "mount_rotation = [1.0, 0.0, 0.01, 0.0]", "sensor.mount_rotation", "must be a unit quaternion"),
-        ("nan", "mass_kg = 1.5", "mass_kg = nan", "admittance.mass_kg", "must be a finite number, found NaN"),
+        (
+            "address",
+            "sensor_address = \"192.168.1.1:49152\"",
+            "sensor_address = \"192.168.1:49152\"",
+            "network.sensor_address",
+            "expected an address and port",
+        ),
+        (
+            "quaternion",
+            "mount_rotation = [1.0, 0.0, 0.0, 0.0]",
+            "mount_rotation = [1.0, 0.0, 0.01, 0.0]",
+            "sensor.mount_rotation",
+            "must be a unit quaternion",
+        ),
+        (
+            "nan",
+            "mass_kg = 1.5",
+            "mass_kg = nan",
+            "admittance.mass_kg",
+            "must be a finite number, found NaN",
+        ),
     ] {
         let p = edited(name, from, to);
         let o = check(&p, false);
         assert_eq!(o.status.code(), Some(1), "{name}");
         let err = stderr(&o);
         let line = line_of(&p, to.split(' ').next().unwrap());
-        assert!(err.contains(&format!(":{line}: {key}: {message}")), "{name}: {err}");
+        assert!(
+            err.contains(&format!(":{line}: {key}: {message}")),
+            "{name}: {err}"
+        );
     }
 }
 
@@ -144,7 +189,10 @@ fn json_errors_and_missing_file() {
     assert_eq!(v["valid"], false);
     let issue = &v["errors"]["issues"][0];
     assert_eq!(issue["key"], "realtime.priority");
-    assert_eq!(issue["line"].as_u64().unwrap() as usize, line_of(&p, "priority"));
+    assert_eq!(
+        issue["line"].as_u64().unwrap() as usize,
+        line_of(&p, "priority")
+    );
     let o = check(Path::new("/nonexistent/dq-admittance.toml"), false);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("cannot read the file"));
@@ -156,5 +204,8 @@ fn underdamped_admittance_is_a_warning_not_an_error() {
     let o = check(&p, false);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let out = String::from_utf8(o.stdout).unwrap();
-    assert!(out.contains("warning: admittance axis rx is underdamped"), "{out}");
+    assert!(
+        out.contains("warning: admittance axis rx is underdamped"),
+        "{out}"
+    );
 }

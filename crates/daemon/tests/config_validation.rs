@@ -48,7 +48,10 @@ fn shipped_config_has_the_papers_values() {
     assert_eq!(c.sensor.stale_after_cycles(c.robot.sample_time_s), 4);
     assert_eq!(c.desired_pose, DesiredPose::AtStart);
     assert_eq!(c.robot.effector, kinematics::flange_effector());
-    assert_eq!(c.line_of("admittance.law"), Some(line(SHIPPED_CONFIG, "law =")));
+    assert_eq!(
+        c.line_of("admittance.law"),
+        Some(line(SHIPPED_CONFIG, "law ="))
+    );
 }
 
 /// The paper's gains with the shipped file's own (non-paper) limit and damping choices.
@@ -79,17 +82,34 @@ fn typo_names_key_line_and_suggestion() {
 
 #[test]
 fn unknown_section_is_an_error() {
-    let e = errors(&[("[reload]", "[reloads]")]);
-    assert!(e.about("reloads").any(|i| i.message == "unknown section [reloads] (did you mean [reload]?)"), "{e}");
-    assert!(e.about("reload").any(|i| i.message == "missing section [reload]"), "{e}");
+    let e = errors(&[("\n[reload]\n", "\n[reloads]\n")]);
+    assert!(
+        e.about("reloads")
+            .any(|i| i.message == "unknown section [reloads] (did you mean [reload]?)"),
+        "{e}"
+    );
+    assert!(
+        e.about("reload")
+            .any(|i| i.message == "missing section [reload]"),
+        "{e}"
+    );
 }
 
 #[test]
 fn all_errors_are_reported_in_file_order() {
     let text = edit(&[
-        ("robot_address = \"192.168.0.20\"", "robot_address = \"192.168.0.300\""),
-        ("tool_rotation = [1.0, 0.0, 0.0, 0.0]", "tool_rotation = [1.0, 0.1, 0.0, 0.0]"),
-        ("stiffness_rotation = 80.0", "stiffness_rotation = [[80.0, 0.0, 0.0], [0.0, -3.0, 0.0], [0.0, 0.0, 80.0]]"),
+        (
+            "robot_address = \"192.168.0.20\"",
+            "robot_address = \"192.168.0.300\"",
+        ),
+        (
+            "tool_rotation = [1.0, 0.0, 0.0, 0.0]",
+            "tool_rotation = [1.0, 0.1, 0.0, 0.0]",
+        ),
+        (
+            "stiffness_rotation = 80.0",
+            "stiffness_rotation = [[80.0, 0.0, 0.0], [0.0, -3.0, 0.0], [0.0, 0.0, 80.0]]",
+        ),
         ("k_d = 10.0", "k_d = nan"),
         ("priority = 80", "priority = 100"),
         ("ramp_s = 0.5", "ramp_s = \"fast\""),
@@ -107,16 +127,37 @@ fn all_errors_are_reported_in_file_order() {
     );
     let (l, m) = only(&e, "robot.tool_rotation");
     assert_eq!(l, Some(line(&text, "tool_rotation")));
-    assert!(m.starts_with("must be a unit quaternion [w, x, y, z]: its norm is 1.00498"), "{m}");
+    assert!(
+        m.starts_with("must be a unit quaternion [w, x, y, z]: its norm is 1.00498"),
+        "{m}"
+    );
     let (l, m) = only(&e, "admittance.stiffness_rotation");
     assert_eq!(l, Some(line(&text, "stiffness_rotation")));
-    assert_eq!(m, "must be symmetric positive definite: leading minor 2 is -240.0");
+    assert_eq!(
+        m,
+        "must be symmetric positive definite: leading minor 2 is -240.0"
+    );
     assert_eq!(only(&e, "inner_loop.k_d").1, "must be finite, found NaN");
-    assert_eq!(only(&e, "realtime.priority").1, "must be an integer in 1..=99, found 100");
-    assert_eq!(only(&e, "reload.ramp_s").1, "expected a number, found a string (\"fast\")");
+    assert_eq!(
+        only(&e, "realtime.priority").1,
+        "must be an integer in 1..=99, found 100"
+    );
+    assert_eq!(
+        only(&e, "reload.ramp_s").1,
+        "expected a number, found a string (\"fast\")"
+    );
     let shown = e.to_string();
-    assert!(shown.starts_with("test.toml: 6 configuration errors\n"), "{shown}");
-    assert!(shown.contains(&format!("test.toml:{}: reload.ramp_s: expected a number", line(&text, "ramp_s"))), "{shown}");
+    assert!(
+        shown.starts_with("test.toml: 6 configuration errors\n"),
+        "{shown}"
+    );
+    assert!(
+        shown.contains(&format!(
+            "test.toml:{}: reload.ramp_s: expected a number",
+            line(&text, "ramp_s")
+        )),
+        "{shown}"
+    );
 }
 
 #[test]
@@ -126,27 +167,52 @@ fn matrix_shapes() {
         only(&e, "admittance.damping").1,
         "expected a 6x6 matrix, a 6-element diagonal or a number, found an array of 2"
     );
-    let e = errors(&[("inertia = [[1.5, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, 1.5]]", "inertia = [[1.5, 0.0, 0.0], [0.0, 1.5], [0.0, 0.0, 1.5]]")]);
+    let e = errors(&[(
+        "inertia = [[1.5, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, 1.5]]",
+        "inertia = [[1.5, 0.0, 0.0], [0.0, 1.5], [0.0, 0.0, 1.5]]",
+    )]);
     assert_eq!(
         only(&e, "admittance.inertia").1,
         "expected a 3x3 matrix, a 3-element diagonal or a number: row 1 must have 3 numbers, found an array of 2"
     );
-    let e = errors(&[("stiffness_translation = 80.0", "stiffness_translation = [[80.0, 1.0, 0.0], [0.0, 80.0, 0.0], [0.0, 0.0, 80.0]]")]);
-    assert!(only(&e, "admittance.stiffness_translation").1.starts_with("must be symmetric: [0][1] is 1.0 but [1][0] is 0.0"));
+    let e = errors(&[(
+        "stiffness_translation = 80.0",
+        "stiffness_translation = [[80.0, 1.0, 0.0], [0.0, 80.0, 0.0], [0.0, 0.0, 80.0]]",
+    )]);
+    assert!(
+        only(&e, "admittance.stiffness_translation")
+            .1
+            .starts_with("must be symmetric: [0][1] is 1.0 but [1][0] is 0.0")
+    );
     let e = errors(&[("k_p = 25.0", "k_p = [25.0, 25.0, 25.0, 25.0, 25.0, \"x\"]")]);
-    assert_eq!(only(&e, "inner_loop.k_p").1, "element [5] must be a number, found a string (\"x\")");
+    assert_eq!(
+        only(&e, "inner_loop.k_p").1,
+        "element [5] must be a number, found a string (\"x\")"
+    );
 
     let c = Config::from_toml_str(
         &edit(&[
-            ("stiffness_translation = 80.0", "stiffness_translation = [60.0, 70, 80.0]"),
-            ("inertia = [[1.5, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, 1.5]]", "inertia = 2"),
-            ("joint_velocity = 0.2", "joint_velocity = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]"),
+            (
+                "stiffness_translation = 80.0",
+                "stiffness_translation = [60.0, 70, 80.0]",
+            ),
+            (
+                "inertia = [[1.5, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, 1.5]]",
+                "inertia = 2",
+            ),
+            (
+                "joint_velocity = 0.2",
+                "joint_velocity = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7]",
+            ),
         ]),
         "t",
     )
     .unwrap();
     let a = &c.gains.spec().admittance;
-    assert_eq!(a.k_p, dq::Matrix3::from_diagonal(&dq::Vector3::new(60.0, 70.0, 80.0)));
+    assert_eq!(
+        a.k_p,
+        dq::Matrix3::from_diagonal(&dq::Vector3::new(60.0, 70.0, 80.0))
+    );
     assert_eq!(a.inertia, dq::Matrix3::identity() * 2.0);
     assert_eq!(c.limits.joint_velocity[6], 0.7);
     assert_eq!(c.gains.spec().limits.joint_velocity[6], 0.7);
@@ -154,9 +220,18 @@ fn matrix_shapes() {
 
 #[test]
 fn gain_signs_come_from_the_controller() {
-    let e = errors(&[("mass_kg = 1.5", "mass_kg = 0"), ("joint_acceleration = 2.0", "joint_acceleration = [2, 2, 2, -1, 2, 2, 2]")]);
+    let e = errors(&[
+        ("mass_kg = 1.5", "mass_kg = 0"),
+        (
+            "joint_acceleration = 2.0",
+            "joint_acceleration = [2, 2, 2, -1, 2, 2, 2]",
+        ),
+    ]);
     assert_eq!(only(&e, "admittance.mass_kg").1, "must be > 0, found 0.0");
-    assert_eq!(only(&e, "limits.joint_acceleration").1, "must be > 0 for every joint: joint 4 (A3) is -1.0");
+    assert_eq!(
+        only(&e, "limits.joint_acceleration").1,
+        "must be > 0 for every joint: joint 4 (A3) is -1.0"
+    );
 }
 
 #[test]
@@ -164,22 +239,42 @@ fn non_finite_and_bad_addresses_are_refused() {
     let e = errors(&[
         ("sample_time_s = 0.005", "sample_time_s = inf"),
         ("fri_bind = \"0.0.0.0:49938\"", "fri_bind = \"0.0.0.0\""),
-        ("sensor_address = \"192.168.1.1:49152\"", "sensor_address = \"192.168.1.1:0\""),
+        (
+            "sensor_address = \"192.168.1.1:49152\"",
+            "sensor_address = \"192.168.1.1:0\"",
+        ),
     ]);
-    assert_eq!(only(&e, "robot.sample_time_s").1, "must be a finite number, found inf");
+    assert_eq!(
+        only(&e, "robot.sample_time_s").1,
+        "must be a finite number, found inf"
+    );
     assert_eq!(
         only(&e, "network.fri_bind").1,
         "expected an address and port like \"192.168.0.20:49938\", found \"0.0.0.0\""
     );
-    assert!(only(&e, "network.sensor_address").1.contains("port other than 0"));
-    let e = errors(&[("robot_address = \"192.168.0.20\"", "robot_address = \"192.168.0.20:49938\"")]);
-    assert!(only(&e, "network.robot_address").1.ends_with("(give the address only, without a port)"));
+    assert!(
+        only(&e, "network.sensor_address")
+            .1
+            .contains("port other than 0")
+    );
+    let e = errors(&[(
+        "robot_address = \"192.168.0.20\"",
+        "robot_address = \"192.168.0.20:49938\"",
+    )]);
+    assert!(
+        only(&e, "network.robot_address")
+            .1
+            .ends_with("(give the address only, without a port)")
+    );
 }
 
 #[test]
 fn choices_and_conditional_keys() {
     let e = errors(&[("law = \"aclog\"", "law = \"aclg\"")]);
-    assert_eq!(only(&e, "admittance.law").1, "must be one of \"aclog\", \"acim\", found \"aclg\"");
+    assert_eq!(
+        only(&e, "admittance.law").1,
+        "must be one of \"aclog\", \"acim\", found \"aclg\""
+    );
     let text = edit(&[
         ("calibration = \"auto\"", "calibration = \"explicit\""),
         ("counts_per_torque = 1000000.0\n", ""),
@@ -187,25 +282,41 @@ fn choices_and_conditional_keys() {
     let e = Config::from_toml_str(&text, "t").unwrap_err();
     let (l, m) = only(&e, "sensor.counts_per_torque");
     assert_eq!(l, Some(line(&text, "[sensor]")));
-    assert_eq!(m, "missing key `counts_per_torque` in [sensor] (needed because calibration = \"explicit\")");
+    assert_eq!(
+        m,
+        "missing key `counts_per_torque` in [sensor] (needed because calibration = \"explicit\")"
+    );
     // Not needed with "auto": absent is fine.
     let text = edit(&[("counts_per_torque = 1000000.0\n", "")]);
     assert!(Config::from_toml_str(&text, "t").is_ok());
 
-    let c = Config::from_toml_str(&edit(&[("source = \"start\"", "source = \"joints\"")]), "t").unwrap();
-    let DesiredPose::Joints { q, pose } = c.desired_pose else { panic!("{:?}", c.desired_pose) };
+    let c = Config::from_toml_str(&edit(&[("source = \"start\"", "source = \"joints\"")]), "t")
+        .unwrap();
+    let DesiredPose::Joints { q, pose } = c.desired_pose else {
+        panic!("{:?}", c.desired_pose)
+    };
     assert_eq!(pose, c.robot.model.fk(&dq::Vector7::from(q)));
-    let c = Config::from_toml_str(&edit(&[("source = \"start\"", "source = \"pose\"")]), "t").unwrap();
-    let DesiredPose::Pose(x) = c.desired_pose else { panic!() };
+    let c =
+        Config::from_toml_str(&edit(&[("source = \"start\"", "source = \"pose\"")]), "t").unwrap();
+    let DesiredPose::Pose(x) = c.desired_pose else {
+        panic!()
+    };
     assert!((x.translation() - dq::Vector3::new(0.0, 0.0, 0.9)).norm() < 1e-12);
     let e = errors(&[("joints = [0.0, 0.377,", "joints = [3.0, 0.377,")]);
-    assert!(only(&e, "desired_pose.joints").1.starts_with("outside the LWR4+ joint limits"));
+    assert!(
+        only(&e, "desired_pose.joints")
+            .1
+            .starts_with("outside the LWR4+ joint limits")
+    );
 }
 
 #[test]
 fn quaternions_are_normalised_after_the_check() {
     let c = Config::from_toml_str(
-        &edit(&[("tool_rotation = [1.0, 0.0, 0.0, 0.0]", "tool_rotation = [0.7071068, 0.0, 0.0, 0.7071068]")]),
+        &edit(&[(
+            "tool_rotation = [1.0, 0.0, 0.0, 0.0]",
+            "tool_rotation = [0.7071068, 0.0, 0.0, 0.7071068]",
+        )]),
         "t",
     )
     .unwrap();
@@ -221,13 +332,36 @@ fn cross_key_rules() {
         ("ramp_s = 0.5", "ramp_s = 0.001"),
         ("tf_rate_hz = 50", "tf_rate_hz = 500"),
         ("lock_memory = true", "lock_memory = false"),
-        ("path = \"/run/dq-admittance/control.sock\"", "path = \"control.sock\""),
+        (
+            "path = \"/run/dq-admittance/control.sock\"",
+            "path = \"control.sock\"",
+        ),
     ]);
-    assert!(only(&e, "sensor.filter_cutoff_hz").1.contains("Nyquist frequency 100 Hz"));
-    assert!(only(&e, "sensor.stale_after_s").1.contains("at least one sample time"));
-    assert!(only(&e, "reload.ramp_s").1.contains("at least one sample time"));
-    assert!(only(&e, "logging.tf_rate_hz").1.contains("must not exceed the control rate 200 Hz"));
-    assert!(only(&e, "realtime.lock_memory").1.contains("realtime.require = true"));
+    assert!(
+        only(&e, "sensor.filter_cutoff_hz")
+            .1
+            .contains("Nyquist frequency 100 Hz")
+    );
+    assert!(
+        only(&e, "sensor.stale_after_s")
+            .1
+            .contains("at least one sample time")
+    );
+    assert!(
+        only(&e, "reload.ramp_s")
+            .1
+            .contains("at least one sample time")
+    );
+    assert!(
+        only(&e, "logging.tf_rate_hz")
+            .1
+            .contains("must not exceed the control rate 200 Hz")
+    );
+    assert!(
+        only(&e, "realtime.lock_memory")
+            .1
+            .contains("realtime.require = true")
+    );
     assert!(only(&e, "control_socket.path").1.contains("absolute path"));
     assert_eq!(e.issues.len(), 6, "{e}");
 }
@@ -244,12 +378,21 @@ fn syntax_errors_have_lines() {
 
 #[test]
 fn wrong_value_types_are_named() {
-    let e = errors(&[("[control_socket]\n", "control_socket = 3\n[control_socket_x]\n")]);
+    let e = errors(&[(
+        "[control_socket]\n",
+        "control_socket = 3\n[control_socket_x]\n",
+    )]);
     assert!(e.issues.iter().any(|i| i.key == "control_socket_x"), "{e}");
     let e = errors(&[("enabled = true", "enabled = \"yes\"")]);
-    assert_eq!(only(&e, "logging.enabled").1, "expected true or false, found a string (\"yes\")");
+    assert_eq!(
+        only(&e, "logging.enabled").1,
+        "expected true or false, found a string (\"yes\")"
+    );
     let e = errors(&[("rdt_rate_hz = 1000", "rdt_rate_hz = 1000.0")]);
-    assert_eq!(only(&e, "sensor.rdt_rate_hz").1, "expected an integer, found a float (1000.0)");
+    assert_eq!(
+        only(&e, "sensor.rdt_rate_hz").1,
+        "expected an integer, found a float (1000.0)"
+    );
 }
 
 #[test]

@@ -57,18 +57,31 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
     let mut emulator = Command::new(daemon_common::EXE)
         .arg("emulator")
         .arg("--scenario")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/scenarios/push-release.toml"))
-        .args(["--remote", &daemon_addr.to_string(), "--fri-bind", "127.0.0.1:0"])
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/scenarios/push-release.toml"
+        ))
+        .args([
+            "--remote",
+            &daemon_addr.to_string(),
+            "--fri-bind",
+            "127.0.0.1:0",
+        ])
         .args(["--netft-bind", "127.0.0.1:0", "--http-bind", "127.0.0.1:0"])
         .args(["--lockstep", "--quiet", "--duration", "55"])
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
     let mut line = String::new();
-    BufReader::new(emulator.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    BufReader::new(emulator.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
     let addr = |key: &str| -> std::net::SocketAddr {
         line.split_whitespace()
-            .find_map(|p| p.strip_prefix(&format!("{key}=")).map(|v| v.parse().unwrap()))
+            .find_map(|p| {
+                p.strip_prefix(&format!("{key}="))
+                    .map(|v| v.parse().unwrap())
+            })
             .unwrap()
     };
     let text = daemon_common::config_text(dir.path());
@@ -91,8 +104,16 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
     .unwrap();
     let t0 = Instant::now();
     while daemon.snapshot().cycles < 10_500 {
-        assert!(t0.elapsed() < Duration::from_secs(900), "too slow: {:?}", daemon.snapshot());
-        assert!(matches!(emulator.try_wait(), Ok(None)), "emulator ended early: {:?}", daemon.snapshot());
+        assert!(
+            t0.elapsed() < Duration::from_secs(900),
+            "too slow: {:?}",
+            daemon.snapshot()
+        );
+        assert!(
+            matches!(emulator.try_wait(), Ok(None)),
+            "emulator ended early: {:?}",
+            daemon.snapshot()
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     let snapshot = daemon.snapshot();

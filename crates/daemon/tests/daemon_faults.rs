@@ -9,12 +9,16 @@ use daemon_common::{Rig, RigOptions, no_change, u};
 const LONG: Duration = Duration::from_secs(900);
 
 fn run_scenario(scenario: &str, duration_s: f64) -> (Rig, serde_json::Value) {
+    run_with(scenario, duration_s, &no_change)
+}
+
+fn run_with(scenario: &str, duration_s: f64, edit: &dyn Fn(String) -> String) -> (Rig, serde_json::Value) {
     let mut rig = Rig::start(RigOptions {
         scenario,
         duration_s: Some(duration_s),
         stanford: false,
         realtime_1ms: false,
-        edit: &no_change,
+        edit,
     });
     let t0 = std::time::Instant::now();
     while matches!(rig.emulator.try_wait(), Ok(None)) {
@@ -37,19 +41,34 @@ fn sensor_dropout_latches_a_stale_fault_and_holds() {
 
 #[test]
 fn wrench_beyond_limit_latches_a_force_fault() {
-    let (_rig, s) = run_scenario("wrench-beyond-limit", 5.0);
+    // The scenario's 60 N shove against a 40 N limit.
+    let limit = |t: String| t.replace("max_force_n = 80.0", "max_force_n = 40.0");
+    let (_rig, s) = run_with("wrench-beyond-limit", 5.0, &limit);
     assert_eq!(s["fault"]["kind"], "force", "{s}");
-    assert!(s["fault"]["value"].as_f64().unwrap() > 80.0);
+    assert_eq!(s["fault"]["limit"], 40.0);
+    assert!(s["fault"]["value"].as_f64().unwrap() > 40.0);
+    assert_eq!(s["state"], "fault");
 }
 
 #[test]
 fn packet_loss_and_malformed_datagrams_are_counted_and_control_goes_on() {
-    let (_rig, s) = run_scenario("network-faults", 12.0);
+    // Mild enough for the KRC to stay at PERFECT quality and enter command mode (the shipped
+    // network-faults scenario keeps it at OK, below the auto program's start gate).
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mild-faults.toml");
+    std::fs::write(
+        &path,
+        "name = \"mild\"\n[faults]\nfri_loss_rate = 0.004\nfri_corrupt_rate = 0.004\nnetft_loss_rate = 0.02\nnetft_corrupt_rate = 0.01\n",
+    )
+    .unwrap();
+    let (_rig, s) = run_scenario(path.to_str().unwrap(), 12.0);
     assert!(u(&s["lost_measurements"]) > 0, "{s}");
     assert!(u(&s["malformed_fri"]) > 0, "{s}");
     assert!(u(&s["malformed_netft"]) > 0, "{s}");
     assert!(u(&s["deadline_misses"]) >= u(&s["lost_measurements"]));
     assert!(u(&s["command_cycles"]) > 1000, "{s}");
+    assert!(u(&s["sensor_losses"]) > 0, "{s}");
+    assert!(s["fault"].is_null(), "{s}");
 }
 
 #[test]
@@ -58,5 +77,8 @@ fn foreign_datagrams_are_ignored() {
     assert!(u(&s["foreign_fri"]) > 0, "{s}");
     assert!(u(&s["foreign_netft"]) > 0, "{s}");
     assert!(u(&s["malformed_fri"]) > 0, "{s}");
-    assert!(s["fault"].is_null(), "a foreign packet reached the controller: {s}");
+    assert!(
+        s["fault"].is_null(),
+        "a foreign packet reached the controller: {s}"
+    );
 }

@@ -8,24 +8,40 @@ use daemon_common::{Rig, RigOptions, f, no_change, u};
 
 const LONG: Duration = Duration::from_secs(900);
 
-/// Samples `(cycle, displacement_x, force_x, rotation)` until the emulator ends.
-fn record_until_emulator_exits(rig: &mut Rig) -> Vec<(u64, f64, f64, f64)> {
-    let t0 = std::time::Instant::now();
-    let mut samples = Vec::new();
-    while matches!(rig.emulator.try_wait(), Ok(None)) {
-        assert!(t0.elapsed() < LONG, "emulator did not finish");
-        if let Some(s) = rig.try_status() {
-            samples.push((
-                u(&s["cycles"]),
-                f(&s["displacement_m"][0]),
-                f(&s["force_n"][0]),
-                f(&s["rotation_rad"]),
-            ));
-            assert!(s["fault"].is_null(), "unexpected fault: {s}");
-        }
-        std::thread::sleep(Duration::from_millis(5));
+/// Every cycle record of the session logs in `dir`, in order.
+fn log_records(dir: &std::path::Path) -> Vec<telemetry::CycleRecord> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    let mut out = Vec::new();
+    for f in files {
+        let (items, _) = telemetry::read_all(&f).unwrap();
+        out.extend(items.into_iter().filter_map(|i| match i {
+            telemetry::LogItem::Cycle(c) => Some(c),
+            _ => None,
+        }));
     }
-    samples
+    out
+}
+
+/// `(KRC time s, p - p_d in the base frame, conditioned force)` of command-mode records.
+fn displacements(records: &[telemetry::CycleRecord]) -> Vec<(f64, dq::Vector3, [f64; 3])> {
+    records
+        .iter()
+        .filter(|r| r.output.x_d[..4].iter().map(|v| v * v).sum::<f64>() > 0.5)
+        .map(|r| {
+            let x = dq::DualQuaternion::from_vec8(&dq::Vector8::from(r.output.x));
+            let x_d = dq::DualQuaternion::from_vec8(&dq::Vector8::from(r.output.x_d));
+            let w = r.sensor.wrench;
+            (
+                f64::from(r.fri.timestamp),
+                x.translation() - x_d.translation(),
+                [w[0], w[1], w[2]],
+            )
+        })
+        .collect()
 }
 
 #[test]
@@ -37,24 +53,50 @@ fn push_release_settles_at_the_stiffness_displacement_and_returns() {
         realtime_1ms: false,
         edit: &no_change,
     });
-    let samples = record_until_emulator_exits(&mut rig);
-    // Push 8 N from 1 s to 21 s (cycle = t / 5 ms); settled by 19.5..20.9 s.
-    let settled: Vec<_> = samples.iter().filter(|s| (3900..4180).contains(&s.0)).collect();
-    assert!(!settled.is_empty(), "no samples in the settled window: {} samples", samples.len());
-    for (cycle, dx, fx, _) in &settled {
-        let predicted = fx / 80.0;
-        assert!(*fx > 7.0, "cycle {cycle}: force {fx}");
-        assert!(*dx > 0.0, "moved against the force");
-        assert!((dx - predicted).abs() <= 0.05 * predicted, "cycle {cycle}: {dx} m vs F/K = {predicted} m");
+    let t0 = std::time::Instant::now();
+    while matches!(rig.emulator.try_wait(), Ok(None)) {
+        assert!(t0.elapsed() < LONG, "emulator did not finish");
+        std::thread::sleep(Duration::from_millis(20));
     }
-    // Released at 21 s; 19 s later (5 time constants) back at x_d.
-    let last = samples.last().unwrap();
-    assert!(last.0 > 7800, "ran to {}", last.0);
-    assert!(last.1.abs() < 0.005, "did not return: {last:?}");
     let status = rig.status();
-    assert!(f(&status["max_command_step_rad"]) < 0.2 * 0.005 * 1.01, "{status}");
+    assert!(status["fault"].is_null(), "{status}");
+    assert!(
+        f(&status["max_command_step_rad"]) <= 0.2 * 0.005 * 1.001,
+        "{status}"
+    );
     rig.signal("TERM");
     assert!(rig.wait_exit(Duration::from_secs(60)).success());
+    let samples = displacements(&log_records(&rig.dir.path().join("logs")));
+    // 8 N along x from 1 s to 21 s (B/K = 3.75 s): settled over 19.0..20.4 s (the release ramp starts at 20.5 s).
+    let settled: Vec<_> = samples
+        .iter()
+        .filter(|s| (19.0..20.4).contains(&s.0))
+        .collect();
+    assert!(
+        settled.len() > 200,
+        "{} settled samples of {}",
+        settled.len(),
+        samples.len()
+    );
+    for (t, d, force) in &settled {
+        let predicted = force[0] / 80.0;
+        assert!(force[0] > 7.0, "t {t}: force {force:?}");
+        assert!(
+            (d.x - predicted).abs() <= 0.05 * predicted,
+            "t {t}: {} m vs F/K = {predicted} m",
+            d.x
+        );
+        assert!(
+            d.y.abs() < 0.1 * d.x && d.z.abs() < 0.1 * d.x,
+            "t {t}: not along the force: {d:?}"
+        );
+    }
+    // Released at 21 s; 18 s later (about 5 time constants) back at x_d.
+    let end: Vec<_> = samples.iter().filter(|s| s.0 > 39.0).collect();
+    assert!(!end.is_empty());
+    for (t, d, _) in end {
+        assert!(d.norm() < 0.005, "t {t}: still displaced {d:?}");
+    }
 }
 
 #[test]
@@ -66,59 +108,107 @@ fn sigterm_leaves_command_mode_and_exits_zero() {
         realtime_1ms: false,
         edit: &no_change,
     });
-    rig.wait_for("command mode", LONG, |s| s["fri_state"] == "command" && u(&s["command_cycles"]) > 300);
+    rig.wait_for("command mode", LONG, |s| {
+        s["fri_state"] == "command" && u(&s["command_cycles"]) > 300
+    });
     rig.signal("TERM");
     let exit = rig.wait_exit(Duration::from_secs(120));
     let stderr = rig.daemon_stderr();
     assert!(exit.success(), "{exit}: {stderr}");
     assert!(stderr.contains("SIGTERM"), "{stderr}");
-    let logs: Vec<_> = std::fs::read_dir(rig.dir.path().join("logs")).unwrap().collect();
+    let logs: Vec<_> = std::fs::read_dir(rig.dir.path().join("logs"))
+        .unwrap()
+        .collect();
     assert!(!logs.is_empty(), "no log written");
 }
 
 #[test]
 fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refused() {
+    let scenario_dir = tempfile::tempdir().unwrap();
+    let scenario = scenario_dir.path().join("long-push.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"long-push\"\n[[world.wrench]]\nstart_s = 1.0\nend_s = 2000.0\nramp_s = 0.5\nforce_n = [8.0, 0.0, 0.0]\n",
+    )
+    .unwrap();
     let mut rig = Rig::start(RigOptions {
-        scenario: "push-release",
-        duration_s: Some(40.0),
+        scenario: scenario.to_str().unwrap(),
+        duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
         edit: &no_change,
     });
-    // Settled under 8 N at K = 80 (x ≈ 0.1 m) by ~15 s.
-    let before = rig.wait_for("settled push", LONG, |s| u(&s["cycles"]) > 3000);
-    let dx_before = f(&before["displacement_m"][0]);
-    // K = 160: settles at half the displacement.
-    let text = rig.config_text.replace("stiffness_translation = 80.0", "stiffness_translation = 160.0");
+    let krc_t = |s: &serde_json::Value| f(&s["krc_time_s"]);
+    let settled = |s: &serde_json::Value, k: f64| {
+        let (dx, fx) = (f(&s["displacement_m"][0]), f(&s["force_n"][0]));
+        assert!(fx > 7.0, "{s}");
+        assert!(
+            (dx - fx / k).abs() <= 0.05 * fx / k,
+            "{dx} m vs F/K = {} m: {s}",
+            fx / k
+        );
+        dx
+    };
+    // Settled at K = 80 after 5 time constants (B/K = 3.75 s).
+    let before = rig.wait_for("settled push", LONG, |s| krc_t(s) > 25.0);
+    let dx_before = settled(&before, 80.0);
+    let text = rig.config_text.replace(
+        "stiffness_translation = 80.0",
+        "stiffness_translation = 160.0",
+    );
     std::fs::write(&rig.config_path, text).unwrap();
     rig.signal("HUP");
     let applied = rig.wait_for("reload", LONG, |s| u(&s["gain_updates"]) == 1);
     assert_eq!(applied["last_reload"]["accepted"], true, "{applied}");
-    let after = rig.wait_for("re-settled", LONG, |s| u(&s["cycles"]) > 4150);
-    let (dx, fx) = (f(&after["displacement_m"][0]), f(&after["force_n"][0]));
-    assert!(dx < 0.75 * dx_before, "{dx} vs {dx_before}");
-    assert!((dx - fx / 160.0).abs() < 0.1 * fx / 160.0, "{dx} vs {}", fx / 160.0);
-    assert!(f(&after["max_command_step_rad"]) < 0.2 * 0.005 * 1.01, "jump: {after}");
-    assert_eq!(after["gains"]["stiffness_translation_diag"][0], 160.0);
+    assert_eq!(applied["gains"]["stiffness_translation_diag"][0], 160.0);
+    let t_reload = krc_t(&applied);
+    // K = 160: half the displacement, B/K = 1.9 s.
+    let after = rig.wait_for("re-settled", LONG, |s| krc_t(s) > t_reload + 15.0);
+    let dx_after = settled(&after, 160.0);
+    assert!(
+        (dx_after / dx_before - 0.5).abs() < 0.05,
+        "{dx_after} vs {dx_before}"
+    );
+    assert!(after["fault"].is_null(), "{after}");
+    // Ramped, never stepped: the command moved less than the velocity limit allows per cycle.
+    assert!(
+        f(&after["max_command_step_rad"]) <= 0.2 * 0.005 * 1.001,
+        "jump: {after}"
+    );
 
     // An invalid file: refused, named, old gains kept.
-    let bad = rig.config_text.replace("stiffness_translation = 80.0", "stiffness_translation = -1.0");
+    let bad = rig.config_text.replace(
+        "stiffness_translation = 80.0",
+        "stiffness_translation = -1.0",
+    );
     std::fs::write(&rig.config_path, bad).unwrap();
     rig.signal("HUP");
     let refused = rig.wait_for("refusal", LONG, |s| s["last_reload"]["accepted"] == false);
     let message = refused["last_reload"]["message"].as_str().unwrap();
-    assert!(message.contains("admittance.stiffness_translation"), "{message}");
+    assert!(
+        message.contains("admittance.stiffness_translation"),
+        "{message}"
+    );
     assert_eq!(u(&refused["gain_updates"]), 1);
     assert_eq!(refused["gains"]["stiffness_translation_diag"][0], 160.0);
     // A restart-only key: refused and named.
-    let restart = rig.config_text.replace("stiffness_translation = 80.0", "stiffness_translation = 160.0")
+    let restart = rig
+        .config_text
+        .replace(
+            "stiffness_translation = 80.0",
+            "stiffness_translation = 160.0",
+        )
         .replace("law = \"aclog\"", "law = \"acim\"");
     std::fs::write(&rig.config_path, restart).unwrap();
     rig.signal("HUP");
     let refused = rig.wait_for("restart refusal", LONG, |s| {
-        s["last_reload"]["message"].as_str().is_some_and(|m| m.contains("admittance.law"))
+        s["last_reload"]["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("admittance.law"))
     });
     assert_eq!(refused["last_reload"]["accepted"], false);
+    rig.signal("TERM");
+    assert!(rig.wait_exit(Duration::from_secs(60)).success());
 }
 
 #[test]
@@ -140,7 +230,13 @@ fn realtime_60_s_at_1_ms_reports_latency_and_misses() {
     let l = &s["latency_us"];
     println!(
         "60 s at 1 ms: {} cycles, response p50 {} us p99 {} us p99.9 {} us max {} us, {} deadline misses, {} lost",
-        s["cycles"], l["p50"], l["p99"], l["p99_9"], l["max"], s["deadline_misses"], s["lost_measurements"]
+        s["cycles"],
+        l["p50"],
+        l["p99"],
+        l["p99_9"],
+        l["max"],
+        s["deadline_misses"],
+        s["lost_measurements"]
     );
     assert!(u(&s["cycles"]) > 50_000, "{s}");
     assert!(u(&l["p99"]) > 0);

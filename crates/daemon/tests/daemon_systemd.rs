@@ -7,7 +7,10 @@ const EXE: &str = env!("CARGO_BIN_EXE_dq-admittance");
 fn retarget(unit: &str) -> String {
     unit.lines()
         .map(|l| {
-            let Some(rest) = l.strip_prefix("ExecStart=").or_else(|| l.strip_prefix("ExecReload=")) else {
+            let Some(rest) = l
+                .strip_prefix("ExecStart=")
+                .or_else(|| l.strip_prefix("ExecReload="))
+            else {
                 return l.to_owned();
             };
             let key = &l[..l.len() - rest.len()];
@@ -29,7 +32,11 @@ fn retarget(unit: &str) -> String {
 
 #[test]
 fn shipped_units_verify() {
-    if Command::new("systemd-analyze").arg("--version").output().is_err() {
+    if Command::new("systemd-analyze")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
         println!("note: systemd-analyze is not installed; unit verification skipped");
         return;
     }

@@ -31,7 +31,11 @@ impl Hold {
         };
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
         for (q, v) in self.q.iter_mut().zip(self.qdot.iter_mut()) {
-            let next = if v.abs() <= dv { 0.0 } else { *v - dv * v.signum() };
+            let next = if v.abs() <= dv {
+                0.0
+            } else {
+                *v - dv * v.signum()
+            };
             // Trapezoid: the position follows the ramp exactly.
             *q += 0.5 * (*v + next) * dt;
             *v = next;

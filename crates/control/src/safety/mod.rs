@@ -332,6 +332,8 @@ impl Supervisor {
         if out.fault.is_some() || !finite || !(dt.is_finite() && dt > 0.0) {
             return Some(fault(FaultKind::NonFinite, f64::NAN, f64::NAN));
         }
+        // j indexes several parallel per-joint arrays and names the joint in the fault.
+        #[allow(clippy::needless_range_loop)]
         for j in 0..7 {
             let (q, v) = (out.q_cmd[j], out.qdot_cmd[j]);
             let braking = v * v.abs() / (2.0 * c.hold_deceleration);
@@ -356,7 +358,11 @@ impl Supervisor {
         }
         let (translation, rotation) = displacement(&out.x_r, &out.x_d);
         if translation > c.max_translation {
-            return Some(fault(FaultKind::Translation, translation, c.max_translation));
+            return Some(fault(
+                FaultKind::Translation,
+                translation,
+                c.max_translation,
+            ));
         }
         if rotation > c.max_rotation {
             return Some(fault(FaultKind::Rotation, rotation, c.max_rotation));

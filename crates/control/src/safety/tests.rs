@@ -38,9 +38,18 @@ fn wrench_beyond_limit_latches_until_cleared() {
     assert_eq!(s.check_inputs(1, &pre(Wrench::ZERO)), None);
     let push = Wrench::new(dq::Vector3::new(90.0, 0.0, 0.0), dq::Vector3::zeros());
     let f = s.check_inputs(2, &pre(push)).unwrap();
-    assert_eq!((f.kind, f.cycle, f.value, f.limit), (FaultKind::Force, 2, 90.0, 80.0));
+    assert_eq!(
+        (f.kind, f.cycle, f.value, f.limit),
+        (FaultKind::Force, 2, 90.0, 80.0)
+    );
     // Latched: a good cycle does not clear it, and the first fault is kept.
-    let later = s.check_inputs(3, &PreCheck { quality_ok: false, ..pre(Wrench::ZERO) });
+    let later = s.check_inputs(
+        3,
+        &PreCheck {
+            quality_ok: false,
+            ..pre(Wrench::ZERO)
+        },
+    );
     assert_eq!(later.unwrap().cycle, 2);
     assert_eq!(s.clear().unwrap().kind, FaultKind::Force);
     assert_eq!(s.check_inputs(4, &pre(Wrench::ZERO)), None);
@@ -49,11 +58,41 @@ fn wrench_beyond_limit_latches_until_cleared() {
 #[test]
 fn sensor_quality_fallback_and_nan_are_faults() {
     let cases = [
-        (PreCheck { sensor: SensorHealth::Stale, ..pre(Wrench::ZERO) }, FaultKind::SensorStale),
-        (PreCheck { sensor: SensorHealth::Saturated, ..pre(Wrench::ZERO) }, FaultKind::SensorSaturated),
-        (PreCheck { quality_ok: false, ..pre(Wrench::ZERO) }, FaultKind::FriQuality),
-        (PreCheck { fallback: true, ..pre(Wrench::ZERO) }, FaultKind::Fallback),
-        (PreCheck { q_measured: [f64::NAN; 7], ..pre(Wrench::ZERO) }, FaultKind::NonFinite),
+        (
+            PreCheck {
+                sensor: SensorHealth::Stale,
+                ..pre(Wrench::ZERO)
+            },
+            FaultKind::SensorStale,
+        ),
+        (
+            PreCheck {
+                sensor: SensorHealth::Saturated,
+                ..pre(Wrench::ZERO)
+            },
+            FaultKind::SensorSaturated,
+        ),
+        (
+            PreCheck {
+                quality_ok: false,
+                ..pre(Wrench::ZERO)
+            },
+            FaultKind::FriQuality,
+        ),
+        (
+            PreCheck {
+                fallback: true,
+                ..pre(Wrench::ZERO)
+            },
+            FaultKind::Fallback,
+        ),
+        (
+            PreCheck {
+                q_measured: [f64::NAN; 7],
+                ..pre(Wrench::ZERO)
+            },
+            FaultKind::NonFinite,
+        ),
     ];
     for (input, kind) in cases {
         let mut s = Supervisor::new(config()).unwrap();
@@ -69,7 +108,9 @@ fn command_checks_limits_with_braking_distance() {
     // 0.2 rad/s towards the upper limit brakes over 0.02 rad at 1 rad/s².
     out.q_cmd[3] = 2.9 - 0.05 - 0.015;
     out.qdot_cmd[3] = 0.2;
-    let f = s.check_command(2, &out, &[0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0], 0.005).unwrap();
+    let f = s
+        .check_command(2, &out, &[0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0], 0.005)
+        .unwrap();
     assert_eq!(f.kind, FaultKind::JointPosition(3));
     assert!((f.value - (2.9 - 0.065 + 0.02)).abs() < 1e-12);
 
@@ -80,7 +121,10 @@ fn command_checks_limits_with_braking_distance() {
     assert_eq!(f.kind, FaultKind::JointAcceleration(1));
     out.qdot_cmd[1] = 0.3;
     let mut s = Supervisor::new(config()).unwrap();
-    assert_eq!(s.check_command(1, &out, &out.qdot_cmd, 0.005).unwrap().kind, FaultKind::JointVelocity(1));
+    assert_eq!(
+        s.check_command(1, &out, &out.qdot_cmd, 0.005).unwrap().kind,
+        FaultKind::JointVelocity(1)
+    );
 }
 
 #[test]
@@ -110,5 +154,11 @@ fn hold_decelerates_without_steps() {
     // Distance = v² / (2 a) exactly for the trapezoid.
     assert!((hold.q()[0] - 0.02).abs() < 1e-12);
     assert!((hold.q()[1] + 0.02).abs() < 1e-12);
-    assert!(Supervisor::new(SafetyConfig { max_force: f64::NAN, ..config() }).is_err());
+    assert!(
+        Supervisor::new(SafetyConfig {
+            max_force: f64::NAN,
+            ..config()
+        })
+        .is_err()
+    );
 }

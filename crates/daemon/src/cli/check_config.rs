@@ -35,10 +35,13 @@ pub(crate) fn run(args: &CheckConfigArgs) -> ExitCode {
         Ok(config) => {
             let report = derived::behaviour(&config);
             let written = if args.json {
-                serde_json::to_writer_pretty(&mut out, &serde_json::json!({
-                    "valid": true,
-                    "behaviour": report,
-                }))
+                serde_json::to_writer_pretty(
+                    &mut out,
+                    &serde_json::json!({
+                        "valid": true,
+                        "behaviour": report,
+                    }),
+                )
                 .map_err(io::Error::other)
                 .and_then(|()| writeln!(out))
             } else {

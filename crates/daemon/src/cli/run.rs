@@ -56,7 +56,10 @@ pub(crate) fn run(args: &RunArgs) -> ExitCode {
     let text = match std::fs::read_to_string(&args.config) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!("dq-admittance: {}: cannot read the file: {e}", args.config.display());
+            eprintln!(
+                "dq-admittance: {}: cannot read the file: {e}",
+                args.config.display()
+            );
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };

@@ -55,19 +55,31 @@ pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
     } else if let Some(e) = reply.get("error").and_then(Value::as_str) {
         eprintln!("dq-admittance: {e}");
     }
-    if ok { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
 
 fn print_status(s: &Value) {
     let g = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
     let lat = g("latency_us");
     println!("state:            {}", g("state"));
-    println!("FRI:              {} quality {}", g("fri_state"), g("fri_quality"));
+    println!(
+        "FRI:              {} quality {}",
+        g("fri_state"),
+        g("fri_quality")
+    );
     match s.get("fault") {
         Some(Value::Null) | None => println!("fault:            none"),
         Some(f) => println!("fault:            {f}"),
     }
-    println!("cycles:           {} ({} in command mode)", g("cycles"), g("command_cycles"));
+    println!(
+        "cycles:           {} ({} in command mode)",
+        g("cycles"),
+        g("command_cycles")
+    );
     println!(
         "latency (us):     p50 {} p99 {} p99.9 {} max {}",
         lat["p50"], lat["p99"], lat["p99_9"], lat["max"]

@@ -15,7 +15,7 @@ use control::{AdmittanceLaw, Gains};
 use dq::{DualQuaternion, Matrix6, Quaternion, Vector3, Vector6};
 use serde::Serialize;
 
-use super::{Calibration, Config, DesiredPose};
+use super::{Calibration, Config, DeadbandMode, DesiredPose, TarePolicy};
 
 /// Axis names in the controller's `[rotation; translation]` order.
 pub const AXES: [&str; 6] = ["rx", "ry", "rz", "x", "y", "z"];
@@ -206,13 +206,28 @@ pub fn behaviour(config: &Config) -> Behaviour {
     let m_d = config.gains.m_d();
     let b_d = &spec.admittance.damping;
     let admittance: Vec<AxisBehaviour> = (0..6)
-        .map(|i| AxisBehaviour::second_order(AXES[i], m_d[(i, i)], b_d[(i, i)], k_lin[(i, i)].abs()))
+        .map(|i| {
+            AxisBehaviour::second_order(AXES[i], m_d[(i, i)], b_d[(i, i)], k_lin[(i, i)].abs())
+        })
         .collect();
     let inner_loop: Vec<AxisBehaviour> = (0..6)
-        .map(|i| AxisBehaviour::second_order(AXES[i], 1.0, spec.inner.k_d[(i, i)], spec.inner.k_p[(i, i)]))
+        .map(|i| {
+            AxisBehaviour::second_order(
+                AXES[i],
+                1.0,
+                spec.inner.k_d[(i, i)],
+                spec.inner.k_p[(i, i)],
+            )
+        })
         .collect();
-    let admittance_bw = admittance.iter().map(|a| a.bandwidth_rad_s).fold(0.0, f64::max);
-    let inner_bw = inner_loop.iter().map(|a| a.bandwidth_rad_s).fold(f64::INFINITY, f64::min);
+    let admittance_bw = admittance
+        .iter()
+        .map(|a| a.bandwidth_rad_s)
+        .fold(0.0, f64::max);
+    let inner_bw = inner_loop
+        .iter()
+        .map(|a| a.bandwidth_rad_s)
+        .fold(f64::INFINITY, f64::min);
     let ratio = inner_bw / admittance_bw;
 
     let mut notes = Vec::new();
@@ -263,11 +278,14 @@ pub fn behaviour(config: &Config) -> Behaviour {
             }
         }
     }
-    if let Some(fast) = admittance.iter().filter_map(|a| a.fast_time_constant_s).reduce(f64::min)
+    if let Some(fast) = admittance
+        .iter()
+        .filter_map(|a| a.fast_time_constant_s)
+        .reduce(f64::min)
         && fast < 2.0 * t
     {
         notes.push(format!(
-            "the fast admittance pole (time constant {:.2} ms, about B/M) is within two sample times: the velocity follows a force step within a cycle or two; the controller integrates the damping implicitly, so this is stable",
+            "the fast admittance pole (time constant {:.2} ms, about M/B) is within two sample times: the velocity follows a force step within a cycle or two; the controller integrates the damping implicitly, so this is stable",
             fast * 1e3
         ));
     }
@@ -284,12 +302,18 @@ pub fn behaviour(config: &Config) -> Behaviour {
         .low_pass_cutoff_hz
         .map_or("no low-pass".to_owned(), |f| format!("low-pass {f} Hz"));
     let sensor = format!(
-        "calibration {calibration}; RDT {} Hz; {filter}; deadband {} N / {} Nm ({:?}); tare {:?} over {} samples; tool {} kg; stale after {} s ({} cycles)",
+        "calibration {calibration}; RDT {} Hz; {filter}; deadband {} N / {} Nm ({}); tare {} over {} samples; tool {} kg; stale after {} s ({} cycles)",
         s.rdt_rate_hz,
         c.deadband_force_n,
         c.deadband_torque_nm,
-        c.deadband_mode,
-        c.tare,
+        match c.deadband_mode {
+            DeadbandMode::Shrink => "shrink",
+            DeadbandMode::Zero => "zero",
+        },
+        match c.tare {
+            TarePolicy::OnRequest => "on request",
+            TarePolicy::AtStart => "at start",
+        },
         c.tare_samples,
         s.tool_mass_kg,
         s.stale_after_s,
@@ -306,11 +330,17 @@ pub fn behaviour(config: &Config) -> Behaviour {
         DesiredPose::AtStart => "the effector pose when command mode starts".to_owned(),
         DesiredPose::Joints { q, pose } => {
             let f = Frame::of(&pose);
-            format!("FK of joints {q:?}: translation {:?} m, rotation {:?}", f.translation_m, f.rotation)
+            format!(
+                "FK of joints {q:?}: translation {:?} m, rotation {:?}",
+                f.translation_m, f.rotation
+            )
         }
         DesiredPose::Pose(x) => {
             let f = Frame::of(&x);
-            format!("translation {:?} m, rotation {:?} (base frame)", f.translation_m, f.rotation)
+            format!(
+                "translation {:?} m, rotation {:?} (base frame)",
+                f.translation_m, f.rotation
+            )
         }
     };
     let l = &config.limits;
@@ -348,11 +378,24 @@ pub fn behaviour(config: &Config) -> Behaviour {
     }
 }
 
-fn axis_table(f: &mut fmt::Formatter<'_>, rows: &[AxisBehaviour], names: (&str, &str, &str)) -> fmt::Result {
+fn axis_table(
+    f: &mut fmt::Formatter<'_>,
+    rows: &[AxisBehaviour],
+    names: (&str, &str, &str),
+) -> fmt::Result {
     writeln!(
         f,
         "  {:<4} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}  {:<18} {:>10} {:>10}",
-        "axis", names.0, names.1, names.2, "w_n rad/s", "w_n Hz", "zeta", "regime", "tau_slow s", "bw rad/s"
+        "axis",
+        names.0,
+        names.1,
+        names.2,
+        "w_n rad/s",
+        "w_n Hz",
+        "zeta",
+        "regime",
+        "tau_slow s",
+        "bw rad/s"
     )?;
     for a in rows {
         writeln!(
@@ -385,13 +428,22 @@ impl fmt::Display for Behaviour {
             1.0 / self.sample_time_s,
             self.nyquist_rad_s
         )?;
-        writeln!(f, "admittance at the equilibrium (M e'' + B e' + K e = f per axis):")?;
+        writeln!(
+            f,
+            "admittance at the equilibrium (M e'' + B e' + K e = f per axis):"
+        )?;
         axis_table(f, &self.admittance, ("M", "B", "K"))?;
-        for a in &self.admittance {
-            if let Some(fast) = a.fast_time_constant_s {
-                writeln!(f, "  {}: fast pole time constant {:.3} ms", a.axis, fast * 1e3)?;
-                break;
-            }
+        let fastest = self
+            .admittance
+            .iter()
+            .filter_map(|a| a.fast_time_constant_s)
+            .reduce(f64::min);
+        if let Some(fast) = fastest {
+            writeln!(
+                f,
+                "  fast pole (overdamped axes): time constant {:.3} ms, about M/B",
+                fast * 1e3
+            )?;
         }
         writeln!(f, "inner loop (y'' + K_D y' + K_P y = 0 per axis):")?;
         axis_table(f, &self.inner_loop, ("1", "K_D", "K_P"))?;
@@ -478,7 +530,11 @@ mod tests {
             });
             let k = linearised_stiffness(&g);
             for i in 0..6 {
-                assert!((k[(i, i)].abs() - expected[i]).abs() < 1e-4, "{law:?} axis {i}: {}", k[(i, i)]);
+                assert!(
+                    (k[(i, i)].abs() - expected[i]).abs() < 1e-4,
+                    "{law:?} axis {i}: {}",
+                    k[(i, i)]
+                );
             }
             assert!(off_diagonal_max(&k) < 1e-4, "{law:?}: {k}");
         }
@@ -488,7 +544,10 @@ mod tests {
     fn shipped_config_behaves_like_the_paper_without_warnings() {
         let b = behaviour(&Config::shipped().unwrap());
         for a in &b.admittance {
-            assert!((a.natural_frequency_rad_s - 7.302967433402214).abs() < 1e-5, "{a:?}");
+            assert!(
+                (a.natural_frequency_rad_s - 7.302967433402214).abs() < 1e-5,
+                "{a:?}"
+            );
             assert!((a.damping_ratio - 13.693063937629153).abs() < 1e-5, "{a:?}");
         }
         for a in &b.inner_loop {
@@ -497,6 +556,10 @@ mod tests {
         }
         assert!(b.bandwidth_ratio > MIN_BANDWIDTH_RATIO);
         assert!(b.warnings.is_empty(), "{:?}", b.warnings);
-        assert!(b.notes.iter().all(|n| !n.contains("not diagonal")), "{:?}", b.notes);
+        assert!(
+            b.notes.iter().all(|n| !n.contains("not diagonal")),
+            "{:?}",
+            b.notes
+        );
     }
 }

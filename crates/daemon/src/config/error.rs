@@ -15,7 +15,11 @@ pub struct ConfigIssue {
 }
 
 impl ConfigIssue {
-    pub(crate) fn new(key: impl Into<String>, line: Option<usize>, message: impl Into<String>) -> Self {
+    pub(crate) fn new(
+        key: impl Into<String>,
+        line: Option<usize>,
+        message: impl Into<String>,
+    ) -> Self {
         Self {
             key: key.into(),
             line,

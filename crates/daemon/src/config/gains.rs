@@ -125,17 +125,16 @@ impl Detail {
     fn matrix<const N: usize>(m: &SMatrix<f64, N, N>) -> Self {
         let sym = (m + m.transpose()) * 0.5;
         let minors = (1..=N)
-            .map(|k| {
-                sym.view((0, 0), (k, k))
-                    .clone_owned()
-                    .determinant()
-            })
+            .map(|k| sym.view((0, 0), (k, k)).clone_owned().determinant())
             .collect();
         let mut asymmetric: Option<(usize, usize, f64, f64)> = None;
         for r in 0..N {
             for c in r + 1..N {
                 let gap = (m[(r, c)] - m[(c, r)]).abs();
-                if gap > 0.0 && asymmetric.is_none_or(|(r0, c0, _, _)| gap > (m[(r0, c0)] - m[(c0, r0)]).abs()) {
+                if gap > 0.0
+                    && asymmetric
+                        .is_none_or(|(r0, c0, _, _)| gap > (m[(r0, c0)] - m[(c0, r0)]).abs())
+                {
                     asymmetric = Some((r, c, m[(r, c)], m[(c, r)]));
                 }
             }
@@ -144,7 +143,12 @@ impl Detail {
     }
 
     fn joints(v: &Vector7) -> Self {
-        Self::Joint(v.iter().copied().enumerate().find(|(_, x)| !(*x > 0.0)))
+        Self::Joint(
+            v.iter()
+                .copied()
+                .enumerate()
+                .find(|(_, x)| x.is_nan() || *x <= 0.0),
+        )
     }
 }
 
@@ -170,7 +174,10 @@ fn report(e: &GainError, detail: Detail, sink: &mut Sink) {
                 Some((k, d)) => format!("leading minor {} is {d:?}", k + 1),
                 None => "the Cholesky factorisation fails".to_owned(),
             };
-            (matrix, format!("must be symmetric positive definite: {why}"))
+            (
+                matrix,
+                format!("must be symmetric positive definite: {why}"),
+            )
         }
         (GainError::NotPositiveDefinite { matrix }, _) => {
             (matrix, "must be symmetric positive definite".to_owned())
@@ -255,7 +262,10 @@ mod tests {
             by_key("admittance.stiffness_translation"),
             ["must be symmetric positive definite: leading minor 2 is -240.0"]
         );
-        assert!(by_key("admittance.damping")[0].starts_with("must be symmetric: [0][1] is 5.0 but [1][0] is 0.0"));
+        assert!(
+            by_key("admittance.damping")[0]
+                .starts_with("must be symmetric: [0][1] is 5.0 but [1][0] is 0.0")
+        );
         assert_eq!(by_key("inner_loop.k_dis"), ["must be >= 0, found -1.0"]);
         assert_eq!(
             by_key("limits.joint_velocity"),

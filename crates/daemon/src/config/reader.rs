@@ -117,8 +117,11 @@ impl<'a> Document<'a> {
             None => (None, None),
         };
         if entry.is_none() {
-            sink.issues
-                .push(ConfigIssue::new(name, None, format!("missing section [{name}]")));
+            sink.issues.push(ConfigIssue::new(
+                name,
+                None,
+                format!("missing section [{name}]"),
+            ));
         }
         if let Some(table) = table {
             for (key, value) in table.iter() {
@@ -176,7 +179,9 @@ fn number_of(v: &DeValue<'_>) -> Option<f64> {
     match v {
         DeValue::Integer(i) => {
             let digits = i.as_str().replace('_', "");
-            i64::from_str_radix(&digits, i.radix()).ok().map(|n| n as f64)
+            i64::from_str_radix(&digits, i.radix())
+                .ok()
+                .map(|n| n as f64)
         }
         DeValue::Float(f) => f.as_str().replace('_', "").parse().ok(),
         _ => None,
@@ -255,7 +260,10 @@ impl<'r, 'a> Section<'r, 'a> {
             self.sink.issues.push(ConfigIssue::new(
                 spec.key,
                 self.header_line,
-                format!("missing key `{name}` in [{}] (needed because {because})", self.name),
+                format!(
+                    "missing key `{name}` in [{}] (needed because {because})",
+                    self.name
+                ),
             ));
         }
         false
@@ -267,7 +275,8 @@ impl<'r, 'a> Section<'r, 'a> {
         match number_of(v) {
             Some(x) if x.is_finite() => Some(x),
             Some(x) => {
-                self.sink.error(key, format!("must be a finite number, found {x}"));
+                self.sink
+                    .error(key, format!("must be a finite number, found {x}"));
                 None
             }
             None => {
@@ -289,7 +298,12 @@ impl<'r, 'a> Section<'r, 'a> {
     }
 
     /// A finite number accepted by `ok`, else `rule` is reported.
-    pub(crate) fn number_where(&mut self, name: &str, ok: impl Fn(f64) -> bool, rule: &str) -> Option<f64> {
+    pub(crate) fn number_where(
+        &mut self,
+        name: &str,
+        ok: impl Fn(f64) -> bool,
+        rule: &str,
+    ) -> Option<f64> {
         let x = self.number(name)?;
         if ok(x) {
             Some(x)
@@ -324,8 +338,10 @@ impl<'r, 'a> Section<'r, 'a> {
         match v {
             DeValue::Boolean(b) => Some(*b),
             _ => {
-                self.sink
-                    .error(key, format!("expected true or false, found {}", describe(v)));
+                self.sink.error(
+                    key,
+                    format!("expected true or false, found {}", describe(v)),
+                );
                 None
             }
         }
@@ -404,7 +420,12 @@ impl<'r, 'a> Section<'r, 'a> {
     }
 
     /// Numbers of an array (each finite); reports the first bad element.
-    fn numbers(&mut self, key: &'static str, items: &[Spanned<DeValue<'a>>], at: &str) -> Option<Vec<f64>> {
+    fn numbers(
+        &mut self,
+        key: &'static str,
+        items: &[Spanned<DeValue<'a>>],
+        at: &str,
+    ) -> Option<Vec<f64>> {
         let mut out = Vec::with_capacity(items.len());
         for (i, item) in items.iter().enumerate() {
             match number_of(item.get_ref()) {
@@ -440,7 +461,10 @@ impl<'r, 'a> Section<'r, 'a> {
         if items.len() != N {
             self.sink.error(
                 key,
-                format!("expected an array of {N} numbers, found an array of {}", items.len()),
+                format!(
+                    "expected an array of {N} numbers, found an array of {}",
+                    items.len()
+                ),
             );
             return None;
         }
@@ -449,7 +473,10 @@ impl<'r, 'a> Section<'r, 'a> {
     }
 
     /// A number (the same for every element) or an array of `N` numbers.
-    pub(crate) fn vector_or_scalar<const N: usize>(&mut self, name: &str) -> Option<SVector<f64, N>> {
+    pub(crate) fn vector_or_scalar<const N: usize>(
+        &mut self,
+        name: &str,
+    ) -> Option<SVector<f64, N>> {
         let (key, v) = self.raw(name)?;
         if let Some(x) = number_of(v) {
             if x.is_finite() {

@@ -130,7 +130,10 @@ pub fn key_values(c: &Config) -> Vec<(&'static str, String)> {
     let mut kv = vec![
         ("network.fri_bind", c.network.fri_bind.to_string()),
         ("network.robot_address", c.network.robot_address.to_string()),
-        ("network.sensor_address", c.network.sensor_address.to_string()),
+        (
+            "network.sensor_address",
+            c.network.sensor_address.to_string(),
+        ),
         ("network.sensor_http", c.network.sensor_http.to_string()),
         ("network.sensor_bind", c.network.sensor_bind.to_string()),
         ("robot.sample_time_s", d(&c.robot.sample_time_s)),
@@ -161,7 +164,10 @@ pub fn key_values(c: &Config) -> Vec<(&'static str, String)> {
         ("inner_loop.k_dis", d(&i.k_dis)),
         ("inner_loop.dissipation", d(&o.dissipation)),
         ("inner_loop.switching", d(&o.inner_switching)),
-        ("inner_loop.singular_threshold", d(&spec.singularity.threshold)),
+        (
+            "inner_loop.singular_threshold",
+            d(&spec.singularity.threshold),
+        ),
         ("inner_loop.max_damping", d(&spec.singularity.max_damping)),
         ("limits.joint_velocity", d(&l.joint_velocity)),
         ("limits.joint_acceleration", d(&l.joint_acceleration)),
@@ -219,7 +225,11 @@ mod tests {
 
     fn edited(from: &str, to: &str) -> Config {
         let text = super::super::SHIPPED_CONFIG.replacen(from, to, 1);
-        assert_ne!(text, super::super::SHIPPED_CONFIG, "edit `{from}` not applied");
+        assert_ne!(
+            text,
+            super::super::SHIPPED_CONFIG,
+            "edit `{from}` not applied"
+        );
         Config::from_toml_str(&text, "edited.toml").unwrap()
     }
 
@@ -232,15 +242,25 @@ mod tests {
 
     #[test]
     fn live_keys_are_applied_with_the_new_ramp() {
-        let new = edited("stiffness_translation = 80.0", "stiffness_translation = [60.0, 60.0, 120.0]");
+        let new = edited(
+            "stiffness_translation = 80.0",
+            "stiffness_translation = [60.0, 60.0, 120.0]",
+        );
         let new_text = super::super::SHIPPED_CONFIG
-            .replacen("stiffness_translation = 80.0", "stiffness_translation = [60.0, 60.0, 120.0]", 1)
+            .replacen(
+                "stiffness_translation = 80.0",
+                "stiffness_translation = [60.0, 60.0, 120.0]",
+                1,
+            )
             .replacen("ramp_s = 0.5", "ramp_s = 2.0", 1)
             .replacen("joint_velocity = 0.2", "joint_velocity = 0.1", 1)
             .replacen("deadband_force_n = 0.5", "deadband_force_n = 1.0", 1)
             .replacen("tf_rate_hz = 50", "tf_rate_hz = 25", 1);
         let new2 = Config::from_toml_str(&new_text, "new.toml").unwrap();
-        assert_eq!(plan(&shipped(), &new).unwrap().changed, ["admittance.stiffness_translation"]);
+        assert_eq!(
+            plan(&shipped(), &new).unwrap().changed,
+            ["admittance.stiffness_translation"]
+        );
         let p = plan(&shipped(), &new2).unwrap();
         assert_eq!(
             p.changed,
@@ -262,7 +282,11 @@ mod tests {
     #[test]
     fn restart_keys_are_refused_and_named_with_lines() {
         let text = super::super::SHIPPED_CONFIG
-            .replacen("robot_address = \"192.168.0.20\"", "robot_address = \"192.168.0.21\"", 1)
+            .replacen(
+                "robot_address = \"192.168.0.20\"",
+                "robot_address = \"192.168.0.21\"",
+                1,
+            )
             .replacen("law = \"aclog\"", "law = \"acim\"", 1)
             .replacen("stiffness_rotation = 80.0", "stiffness_rotation = 50.0", 1);
         let new = Config::from_toml_str(&text, "new.toml").unwrap();
@@ -273,7 +297,10 @@ mod tests {
         assert!(refused[0].line.is_some());
         let message = refusal_message(&refused);
         assert!(message.contains("network.robot_address (line"), "{message}");
-        assert!(message.contains("192.168.0.20 -> 192.168.0.21"), "{message}");
+        assert!(
+            message.contains("192.168.0.20 -> 192.168.0.21"),
+            "{message}"
+        );
         assert!(message.contains("AcLog -> AcIm"), "{message}");
     }
 
@@ -293,12 +320,20 @@ mod tests {
         let kv = key_values(&Config::from_toml_str(&text, "t").unwrap());
         let joints = key_values(&edited("source = \"start\"", "source = \"joints\""));
         for spec in schema::KEYS {
-            let n = kv.iter().chain(&joints).filter(|(k, _)| *k == spec.key).count();
+            let n = kv
+                .iter()
+                .chain(&joints)
+                .filter(|(k, _)| *k == spec.key)
+                .count();
             assert!(n >= 1, "{} missing from key_values", spec.key);
         }
         for (k, _) in kv.iter().chain(&joints) {
             assert!(schema::find_dotted(k).is_some(), "{k} not in the schema");
         }
-        assert_eq!(kv.len(), schema::KEYS.len() - 1, "all but desired_pose.joints");
+        assert_eq!(
+            kv.len(),
+            schema::KEYS.len() - 1,
+            "all but desired_pose.joints"
+        );
     }
 }

@@ -89,9 +89,15 @@ fn network(s: &mut Section<'_, '_>) -> Option<NetworkConfig> {
     let sensor_http = s.socket_addr("sensor_http");
     let sensor_bind = s.socket_addr("sensor_bind");
     if robot_address.is_some_and(|a| a.is_unspecified()) {
-        s.error("robot_address", "must be the KRC's address, not an unspecified address");
+        s.error(
+            "robot_address",
+            "must be the KRC's address, not an unspecified address",
+        );
     }
-    for (name, addr) in [("sensor_address", sensor_address), ("sensor_http", sensor_http)] {
+    for (name, addr) in [
+        ("sensor_address", sensor_address),
+        ("sensor_http", sensor_http),
+    ] {
         if let Some(a) = addr {
             if a.ip().is_unspecified() {
                 s.error(name, format!("must be the sensor's address, found {a}"));
@@ -128,7 +134,10 @@ fn robot(s: &mut Section<'_, '_>) -> Option<RobotConfig> {
     let model = match Lwr4::new(effector) {
         Ok(m) => m,
         Err(e) => {
-            s.error("tool_rotation", format!("the effector is not a valid frame: {e}"));
+            s.error(
+                "tool_rotation",
+                format!("the effector is not a valid frame: {e}"),
+            );
             return None;
         }
     };
@@ -143,8 +152,14 @@ fn robot(s: &mut Section<'_, '_>) -> Option<RobotConfig> {
 fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorConfig> {
     let mode = s.choice("calibration", &[("auto", false), ("explicit", true)]);
     // Counts are checked whenever present; needed only for "explicit".
-    let counts_per_force = s.has("counts_per_force").then(|| s.positive("counts_per_force")).flatten();
-    let counts_per_torque = s.has("counts_per_torque").then(|| s.positive("counts_per_torque")).flatten();
+    let counts_per_force = s
+        .has("counts_per_force")
+        .then(|| s.positive("counts_per_force"))
+        .flatten();
+    let counts_per_torque = s
+        .has("counts_per_torque")
+        .then(|| s.positive("counts_per_torque"))
+        .flatten();
     let calibration = match mode {
         Some(false) => Some(Calibration::Auto),
         Some(true) => {
@@ -152,10 +167,12 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
             let f = s.require("counts_per_force", because);
             let t = s.require("counts_per_torque", because);
             if f && t {
-                counts_per_force.zip(counts_per_torque).map(|(f, t)| Calibration::Explicit {
-                    counts_per_force: f,
-                    counts_per_torque: t,
-                })
+                counts_per_force
+                    .zip(counts_per_torque)
+                    .map(|(f, t)| Calibration::Explicit {
+                        counts_per_force: f,
+                        counts_per_torque: t,
+                    })
             } else {
                 None
             }
@@ -170,7 +187,10 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
     let tool_com_m = s.vector::<3>("tool_com_m");
     let tare = s.choice(
         "tare",
-        &[("on_request", TarePolicy::OnRequest), ("at_start", TarePolicy::AtStart)],
+        &[
+            ("on_request", TarePolicy::OnRequest),
+            ("at_start", TarePolicy::AtStart),
+        ],
     );
     let tare_samples = s.integer("tare_samples", 1, 100_000).map(|n| n as u32);
     let cutoff = s.non_negative("filter_cutoff_hz");
@@ -178,7 +198,10 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
     let deadband_torque_nm = s.non_negative("deadband_torque_nm");
     let deadband_mode = s.choice(
         "deadband_mode",
-        &[("shrink", DeadbandMode::Shrink), ("zero", DeadbandMode::Zero)],
+        &[
+            ("shrink", DeadbandMode::Shrink),
+            ("zero", DeadbandMode::Zero),
+        ],
     );
     let stale_after_s = s.positive("stale_after_s");
     let over_range_ratio = s.positive("over_range_ratio");
@@ -230,7 +253,13 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
 }
 
 fn admittance(s: &mut Section<'_, '_>, g: &mut GainInputs) -> Option<(AdmittanceLaw, bool)> {
-    let law = s.choice("law", &[("aclog", AdmittanceLaw::AcLog), ("acim", AdmittanceLaw::AcIm)]);
+    let law = s.choice(
+        "law",
+        &[
+            ("aclog", AdmittanceLaw::AcLog),
+            ("acim", AdmittanceLaw::AcIm),
+        ],
+    );
     let switching = s.boolean("switching");
     g.inertia = s.matrix::<3>("inertia");
     g.mass = s.number("mass_kg");
@@ -246,7 +275,10 @@ fn inner_loop(s: &mut Section<'_, '_>, g: &mut GainInputs) -> Option<(Dissipatio
     g.k_dis = s.number("k_dis");
     let dissipation = s.choice(
         "dissipation",
-        &[("null_space", Dissipation::NullSpace), ("printed", Dissipation::Printed)],
+        &[
+            ("null_space", Dissipation::NullSpace),
+            ("printed", Dissipation::Printed),
+        ],
     );
     let switching = s.boolean("switching");
     g.singular_threshold = s.number("singular_threshold");
@@ -298,12 +330,22 @@ enum Source {
 fn desired_pose(s: &mut Section<'_, '_>, robot: Option<&RobotConfig>) -> Option<DesiredPose> {
     let source = s.choice(
         "source",
-        &[("start", Source::Start), ("joints", Source::Joints), ("pose", Source::Pose)],
+        &[
+            ("start", Source::Start),
+            ("joints", Source::Joints),
+            ("pose", Source::Pose),
+        ],
     );
     // Every present key is checked, even when the source does not use it.
     let joints = s.has("joints").then(|| s.vector::<7>("joints")).flatten();
-    let translation = s.has("translation_m").then(|| s.vector::<3>("translation_m")).flatten();
-    let rotation = s.has("rotation").then(|| s.unit_quaternion("rotation")).flatten();
+    let translation = s
+        .has("translation_m")
+        .then(|| s.vector::<3>("translation_m"))
+        .flatten();
+    let rotation = s
+        .has("rotation")
+        .then(|| s.unit_quaternion("rotation"))
+        .flatten();
     if let Some(q) = joints
         && let Err(e) = JointLimits::lwr4().check_position(&q)
     {
@@ -328,7 +370,9 @@ fn desired_pose(s: &mut Section<'_, '_>, robot: Option<&RobotConfig>) -> Option<
                 return None;
             }
             let t: Vector3 = translation?;
-            Some(DesiredPose::Pose(DualQuaternion::from_rotation_translation(rotation?, &t)))
+            Some(DesiredPose::Pose(
+                DualQuaternion::from_rotation_translation(rotation?, &t),
+            ))
         }
     }
 }
@@ -344,7 +388,9 @@ fn reload(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<ReloadCon
     {
         s.error(
             "ramp_s",
-            format!("must be at least one sample time ({t} s) so gains are blended, found {ramp_s}"),
+            format!(
+                "must be at least one sample time ({t} s) so gains are blended, found {ramp_s}"
+            ),
         );
         return None;
     }
@@ -374,7 +420,10 @@ fn realtime(s: &mut Section<'_, '_>) -> Option<RealtimeConfig> {
 fn control_socket(s: &mut Section<'_, '_>) -> Option<ControlSocketConfig> {
     let path = s.path("path")?;
     if !path.is_absolute() {
-        s.error("path", format!("must be an absolute path, found {}", path.display()));
+        s.error(
+            "path",
+            format!("must be an absolute path, found {}", path.display()),
+        );
         return None;
     }
     Some(ControlSocketConfig { path })
@@ -391,7 +440,10 @@ fn logging(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<LoggingC
     {
         s.error(
             "tf_rate_hz",
-            format!("must not exceed the control rate {} Hz, found {rate}", 1.0 / t),
+            format!(
+                "must not exceed the control rate {} Hz, found {rate}",
+                1.0 / t
+            ),
         );
         return None;
     }

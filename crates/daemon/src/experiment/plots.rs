@@ -16,6 +16,9 @@ use super::special_cases::CaseTraces;
 use super::statistical::MetricComparison;
 use super::unwinding::UnwindingPaths;
 
+/// One box-plot panel: caption, y-axis label and the metric.
+type BoxPanel<'a> = (&'a str, &'a str, &'a MetricComparison);
+
 /// Writes every figure into `dir` (created if missing) and returns the file names.
 ///
 /// # Errors
@@ -33,7 +36,7 @@ pub fn write_all(
     })?;
     let m = &report.statistical.metrics;
     let mut files = Vec::new();
-    let boxes: [(&str, &str, [(&str, &str, &MetricComparison); 3]); 3] = [
+    let boxes: [(&str, &str, [BoxPanel<'_>; 3]); 3] = [
         (
             "fig5_error_discrepancy.png",
             "Fig. 5: error dynamics discrepancy",
@@ -92,7 +95,7 @@ fn box_figure(
     path: &Path,
     title: &str,
     samples: usize,
-    panels: &[(&str, &str, &MetricComparison); 3],
+    panels: &[BoxPanel<'_>; 3],
 ) -> Result<(), ExperimentError> {
     let name = path.display().to_string();
     let err = plot_error(&name);
@@ -145,8 +148,8 @@ fn special_cases_figure(path: &Path, traces: &[CaseTraces]) -> Result<(), Experi
             .configure_mesh()
             .x_desc("t (s)")
             .y_desc("‖e‖")
-            .x_label_formatter(&|v| tick_label(*v))
-            .y_label_formatter(&|v| tick_label(*v))
+            .x_label_formatter(&|v| linear_tick(*v))
+            .y_label_formatter(&|v| linear_tick(*v))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(&err)?;
@@ -185,6 +188,12 @@ fn special_cases_figure(path: &Path, traces: &[CaseTraces]) -> Result<(), Experi
             .map_err(&err)?;
     }
     root.present().map_err(&err)
+}
+
+/// Tick label on a linear axis in metres, seconds or radians: round-off around zero
+/// (e.g. 1e-17 from the tick grid) reads as 0.
+fn linear_tick(v: f64) -> String {
+    tick_label(if v.abs() < 1e-9 { 0.0 } else { v })
 }
 
 /// Length (m) of the drawn body axes in Fig. 2.
@@ -261,8 +270,8 @@ fn unwinding_figure(path: &Path, cases: &[UnwindingPaths]) -> Result<(), Experim
             .configure_mesh()
             .x_desc("x (m)")
             .y_desc("y (m)")
-            .x_label_formatter(&|v| tick_label(*v))
-            .y_label_formatter(&|v| tick_label(*v))
+            .x_label_formatter(&|v| linear_tick(*v))
+            .y_label_formatter(&|v| linear_tick(*v))
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(&err)?;

@@ -237,10 +237,10 @@ impl RtLoop {
                 break;
             }
         }
-        let _ = self
-            .sockets
-            .netft
-            .send_to(&self.rdt.stop(), self.settings.config.network.sensor_address);
+        let _ = self.sockets.netft.send_to(
+            &self.rdt.stop(),
+            self.settings.config.network.sensor_address,
+        );
         self.set_state(RtState::Stopped);
     }
 
@@ -291,7 +291,8 @@ impl RtLoop {
         {
             self.tare_at_start_done = true;
             let samples = self.settings.config.sensor.conditioning.tare_samples;
-            self.conditioner.request_tare(samples, netft::TareTool::Attached);
+            self.conditioner
+                .request_tare(samples, netft::TareTool::Attached);
         }
         let tares_before = self.conditioner.stats().tares;
         let (wrench_base, health) = match self.conditioner.step(newest.as_ref(), &r_bt, dt) {
@@ -416,6 +417,7 @@ impl RtLoop {
             self.event(EventKind::FriQualityChanged { from, to: quality });
         }
         self.monitor.fri_state.store(u64::from(state), Relaxed);
+        store_f64(&self.monitor.krc_time_s, f64::from(msr.intf.timestamp));
         self.monitor.fri_quality.store(u64::from(quality), Relaxed);
     }
 
@@ -472,7 +474,10 @@ impl RtLoop {
                 };
                 let stepped = self.controller.as_mut().map(|c| c.step(&input, &gains));
                 if let Some(out) = stepped {
-                    match self.supervisor.check_command(cycle, &out, &self.last_qdot, dt) {
+                    match self
+                        .supervisor
+                        .check_command(cycle, &out, &self.last_qdot, dt)
+                    {
                         Some(f) => self.on_fault(f),
                         None => {
                             self.set_state(RtState::Commanding);
@@ -555,7 +560,6 @@ impl RtLoop {
     }
 
     fn latch(&mut self, fault: Fault) {
-        let first = self.supervisor.fault().is_none_or(|f| f == fault);
         let latched = self.supervisor.latch(fault);
         if self.hold.is_none() {
             self.hold = Some(Hold::start(
@@ -564,7 +568,7 @@ impl RtLoop {
                 self.hold_deceleration(),
             ));
         }
-        if first && self.monitor.fault_bits.load(Relaxed) == 0 {
+        if self.monitor.fault_bits.load(Relaxed) == 0 {
             let m = &self.monitor;
             m.fault_bits.store(u64::from(latched.kind.bit()), Relaxed);
             m.fault_cycle.store(latched.cycle, Relaxed);
@@ -612,7 +616,10 @@ impl RtLoop {
                     ramp_s,
                 } => {
                     let old = self.gains;
-                    let cycles = (ramp_s / self.dt()).ceil().max(1.0).min(f64::from(u32::MAX)) as u32;
+                    let cycles = (ramp_s / self.dt())
+                        .ceil()
+                        .max(1.0)
+                        .min(f64::from(u32::MAX)) as u32;
                     self.ramp = Some(Ramp {
                         from: *old.spec(),
                         to: gains,
@@ -673,7 +680,7 @@ impl RtLoop {
 
     fn publish(&mut self, cycle: u64, x: &DualQuaternion, wrench: &Wrench) {
         let m = &self.monitor;
-        if cycle % PERCENTILE_EVERY == 0 {
+        if cycle.is_multiple_of(PERCENTILE_EVERY) {
             m.latency_p50_us
                 .store(self.histogram.percentile_us(0.5), Relaxed);
             m.latency_p99_us
@@ -693,7 +700,9 @@ impl RtLoop {
         let (_, rotation) = control::safety::displacement(x, &x_d);
         store_f64(&m.rotation_rad, rotation);
         let norm = d.norm();
-        if self.session.mode() == Mode::Command && norm > f64::from_bits(m.max_displacement_m.load(Relaxed)) {
+        if self.session.mode() == Mode::Command
+            && norm > f64::from_bits(m.max_displacement_m.load(Relaxed))
+        {
             store_f64(&m.max_displacement_m, norm);
             store_f64(&m.force_at_max_n, wrench.force.norm());
         }

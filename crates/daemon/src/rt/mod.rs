@@ -70,6 +70,8 @@ pub enum KrlChoice {
 
 /// Side -> RT.
 #[derive(Debug, Clone, Copy)]
+// Gains travel by value: boxing them would put a heap free on the RT thread.
+#[allow(clippy::large_enum_variant)]
 pub enum RtCommand {
     /// New gains and limits, blended in over `ramp_s`.
     Update {
@@ -179,7 +181,8 @@ impl RtSockets {
     /// # Errors
     /// Binding or configuring either socket.
     pub fn bind(config: &Config) -> Result<Self, RtStartError> {
-        let err = |what: String| move |source: std::io::Error| RtStartError::Socket { what, source };
+        let err =
+            |what: String| move |source: std::io::Error| RtStartError::Socket { what, source };
         let n = &config.network;
         let fri = UdpSocket::bind(n.fri_bind)
             .map_err(err(format!("binding network.fri_bind {}", n.fri_bind)))?;
@@ -187,8 +190,10 @@ impl RtSockets {
         let timeout = Duration::from_secs_f64((4.0 * config.robot.sample_time_s).max(0.002));
         fri.set_read_timeout(Some(timeout))
             .map_err(err("SO_RCVTIMEO on the FRI socket".into()))?;
-        let netft = UdpSocket::bind(n.sensor_bind)
-            .map_err(err(format!("binding network.sensor_bind {}", n.sensor_bind)))?;
+        let netft = UdpSocket::bind(n.sensor_bind).map_err(err(format!(
+            "binding network.sensor_bind {}",
+            n.sensor_bind
+        )))?;
         netft
             .set_nonblocking(true)
             .map_err(err("non-blocking RDT socket".into()))?;
@@ -208,6 +213,7 @@ impl RtSockets {
 /// [`RtStartError::Realtime`] when required and one failed.
 pub fn apply_realtime(config: &crate::config::RealtimeConfig) -> Result<Vec<String>, RtStartError> {
     let mut failures = Vec::new();
+    #[allow(clippy::type_complexity)]
     let steps: [(String, Box<dyn Fn() -> std::io::Result<()> + '_>); 3] = [
         (
             format!("SCHED_FIFO priority {}", config.priority),
@@ -285,7 +291,9 @@ pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtSt
     match setup_rx.recv() {
         Ok(Ok(warnings)) => {
             for w in warnings {
-                eprintln!("dq-admittance: WARNING: real time not available: {w}; running without it (realtime.require = false)");
+                eprintln!(
+                    "dq-admittance: WARNING: real time not available: {w}; running without it (realtime.require = false)"
+                );
             }
         }
         Ok(Err(e)) => {
@@ -294,7 +302,9 @@ pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtSt
         }
         Err(_) => {
             let _ = thread.join();
-            return Err(RtStartError::Setup("the RT thread ended during setup".into()));
+            return Err(RtStartError::Setup(
+                "the RT thread ended during setup".into(),
+            ));
         }
     }
     Ok(RtHandles {

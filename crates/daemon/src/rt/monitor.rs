@@ -61,6 +61,8 @@ macro_rules! monitor {
 monitor! {
     /// Fresh measurements processed (the heartbeat).
     cycles,
+    /// `intf.timestamp` of the last measurement (f64 bits), s, KRC clock.
+    krc_time_s,
     /// [`RtState`] code.
     state,
     /// `intf.state` of the last measurement.

@@ -26,7 +26,10 @@ pub fn bind(path: &Path) -> anyhow::Result<UnixListener> {
     if path.exists() {
         // A socket left by a previous run: nobody answers on it any more.
         if std::os::unix::net::UnixStream::connect(path).is_ok() {
-            anyhow::bail!("control_socket.path {} is in use by a running daemon", path.display());
+            anyhow::bail!(
+                "control_socket.path {} is in use by a running daemon",
+                path.display()
+            );
         }
         let _ = std::fs::remove_file(path);
     }
@@ -62,23 +65,36 @@ pub fn handle(line: &str, ctx: &Context) -> Value {
             let snapshot = ctx.monitor.snapshot();
             let side = ctx.state.lock().map(|s| s.clone()).ok();
             match side {
-                Some(side) => json!({"ok": true, "status": super::status::to_json(&snapshot, &side)}),
+                Some(side) => {
+                    json!({"ok": true, "status": super::status::to_json(&snapshot, &side)})
+                }
                 None => json!({"ok": false, "error": "side state unavailable"}),
             }
         }
-        Some("tare") => match ctx.commands.try_send(RtCommand::Tare { samples: ctx.tare_samples }) {
-            Ok(()) => json!({"ok": true, "message": format!("taring over the next {} samples; keep the arm still and free", ctx.tare_samples)}),
+        Some("tare") => match ctx.commands.try_send(RtCommand::Tare {
+            samples: ctx.tare_samples,
+        }) {
+            Ok(()) => {
+                json!({"ok": true, "message": format!("taring over the next {} samples; keep the arm still and free", ctx.tare_samples)})
+            }
             Err(_) => json!({"ok": false, "error": "the RT thread is not taking commands"}),
         },
         Some("clear-fault") => {
-            let had = ctx.monitor.fault_bits.load(std::sync::atomic::Ordering::Relaxed);
+            let had = ctx
+                .monitor
+                .fault_bits
+                .load(std::sync::atomic::Ordering::Relaxed);
             match ctx.commands.try_send(RtCommand::ClearFault) {
-                Ok(()) if had != 0 => json!({"ok": true, "message": format!("clearing fault {}", super::status::fault_name(had))}),
+                Ok(()) if had != 0 => {
+                    json!({"ok": true, "message": format!("clearing fault {}", super::status::fault_name(had))})
+                }
                 Ok(()) => json!({"ok": true, "message": "no fault latched"}),
                 Err(_) => json!({"ok": false, "error": "the RT thread is not taking commands"}),
             }
         }
-        Some(other) => json!({"ok": false, "error": format!("unknown cmd {other:?} (status, tare, clear-fault)")}),
+        Some(other) => {
+            json!({"ok": false, "error": format!("unknown cmd {other:?} (status, tare, clear-fault)")})
+        }
         None => json!({"ok": false, "error": "missing \"cmd\""}),
     }
 }

@@ -112,11 +112,15 @@ impl Daemon {
 /// Connection, HTTP status or XML problems, naming the address.
 pub fn fetch_calibration(http: SocketAddr) -> anyhow::Result<netft::Calibration> {
     let timeout = Duration::from_secs(2);
-    let mut stream = TcpStream::connect_timeout(&http, timeout)
-        .with_context(|| format!("connecting to the Net F/T web server {http} (network.sensor_http)"))?;
+    let mut stream = TcpStream::connect_timeout(&http, timeout).with_context(|| {
+        format!("connecting to the Net F/T web server {http} (network.sensor_http)")
+    })?;
     stream.set_read_timeout(Some(timeout))?;
     stream.set_write_timeout(Some(timeout))?;
-    write!(stream, "GET /netftapi2.xml HTTP/1.0\r\nHost: {http}\r\n\r\n")?;
+    write!(
+        stream,
+        "GET /netftapi2.xml HTTP/1.0\r\nHost: {http}\r\n\r\n"
+    )?;
     let mut response = String::new();
     stream
         .read_to_string(&mut response)
@@ -125,7 +129,10 @@ pub fn fetch_calibration(http: SocketAddr) -> anyhow::Result<netft::Calibration>
         .split_once("\r\n\r\n")
         .with_context(|| format!("malformed HTTP response from {http}"))?;
     if !head.lines().next().is_some_and(|l| l.contains(" 200 ")) {
-        anyhow::bail!("{http}/netftapi2.xml: {}", head.lines().next().unwrap_or(""));
+        anyhow::bail!(
+            "{http}/netftapi2.xml: {}",
+            head.lines().next().unwrap_or("")
+        );
     }
     let config = netft::NetFtConfig::from_xml(body)
         .with_context(|| format!("parsing netftapi2.xml from {http}"))?;

@@ -53,7 +53,10 @@ impl Logger {
                 }
             }
             Err(e) => {
-                let msg = format!("logging disabled: cannot start a log in {}: {e}", l.dir.display());
+                let msg = format!(
+                    "logging disabled: cannot start a log in {}: {e}",
+                    l.dir.display()
+                );
                 eprintln!("dq-admittance: {msg}");
                 Self {
                     writer: None,

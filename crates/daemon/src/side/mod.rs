@@ -214,7 +214,12 @@ fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> R
     };
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
-        Err(e) => return refused(format!("{}: cannot read the file: {e}; old gains kept", path.display())),
+        Err(e) => {
+            return refused(format!(
+                "{}: cannot read the file: {e}; old gains kept",
+                path.display()
+            ));
+        }
     };
     let new = match Config::from_toml_str(&text, &path.display().to_string()) {
         Ok(c) => settings.overrides.apply(c),
@@ -222,7 +227,12 @@ fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> R
     };
     let update = match reload::plan(&settings.config, &new) {
         Ok(u) => u,
-        Err(keys) => return refused(format!("{}; old gains kept", reload::refusal_message(&keys))),
+        Err(keys) => {
+            return refused(format!(
+                "{}; old gains kept",
+                reload::refusal_message(&keys)
+            ));
+        }
     };
     if update.is_empty() {
         return ReloadOutcome {

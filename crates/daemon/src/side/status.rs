@@ -122,6 +122,7 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         "fault": fault,
         "faults_total": s.faults_total,
         "cycles": s.cycles,
+        "krc_time_s": f64_of(s.krc_time_s),
         "command_cycles": s.command_cycles,
         "latency_us": {
             "p50": s.latency_p50_us,
@@ -158,7 +159,11 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
 
 /// One line for `STATUS=` and progress output.
 pub fn one_line(s: &MonitorSnapshot) -> String {
-    let fault = if s.fault_bits == 0 { "none" } else { fault_name(s.fault_bits) };
+    let fault = if s.fault_bits == 0 {
+        "none"
+    } else {
+        fault_name(s.fault_bits)
+    };
     format!(
         "{:?}, quality {}, fault {fault}, {} cycles, latency p50 {} us p99 {} us, {} misses",
         RtState::from_code(s.state),

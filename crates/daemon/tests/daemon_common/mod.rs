@@ -34,7 +34,10 @@ pub struct RigOptions<'a> {
 
 fn ready(line: &str, key: &str) -> SocketAddr {
     line.split_whitespace()
-        .find_map(|p| p.strip_prefix(&format!("{key}=")).map(|v| v.parse().unwrap()))
+        .find_map(|p| {
+            p.strip_prefix(&format!("{key}="))
+                .map(|v| v.parse().unwrap())
+        })
         .unwrap_or_else(|| panic!("no {key} in {line:?}"))
 }
 
@@ -42,7 +45,10 @@ fn ready(line: &str, key: &str) -> SocketAddr {
 pub fn config_text(dir: &std::path::Path) -> String {
     SHIPPED
         .replace("require = true", "require = false")
-        .replace("robot_address = \"192.168.0.20\"", "robot_address = \"127.0.0.1\"")
+        .replace(
+            "robot_address = \"192.168.0.20\"",
+            "robot_address = \"127.0.0.1\"",
+        )
         .replace(
             "path = \"/run/dq-admittance/control.sock\"",
             &format!("path = \"{}\"", dir.join("control.sock").display()),
@@ -62,7 +68,11 @@ impl Rig {
         let mut emu = Command::new(EXE);
         emu.arg("emulator")
             .arg("--scenario")
-            .arg(format!("{SCENARIOS}{}.toml", o.scenario))
+            .arg(if o.scenario.contains('/') {
+                o.scenario.to_owned()
+            } else {
+                format!("{SCENARIOS}{}.toml", o.scenario)
+            })
             .args(["--remote", &daemon_addr.to_string()])
             .args(["--fri-bind", "127.0.0.1:0", "--netft-bind", "127.0.0.1:0"])
             .args(["--http-bind", "127.0.0.1:0", "--quiet"]);
@@ -84,7 +94,11 @@ impl Rig {
         BufReader::new(emulator.stdout.take().unwrap())
             .read_line(&mut line)
             .unwrap();
-        let (fri, netft, http) = (ready(&line, "fri"), ready(&line, "netft"), ready(&line, "http"));
+        let (fri, netft, http) = (
+            ready(&line, "fri"),
+            ready(&line, "netft"),
+            ready(&line, "http"),
+        );
         let mut text = (o.edit)(config_text(dir.path()));
         if o.realtime_1ms {
             text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
@@ -96,7 +110,12 @@ impl Rig {
             .arg("--config")
             .arg(&config_path)
             .args(["--fri-bind", &daemon_addr.to_string()])
-            .args(["--netft", &netft.to_string(), "--netft-http", &http.to_string()])
+            .args([
+                "--netft",
+                &netft.to_string(),
+                "--netft-http",
+                &http.to_string(),
+            ])
             .args(["--robot-address", &fri.to_string()])
             .args(["--krl", if o.stanford { "stanford" } else { "auto" }])
             .stderr(Stdio::piped())
@@ -113,7 +132,10 @@ impl Rig {
         };
         let t0 = Instant::now();
         while rig.try_status().is_none() {
-            assert!(t0.elapsed() < Duration::from_secs(60), "daemon did not come up");
+            assert!(
+                t0.elapsed() < Duration::from_secs(60),
+                "daemon did not come up"
+            );
             if let Ok(Some(s)) = rig.daemon.try_wait() {
                 panic!("daemon exited early: {s}: {}", rig.daemon_stderr());
             }
@@ -158,7 +180,11 @@ impl Rig {
             {
                 return s;
             }
-            assert!(t0.elapsed() < timeout, "timed out waiting for {what}: {:?}", self.try_status());
+            assert!(
+                t0.elapsed() < timeout,
+                "timed out waiting for {what}: {:?}",
+                self.try_status()
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
     }
