@@ -54,13 +54,22 @@ fn shipped_config_passes_with_the_papers_behaviour() {
     assert!(out.contains("law: aclog"), "{out}");
     assert!(out.contains("sample time: 0.005 s"), "{out}");
     // ω_n = √(80/1.5) ≈ 7.303 rad/s, ζ = 300/(2√(80·1.5)) ≈ 13.693 on every admittance axis.
-    let rows: Vec<&str> = out.lines().filter(|l| l.contains("overdamped")).collect();
+    let is_axis_row = |l: &&str| {
+        let first = l.split_whitespace().next().unwrap_or("");
+        ["rx", "ry", "rz", "x", "y", "z"].contains(&first)
+    };
+    let rows: Vec<&str> = out
+        .lines()
+        .filter(is_axis_row)
+        .filter(|l| l.contains("overdamped"))
+        .collect();
     assert_eq!(rows.len(), 6, "{out}");
     for row in rows {
         assert!(row.contains(" 7.303 ") && row.contains(" 13.693 "), "{row}");
     }
     assert_eq!(
         out.lines()
+            .filter(is_axis_row)
             .filter(|l| l.contains("critically damped"))
             .count(),
         6,

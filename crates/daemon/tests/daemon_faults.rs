@@ -12,7 +12,11 @@ fn run_scenario(scenario: &str, duration_s: f64) -> (Rig, serde_json::Value) {
     run_with(scenario, duration_s, &no_change)
 }
 
-fn run_with(scenario: &str, duration_s: f64, edit: &dyn Fn(String) -> String) -> (Rig, serde_json::Value) {
+fn run_with(
+    scenario: &str,
+    duration_s: f64,
+    edit: &dyn Fn(String) -> String,
+) -> (Rig, serde_json::Value) {
     let mut rig = Rig::start(RigOptions {
         scenario,
         duration_s: Some(duration_s),

@@ -33,6 +33,8 @@ pub(crate) struct Channels {
 const PERCENTILE_EVERY: u64 = 200;
 /// Receive timeouts in a row after a shutdown request before the loop gives up waiting.
 const SHUTDOWN_TIMEOUTS: u32 = 50;
+/// Implausible RDT datagrams in a row after which the stream is taken as restarted.
+const IMPLAUSIBLE_RESYNC: u32 = 50;
 /// Cycles the command stays still before the loop leaves (Auto KRL) or gives up asking.
 const STOP_WAIT_CYCLES: u32 = 400;
 
@@ -75,6 +77,8 @@ pub(crate) struct RtLoop {
     start_requested: bool,
     tare_at_start_done: bool,
     last_rx_ns: u64,
+    last_rdt_sequence: Option<u32>,
+    implausible_in_row: u32,
     record: CycleRecord,
     log_drops: u64,
     deadline_misses: u64,
@@ -137,6 +141,8 @@ impl RtLoop {
             start_requested: false,
             tare_at_start_done: false,
             last_rx_ns: 0,
+            last_rdt_sequence: None,
+            implausible_in_row: 0,
             record: CycleRecord::default(),
             log_drops: 0,
             deadline_misses: 0,
@@ -251,7 +257,9 @@ impl RtLoop {
                 Ok((n, source)) => {
                     if source != sensor {
                         self.monitor.foreign_netft.fetch_add(1, Relaxed);
-                    } else if self.rdt.handle_datagram(&self.netft_rx[..n]).is_err() {
+                    } else if !self.plausible_rdt(n)
+                        || self.rdt.handle_datagram(&self.netft_rx[..n]).is_err()
+                    {
                         self.monitor.malformed_netft.fetch_add(1, Relaxed);
                     }
                 }
@@ -259,6 +267,28 @@ impl RtLoop {
                 Err(_) => break,
             }
         }
+    }
+
+    /// Well-formed datagrams whose `rdt_sequence` jumps further than two seconds of records
+    /// from the last one used are taken as garbage that happens to have the right length
+    /// (random bytes from the box's address), unless they keep coming (a box restart).
+    fn plausible_rdt(&mut self, n: usize) -> bool {
+        let Ok(datagram) = netft::RdtDatagram::new_checked(&self.netft_rx[..n]) else {
+            return true; // the client rejects and counts it
+        };
+        let Some(last) = self.last_rdt_sequence else {
+            return true;
+        };
+        let window = 2 * self.settings.config.sensor.rdt_rate_hz.max(1);
+        let plausible = datagram.records().all(|r| {
+            r.rdt_sequence.wrapping_sub(last).wrapping_add(window / 4) <= window + window / 4
+        });
+        if plausible {
+            self.implausible_in_row = 0;
+            return true;
+        }
+        self.implausible_in_row += 1;
+        self.implausible_in_row > IMPLAUSIBLE_RESYNC
     }
 
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
@@ -282,6 +312,9 @@ impl RtLoop {
         // Sensor: newest record, conditioned at the measured pose.
         self.drain_sensor();
         let newest = self.rdt.take_newest();
+        if let Some(r) = &newest {
+            self.last_rdt_sequence = Some(r.rdt_sequence);
+        }
         let q = msr.measured_joint_positions();
         let x = self.robot.fk(&Vector7::from(q));
         let r_bt = Rotation3::from_matrix_unchecked(x.rotation().rotation_matrix());
