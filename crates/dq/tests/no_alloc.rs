@@ -1,53 +1,17 @@
 //! Proves that the per-cycle functions allocate nothing, with a counting global allocator.
-#![allow(unsafe_code)] // A global allocator needs `unsafe impl`; confined to this test.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::hint::black_box;
 
 use dq::{DualQuaternion, Quaternion, Vector3, Vector6, e_matrix_inv, q8, q8_dot};
 
-thread_local! {
-    // Per thread, so the test harness's own threads cannot disturb the count.
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-struct CountingAllocator;
-
-// SAFETY: every call is forwarded unchanged to the system allocator; counting touches only
-// a const-initialised thread-local `Cell` (no allocation, no destructor).
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: `ptr` came from `System.alloc` with this layout.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
+// Counts allocations per thread (crates/alloc-count).
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(Cell::get);
-    f();
-    ALLOCATIONS.with(Cell::get) - before
-}
+static GLOBAL: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 #[test]
 fn counter_sees_allocations() {
     // Guards against a counter that can never fire.
-    let n = allocations_during(|| {
+    let n = alloc_count::allocations_during(|| {
         black_box(vec![1.0_f64; 16]);
     });
     assert!(n >= 1);
@@ -61,7 +25,7 @@ fn log_q8_and_friends_allocate_nothing() {
     );
     let tiny = DualQuaternion::from_rotation(Quaternion::from_axis_angle(&Vector3::z(), 1e-9));
     let ydot = Vector6::new(0.1, -0.2, 0.3, 0.4, -0.5, 0.6);
-    let n = allocations_during(|| {
+    let n = alloc_count::allocations_during(|| {
         for i in 0..1000 {
             let x = black_box(if i % 3 == 0 {
                 tiny

@@ -1,32 +1,12 @@
 //! The per-cycle path (parse, on_measurement, answer) allocates nothing.
-#![allow(unsafe_code)] // the counting global allocator below, this file only
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use fri::{
     FriQuality, FriState, KrlConvention, Measurement, RemoteSession, SessionConfig, StanfordConfig,
 };
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
+// Counts allocations per thread (crates/alloc-count).
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 #[test]
 fn cycle_path_does_not_allocate() {
@@ -44,7 +24,7 @@ fn cycle_path_does_not_allocate() {
     let q = [0.1; 7];
     session.request_command_mode().expect("stanford");
 
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = alloc_count::allocations_on_this_thread();
     for i in 0..10_000u16 {
         template.head.send_seq_count = i.wrapping_add(1);
         template.intf.state = if i % 1000 < 500 {
@@ -63,6 +43,15 @@ fn cycle_path_does_not_allocate() {
         let _ = session.answer(command, &mut tx).expect("answer");
         let _ = Measurement::parse(&rx[..915]); // error path too
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = alloc_count::allocations_on_this_thread();
     assert_eq!(after - before, 0, "allocations in the cycle path");
+}
+
+#[test]
+fn counter_sees_allocations() {
+    // Guards against a counter that can never fire (allocator not installed).
+    let n = alloc_count::allocations_during(|| {
+        std::hint::black_box(vec![0u8; 16]);
+    });
+    assert!(n > 0, "the counting allocator is not installed");
 }

@@ -1,44 +1,13 @@
 //! FK, the Jacobians and J̇ must not touch the heap: they run every control cycle.
-#![allow(unsafe_code)] // the counting global allocator below needs `unsafe impl GlobalAlloc`
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::hint::black_box;
 
 use dq::Vector7;
 use kinematics::Lwr4;
 
-thread_local! {
-    /// Allocations made by this thread (other test threads do not disturb the count).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-struct CountingAllocator;
-
-// SAFETY: forwards every call unchanged to the system allocator; it only bumps a counter.
-unsafe impl GlobalAlloc for CountingAllocator {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
+// Counts allocations per thread (crates/alloc-count).
 #[global_allocator]
-static GLOBAL: CountingAllocator = CountingAllocator;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
+static GLOBAL: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 #[test]
 fn kinematics_do_not_allocate() {
@@ -47,14 +16,14 @@ fn kinematics_do_not_allocate() {
     let qd = Vector7::from([0.5, -0.2, 0.3, 0.1, -0.7, 0.4, 0.9]);
 
     // The counter itself must see a deliberate allocation, or the test proves nothing.
-    let before = allocations();
+    let before = alloc_count::allocations_on_this_thread();
     black_box(vec![1u8; 16]);
     assert!(
-        allocations() > before,
+        alloc_count::allocations_on_this_thread() > before,
         "the counting allocator is not installed"
     );
 
-    let before = allocations();
+    let before = alloc_count::allocations_on_this_thread();
     let mut sink = 0.0;
     for k in 0..1000 {
         let q = q.add_scalar(1e-3 * f64::from(k));
@@ -70,5 +39,9 @@ fn kinematics_do_not_allocate() {
             .map_or(0.0, |(x, _, _)| x.p.x);
     }
     black_box(sink);
-    assert_eq!(allocations() - before, 0, "the kinematics allocated");
+    assert_eq!(
+        alloc_count::allocations_on_this_thread() - before,
+        0,
+        "the kinematics allocated"
+    );
 }

@@ -1,9 +1,5 @@
 //! The per-cycle paths allocate nothing: record decode, client datagram handling and a full
 //! conditioner step (tare, gravity, mount, filter, deadband).
-#![allow(unsafe_code)] // the counting allocator below; this file only
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use dq::types::Vector3;
 use nalgebra::Rotation3;
@@ -12,25 +8,9 @@ use netft::{
     Status, TareTool, ToolLoad, WrenchConditioner,
 };
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards to the system allocator and only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
+// Counts allocations per thread (crates/alloc-count).
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 #[test]
 fn per_cycle_paths_do_not_allocate() {
@@ -50,7 +30,7 @@ fn per_cycle_paths_do_not_allocate() {
     let _ = client.start(netft::RdtRequest::start_realtime(0));
     let pose = Rotation3::from_euler_angles(0.2, -0.3, 0.4);
 
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = alloc_count::allocations_on_this_thread();
     conditioner.request_tare(50, TareTool::Attached);
     let mut ok = 0u32;
     for n in 1..=1000u32 {
@@ -70,7 +50,16 @@ fn per_cycle_paths_do_not_allocate() {
             ok += 1;
         }
     }
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = alloc_count::allocations_on_this_thread();
     assert_eq!(ok, 1000);
     assert_eq!(after - before, 0, "allocations in the per-cycle paths");
+}
+
+#[test]
+fn counter_sees_allocations() {
+    // Guards against a counter that can never fire (allocator not installed).
+    let n = alloc_count::allocations_during(|| {
+        std::hint::black_box(vec![0u8; 16]);
+    });
+    assert!(n > 0, "the counting allocator is not installed");
 }

@@ -1,51 +1,13 @@
 //! Encoding a cycle's messages into warmed buffers allocates nothing.
 
-#![allow(unsafe_code)] // the counting allocator below, in this test file only
-
 mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use telemetry::messages::{self, StampedTransform};
 use telemetry::robot::{self, Transform};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only the test thread is counted: the harness's own threads may allocate meanwhile.
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-fn count() {
-    if COUNTING.try_with(Cell::get).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
+// Counts allocations per thread (crates/alloc-count).
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
 
 fn encode_cycle(buf: &mut Vec<u8>, rec: &telemetry::CycleRecord) -> usize {
     let mut total = 0;
@@ -95,14 +57,21 @@ fn steady_state_encoding_does_not_allocate() {
     let warm = common::cycle(0, 1_000_000);
     encode_cycle(&mut buf, &warm);
     let records: Vec<_> = (1..200).map(|i| common::cycle(i, 1_000_000)).collect();
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    COUNTING.with(|c| c.set(true));
+    let before = alloc_count::allocations_on_this_thread();
     let mut bytes = 0;
     for rec in &records {
         bytes += encode_cycle(&mut buf, rec);
     }
-    COUNTING.with(|c| c.set(false));
-    let after = ALLOCATIONS.load(Ordering::Relaxed);
+    let after = alloc_count::allocations_on_this_thread();
     assert!(bytes > 199 * 1000);
     assert_eq!(after - before, 0, "allocations while encoding");
+}
+
+#[test]
+fn counter_sees_allocations() {
+    // Guards against a counter that can never fire (allocator not installed).
+    let n = alloc_count::allocations_during(|| {
+        std::hint::black_box(vec![0u8; 16]);
+    });
+    assert!(n > 0, "the counting allocator is not installed");
 }
