@@ -4,7 +4,7 @@
 //! switching), with rotation `r = P(a)` and translation `p` (in `F_r`). The per-cycle path
 //! uses the matrix-free `*_wrench` forms; the matrices are for tests and logs.
 
-use dq::{DualQuaternion, Matrix3, Matrix6, Quaternion, Vector3, Vector6, cross_matrix};
+use dq::{DualQuaternion, Matrix3, Matrix6, Quaternion, Vector3, Vector6, cross_matrix, stack6};
 
 use crate::gains::Gains;
 
@@ -95,14 +95,7 @@ pub fn aclog_stiffness_wrench(a: &DualQuaternion, y: &Vector6, gains: &Gains) ->
     let rk = rot * (s.k_p * (rot.transpose() * y_p));
     let rotational = w_inv_transpose_times(&r, &(s.k_phi * y_phi)) * 4.0 + (-p).cross(&rk);
     let translational = s.k_p * y_p + rk;
-    Vector6::new(
-        rotational.x,
-        rotational.y,
-        rotational.z,
-        translational.x,
-        translational.y,
-        translational.z,
-    )
+    stack6(&rotational, &translational)
 }
 
 /// `K_d'' h` of ACIm (eq. 25), `h = [Im r; p]`, without forming `K_d''`.
@@ -117,14 +110,7 @@ pub fn acim_stiffness_wrench(a: &DualQuaternion, gains: &Gains) -> Vector6 {
     // E'ᵀ w = Re(r) w + Im(r) × w.
     let rotational = (k_eps * r.w + eps.cross(&k_eps)) * 2.0 + (-p).cross(&rk) * 0.5;
     let translational = (s.k_p * p + rk) * 0.5;
-    Vector6::new(
-        rotational.x,
-        rotational.y,
-        rotational.z,
-        translational.x,
-        translational.y,
-        translational.z,
-    )
+    stack6(&rotational, &translational)
 }
 
 /// Potential energy (J) of ACLog, eq. 7: `yᵀ K_d y`, `K_d = 2 diag(K_φ, K_p')`.

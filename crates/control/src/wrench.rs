@@ -1,6 +1,6 @@
 //! External wrenches.
 
-use dq::{Quaternion, Vector3, Vector6};
+use dq::{Quaternion, Vector3, Vector6, stack6};
 
 /// A wrench: force (N) and torque (Nm), both at the end-effector point. Which frame the
 /// components are expressed in is stated where a `Wrench` is used (the controller input is
@@ -45,13 +45,6 @@ impl Wrench {
 
     /// `I# vec6(ς) = [τ; f]`, the ordering that lines up with `ζ = [ω; v]`.
     pub fn i_sharp(&self) -> Vector6 {
-        Vector6::new(
-            self.torque.x,
-            self.torque.y,
-            self.torque.z,
-            self.force.x,
-            self.force.y,
-            self.force.z,
-        )
+        stack6(&self.torque, &self.force)
     }
 }

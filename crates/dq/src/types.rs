@@ -28,3 +28,9 @@ pub type Matrix8 = SMatrix<f64, 8, 8>;
 pub type Matrix8x6 = SMatrix<f64, 8, 6>;
 /// 6 x 8 matrix.
 pub type Matrix6x8 = SMatrix<f64, 6, 8>;
+
+/// `[top; bottom]`: the `vec6` layout of a twist `[ω; v]` or a wrench `[τ; f]` from its halves.
+#[inline]
+pub fn stack6(top: &Vector3, bottom: &Vector3) -> Vector6 {
+    Vector6::new(top.x, top.y, top.z, bottom.x, bottom.y, bottom.z)
+}
