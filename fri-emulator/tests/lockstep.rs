@@ -223,3 +223,48 @@ fn real_time_cycles_at_the_sample_time() {
     let wall = report["run"]["wall_time_s"].as_f64().unwrap();
     assert!((1.9..3.0).contains(&wall), "{wall}");
 }
+
+/// The soak run of issue 4: the emulator in real time at 1 ms against the test remote for
+/// `FRI_SOAK_SECONDS` (default 600 s). Run it by hand on a quiet machine, ideally under
+/// SCHED_FIFO (`chrt -f 50 cargo test --release -p fri-emulator --test lockstep --
+/// --ignored --nocapture soak`); it prints the share of the time at PERFECT.
+#[test]
+#[ignore = "a 10-minute real-time run; run by hand"]
+fn soak_real_time_at_1ms_stays_perfect() {
+    let seconds: f64 = std::env::var("FRI_SOAK_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(600.0);
+    let duration = seconds.to_string();
+    let mut emu = start(
+        "soak",
+        &["--duration", &duration, "--sample-time", "0.001"],
+        None,
+        true,
+    );
+    let limit = Duration::from_secs_f64(seconds + 60.0);
+    let seen = common::serve_for(&mut emu, ramp, limit);
+    let report = finish(&mut emu);
+    let q = &report["quality_time_s"];
+    let perfect = q["perfect"].as_f64().unwrap();
+    let total: f64 = ["unacceptable", "bad", "ok", "perfect"]
+        .iter()
+        .map(|k| q[*k].as_f64().unwrap_or(0.0))
+        .sum();
+    let share = perfect / total;
+    println!(
+        "soak: {seconds} s at 1 ms: PERFECT {perfect:.3} s of {total:.3} s = {:.4} %; \
+         measurements {}, answers on time {}, overruns {}, remote saw {} ({} in command mode)",
+        100.0 * share,
+        report["fri"]["measurements"],
+        report["fri"]["answers_on_time"],
+        report["run"]["overruns"],
+        seen.measurements,
+        seen.command_cycles,
+    );
+    println!(
+        "report: {}",
+        serde_json::to_string_pretty(&report["fri"]).unwrap()
+    );
+    assert!(share >= 0.999, "PERFECT share {share}");
+}

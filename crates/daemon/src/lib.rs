@@ -3,4 +3,5 @@ pub mod config;
 pub mod demo;
 pub mod experiment;
 pub mod rt;
+pub mod session_info;
 pub mod side;

@@ -17,12 +17,22 @@ fn run_with(
     duration_s: f64,
     edit: &dyn Fn(String) -> String,
 ) -> (Rig, serde_json::Value) {
+    run_with_emulator(scenario, duration_s, edit, "")
+}
+
+fn run_with_emulator(
+    scenario: &str,
+    duration_s: f64,
+    edit: &dyn Fn(String) -> String,
+    emulator_toml: &str,
+) -> (Rig, serde_json::Value) {
     let mut rig = Rig::start(RigOptions {
         scenario,
         duration_s: Some(duration_s),
         stanford: false,
         realtime_1ms: false,
         edit,
+        emulator_toml,
     });
     let t0 = std::time::Instant::now();
     while matches!(rig.emulator.try_wait(), Ok(None)) {
@@ -85,4 +95,25 @@ fn foreign_datagrams_are_ignored() {
         s["fault"].is_null(),
         "a foreign packet reached the controller: {s}"
     );
+}
+
+#[test]
+fn a_krc_sample_time_other_than_the_configured_one_is_refused() {
+    // The KRL program opened FRI at 10 ms; the gains are tuned (and dt taken) for 5 ms.
+    let (_rig, s) = run_with_emulator(
+        "push-release",
+        3.0,
+        &no_change,
+        "[timing]\nsample_time_s = 0.01\n",
+    );
+    assert_eq!(s["fault"]["kind"], "sample_time", "{s}");
+    assert!(
+        (s["fault"]["value"].as_f64().unwrap() - 0.01).abs() < 1e-6,
+        "{s}"
+    );
+    assert_eq!(s["fault"]["limit"], 0.005);
+    assert_eq!(s["state"], "fault");
+    // Held from the start: the admittance never moved the arm despite the push.
+    let moved = s["max_displacement_m"].as_f64().unwrap_or(0.0);
+    assert!(moved < 1e-3, "the arm moved {moved} m");
 }

@@ -52,6 +52,7 @@ fn push_release_settles_at_the_stiffness_displacement_and_returns() {
         stanford: false,
         realtime_1ms: false,
         edit: &no_change,
+        emulator_toml: "",
     });
     let t0 = std::time::Instant::now();
     while matches!(rig.emulator.try_wait(), Ok(None)) {
@@ -99,14 +100,18 @@ fn push_release_settles_at_the_stiffness_displacement_and_returns() {
     }
 }
 
-#[test]
-fn sigterm_leaves_command_mode_and_exits_zero() {
+/// SIGTERM in command mode: decelerate to a hold, get the KRC out of command mode, flush the
+/// log, exit 0. The log's last cycle must show the KRC in monitor mode, with both KRL
+/// conventions (Stanford: asked for; auto: the loop stops answering at the hold and the KRC
+/// leaves command mode by its own timing supervision).
+fn sigterm_leaves_command_mode_and_exits_zero(stanford: bool) {
     let mut rig = Rig::start(RigOptions {
         scenario: "push-release",
         duration_s: None,
-        stanford: true,
+        stanford,
         realtime_1ms: false,
         edit: &no_change,
+        emulator_toml: "",
     });
     rig.wait_for("command mode", LONG, |s| {
         s["fri_state"] == "command" && u(&s["command_cycles"]) > 300
@@ -116,10 +121,44 @@ fn sigterm_leaves_command_mode_and_exits_zero() {
     let stderr = rig.daemon_stderr();
     assert!(exit.success(), "{exit}: {stderr}");
     assert!(stderr.contains("SIGTERM"), "{stderr}");
-    let logs: Vec<_> = std::fs::read_dir(rig.dir.path().join("logs"))
-        .unwrap()
+    let records = log_records(&rig.dir.path().join("logs"));
+    let last = records.last().expect("no cycle logged");
+    assert_eq!(
+        last.fri.state,
+        fri::FriState::Monitor.to_wire(),
+        "the KRC was still in command mode at the last logged cycle {}",
+        last.cycle
+    );
+    // At a hold: the last command-mode step is at most the final half-step of the
+    // deceleration (well below 1e-4 rad per cycle, 0.02 rad/s at 5 ms).
+    let commanding: Vec<_> = records
+        .iter()
+        .filter(|r| r.fri.state == fri::FriState::Command.to_wire())
         .collect();
-    assert!(!logs.is_empty(), "no log written");
+    let tail = &commanding[commanding.len().saturating_sub(2)..];
+    let step = tail
+        .windows(2)
+        .flat_map(|w| {
+            (0..7).map(|j| {
+                (w[1].output.joint_position_command[j] - w[0].output.joint_position_command[j])
+                    .abs()
+            })
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        step < 1e-4,
+        "the arm was still moving ({step} rad per cycle) when command mode ended"
+    );
+}
+
+#[test]
+fn sigterm_leaves_command_mode_and_exits_zero_stanford_krl() {
+    sigterm_leaves_command_mode_and_exits_zero(true);
+}
+
+#[test]
+fn sigterm_leaves_command_mode_and_exits_zero_auto_krl() {
+    sigterm_leaves_command_mode_and_exits_zero(false);
 }
 
 #[test]
@@ -137,6 +176,7 @@ fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refu
         stanford: false,
         realtime_1ms: false,
         edit: &no_change,
+        emulator_toml: "",
     });
     let krc_t = |s: &serde_json::Value| f(&s["krc_time_s"]);
     let settled = |s: &serde_json::Value, k: f64| {
@@ -220,6 +260,7 @@ fn realtime_60_s_at_1_ms_reports_latency_and_misses() {
         stanford: false,
         realtime_1ms: true,
         edit: &no_change,
+        emulator_toml: "",
     });
     let t0 = std::time::Instant::now();
     while matches!(rig.emulator.try_wait(), Ok(None)) {
@@ -242,4 +283,71 @@ fn realtime_60_s_at_1_ms_reports_latency_and_misses() {
     assert!(u(&l["p99"]) > 0);
     rig.signal("TERM");
     assert!(rig.wait_exit(Duration::from_secs(30)).success());
+}
+
+/// `dq-admittance tare` (the control socket) while the arm is free: a 3 N sensor offset reads
+/// as a force before, and is gone after the tare; the tare is logged as requested and done.
+#[test]
+fn tare_on_request_removes_the_sensor_offset() {
+    let scenarios = tempfile::tempdir().unwrap();
+    let scenario = scenarios.path().join("still.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"still\"\ndescription = \"no contact\"\nduration_s = 600.0\n",
+    )
+    .unwrap();
+    let mut rig = Rig::start(RigOptions {
+        scenario: scenario.to_str().unwrap(),
+        duration_s: None,
+        stanford: false,
+        realtime_1ms: false,
+        edit: &no_change,
+        emulator_toml: "[sensor]\nforce_offset_n = [3.0, 0.0, 0.0]\n",
+    });
+    let force_norm = |s: &serde_json::Value| {
+        (0..3)
+            .map(|i| f(&s["force_n"][i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let before = rig.wait_for("command mode with the offset", LONG, |s| {
+        s["fri_state"] == "command" && u(&s["command_cycles"]) > 200
+    });
+    assert!(
+        (force_norm(&before) - 3.0).abs() < 0.5,
+        "offset before the tare: {}",
+        before["force_n"]
+    );
+    let reply = rig.request("tare").expect("no reply to tare");
+    assert_eq!(reply["ok"], true, "{reply}");
+    let after = rig.wait_for("the tare", LONG, |s| u(&s["tares"]) >= 1);
+    let settled = rig.wait_for("200 more cycles", LONG, |s| {
+        u(&s["command_cycles"]) > u(&after["command_cycles"]) + 200
+    });
+    assert!(
+        force_norm(&settled) < 0.3,
+        "force after the tare: {}",
+        settled["force_n"]
+    );
+    rig.signal("TERM");
+    let exit = rig.wait_exit(Duration::from_secs(120));
+    assert!(exit.success(), "{exit}: {}", rig.daemon_stderr());
+    let mut requested = 0;
+    let mut done = 0;
+    for entry in std::fs::read_dir(rig.dir.path().join("logs")).unwrap() {
+        let (items, _) = telemetry::read_all(&entry.unwrap().path()).unwrap();
+        for item in items {
+            if let telemetry::LogItem::Event(e) = item {
+                match e.kind {
+                    telemetry::EventKind::TareRequested { samples, .. } => {
+                        assert_eq!(samples, 200);
+                        requested += 1;
+                    }
+                    telemetry::EventKind::Tare { .. } => done += 1,
+                    _ => {}
+                }
+            }
+        }
+    }
+    assert_eq!((requested, done), (1, 1), "tare events in the log");
 }

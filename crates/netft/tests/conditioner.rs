@@ -446,3 +446,67 @@ fn invalid_configuration_names_the_field() {
         })
     ));
 }
+
+#[test]
+fn live_filter_change_does_not_step_the_output() {
+    let mut config = ConditionerConfig::new(calibration());
+    config.low_pass_cutoff_hz = Some(5.0);
+    let mut conditioner = WrenchConditioner::new(config).unwrap();
+    let identity = Rotation3::identity();
+    let zero = Wrench::zero();
+    conditioner
+        .step(Some(&record(1, &zero)), &identity, DT)
+        .unwrap();
+    // Halfway up a step through the slow filter, switch to a fast one.
+    let step = Wrench::from_array([10.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let mut last = 0.0;
+    for n in 2..40 {
+        last = conditioner
+            .step(Some(&record(n, &step)), &identity, DT)
+            .unwrap()
+            .force
+            .x;
+    }
+    assert!(last > 1.0 && last < 9.0, "mid-step value {last}");
+    conditioner
+        .set_filtering(
+            Some(50.0),
+            Some(Deadband::uniform(0.2, 0.01, DeadbandMode::Shrink)),
+        )
+        .unwrap();
+    let next = conditioner
+        .step(Some(&record(40, &step)), &identity, DT)
+        .unwrap()
+        .force
+        .x;
+    // Seeded at the last filtered value: one cycle of a 50 Hz filter, minus the deadband.
+    assert!(
+        next >= last - 0.2 - 1e-9,
+        "output fell from {last} to {next}"
+    );
+    assert!(next - last < 1.0, "output jumped from {last} to {next}");
+    let mut settled = 0.0;
+    for n in 41..200 {
+        settled = conditioner
+            .step(Some(&record(n, &step)), &identity, DT)
+            .unwrap()
+            .force
+            .x;
+    }
+    assert!(
+        (settled - 9.8).abs() < 1e-3,
+        "settles at 10 N minus the deadband, got {settled}"
+    );
+    // A bad value is refused and nothing changes.
+    let refused = conditioner.set_filtering(Some(f64::NAN), None);
+    assert!(refused.is_err());
+    let again = conditioner
+        .step(Some(&record(200, &step)), &identity, DT)
+        .unwrap()
+        .force
+        .x;
+    assert!(
+        (again - 9.8).abs() < 1e-3,
+        "deadband kept after a refused change: {again}"
+    );
+}

@@ -34,8 +34,8 @@ pub mod schemas;
 mod writer;
 
 pub use error::{CdrError, CdrErrorKind, TelemetryError};
-pub use reader::{ConfigSnapshot, LogItem, LogReader, RecoveryReport, read_all};
+pub use reader::{ConfigSnapshot, LogItem, LogReader, MetadataRecord, RecoveryReport, read_all};
 pub use record::{
     ControllerOutputs, CycleRecord, CycleTiming, Event, EventKind, FriInputs, JOINTS, SensorInputs,
 };
-pub use writer::{LogOptions, SessionLogWriter, WriterStats};
+pub use writer::{LogOptions, SESSION_METADATA, SessionLogWriter, WriterStats};

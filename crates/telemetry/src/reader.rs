@@ -48,6 +48,17 @@ pub enum LogItem {
     Config(ConfigSnapshot),
     /// The cycles before a fault.
     FlightRecorder(FlightRecorderDump),
+    /// A metadata record (`config`, and [`crate::SESSION_METADATA`]).
+    Metadata(MetadataRecord),
+}
+
+/// An MCAP metadata record.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct MetadataRecord {
+    /// Record name.
+    pub name: String,
+    /// Its key-value pairs.
+    pub entries: std::collections::BTreeMap<String, String>,
 }
 
 /// How much of a file could be read.
@@ -168,6 +179,10 @@ impl Decoder {
             }
             Record::Channel(ch) => self.channel(&ch),
             Record::Message { header, data } => self.message(&header, &data),
+            Record::Metadata(m) => self.pending.push_back(Ok(LogItem::Metadata(MetadataRecord {
+                name: m.name,
+                entries: m.metadata,
+            }))),
             Record::Chunk { header, data } => {
                 // Decode the whole chunk before taking any of it, so a corrupt chunk is
                 // dropped whole and `readable_bytes` stays a clean record boundary.

@@ -227,6 +227,31 @@ pub enum EventKind {
         /// Records lost since the session started.
         total: u64,
     },
+    /// New gains taken over (ramped) between two cycles; their config is the next new
+    /// `/lwr/config` snapshot.
+    GainsApplied {
+        /// Cycles processed before (replay applies it at the same boundary).
+        after_cycles: u64,
+        /// Length of the ramp, cycles.
+        ramp_cycles: u32,
+    },
+    /// A tare was requested (`dq-admittance tare`).
+    TareRequested {
+        /// Cycles processed before.
+        after_cycles: u64,
+        /// Records to average.
+        samples: u32,
+    },
+    /// `dq-admittance clear-fault` was received.
+    ClearFaultRequested {
+        /// Cycles processed before.
+        after_cycles: u64,
+    },
+    /// SIGTERM or SIGINT was received.
+    ShutdownRequested {
+        /// Cycles processed before.
+        after_cycles: u64,
+    },
 }
 
 impl EventKind {
@@ -241,6 +266,10 @@ impl EventKind {
             Self::Reload { .. } => 6,
             Self::Tare { .. } => 7,
             Self::RecordsLost { .. } => 8,
+            Self::GainsApplied { .. } => 9,
+            Self::TareRequested { .. } => 10,
+            Self::ClearFaultRequested { .. } => 11,
+            Self::ShutdownRequested { .. } => 12,
         }
     }
 
@@ -274,6 +303,26 @@ impl core::fmt::Display for EventKind {
                     f,
                     "{lost} cycle records lost before the logger ({total} in total)"
                 )
+            }
+            Self::GainsApplied {
+                after_cycles,
+                ramp_cycles,
+            } => write!(
+                f,
+                "new gains applied after cycle {after_cycles}, ramped over {ramp_cycles} cycles"
+            ),
+            Self::TareRequested {
+                after_cycles,
+                samples,
+            } => write!(
+                f,
+                "tare of {samples} samples requested after cycle {after_cycles}"
+            ),
+            Self::ClearFaultRequested { after_cycles } => {
+                write!(f, "clear-fault requested after cycle {after_cycles}")
+            }
+            Self::ShutdownRequested { after_cycles } => {
+                write!(f, "shutdown requested after cycle {after_cycles}")
             }
         }
     }

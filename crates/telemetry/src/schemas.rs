@@ -156,14 +156,18 @@ pub fn event_definition() -> String {
         "# One event of a dq-admittance session. Which fields are meaningful depends on kind.\n\
          uint8 FRI_STATE_CHANGED=1\nuint8 FRI_QUALITY_CHANGED=2\nuint8 CONTROLLER_STATE_CHANGED=3\n\
          uint8 FAULT=4\nuint8 FAULT_CLEARED=5\nuint8 RELOAD=6\nuint8 TARE=7\nuint8 RECORDS_LOST=8\n\
+         uint8 GAINS_APPLIED=9\nuint8 TARE_REQUESTED=10\nuint8 CLEAR_FAULT_REQUESTED=11\n\
+         uint8 SHUTDOWN_REQUESTED=12\n\
          builtin_interfaces/Time stamp\n\
          uint64 cycle\n\
          uint8 kind\n\
          uint32 from   # previous state or quality code\n\
-         uint32 to     # new state or quality code; RELOAD: 1 accepted, 0 refused\n\
+         uint32 to     # new state or quality code; RELOAD: 1 accepted, 0 refused;\n\
+         # GAINS_APPLIED: ramp cycles; TARE_REQUESTED: samples\n\
          uint32 flags  # FAULT, FAULT_CLEARED: fault bits\n\
          uint64 lost   # RECORDS_LOST: records lost in this gap\n\
-         uint64 total  # RECORDS_LOST: records lost since the session started\n\
+         uint64 total  # RECORDS_LOST: records lost since the session started;\n\
+         # *_REQUESTED, GAINS_APPLIED: cycles processed before the command took effect\n\
          float64[6] values  # TARE: bias [Fx Fy Fz Tx Ty Tz], N and Nm, sensor frame\n",
         TIME_DEF,
     ])

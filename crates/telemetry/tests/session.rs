@@ -25,10 +25,22 @@ fn event(rec: &CycleRecord, kind: EventKind) -> Event {
     }
 }
 
+/// Facts the config does not hold (what the daemon logs as the `session` metadata record).
+fn session_info() -> std::collections::BTreeMap<String, String> {
+    std::collections::BTreeMap::from([
+        ("krl".to_owned(), "auto".to_owned()),
+        (
+            "calibration.counts_per_force".to_owned(),
+            "1000000".to_owned(),
+        ),
+    ])
+}
+
 /// Writes `n` cycles with a few events and one config change; returns the files and events.
 fn write_session(dir: &Path, n: u64, options: LogOptions) -> (Vec<PathBuf>, Vec<Event>) {
     let urdf = common::urdf();
     let mut w = SessionLogWriter::create_at(dir, common::CONFIG, &urdf, options, start()).unwrap();
+    w.set_session_info(session_info()).unwrap();
     let mut events = Vec::new();
     for i in 0..n {
         let rec = common::cycle(i, PERIOD_NS);
@@ -250,10 +262,14 @@ fn every_cycle_and_channel_reads_back() {
         .iter()
         .map(|idx| mcap::read::metadata(&bytes, idx).unwrap())
         .collect();
-    assert_eq!(meta.len(), 2);
+    // The start config, the session facts, then the config after the reload.
+    assert_eq!(meta.len(), 3);
     assert_eq!(meta[0].name, "config");
     assert_eq!(meta[0].metadata["controller.k_p"], "2.5");
-    assert_eq!(meta[1].metadata["controller.k_p"], "3.0");
+    assert_eq!(meta[1].name, telemetry::SESSION_METADATA);
+    assert_eq!(meta[1].metadata, session_info());
+    assert_eq!(meta[2].name, "config");
+    assert_eq!(meta[2].metadata["controller.k_p"], "3.0");
     let names: Vec<&str> = summary
         .attachment_indexes
         .iter()
@@ -288,9 +304,21 @@ fn assert_self_contained(path: &Path) -> (Vec<u64>, bool) {
             .any(|a| a.name == "lwr4plus.urdf")
     );
     assert!(
-        matches!(items.first(), Some(LogItem::Config(_))),
+        matches!(
+            items.iter().find(|i| !matches!(i, LogItem::Metadata(_))),
+            Some(LogItem::Config(_))
+        ),
         "config comes first"
     );
+    // Every file carries the session facts (a replay of one file needs them).
+    let session: Vec<_> = items
+        .iter()
+        .filter_map(|i| match i {
+            LogItem::Metadata(m) if m.name == telemetry::SESSION_METADATA => Some(&m.entries),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(session, [&session_info()], "{path:?}: session metadata");
     let cycles = items
         .iter()
         .filter_map(|i| match i {

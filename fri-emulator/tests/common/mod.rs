@@ -125,7 +125,16 @@ pub struct Seen {
 
 /// Answers every measurement until the emulator exits. `command(k, q_entry)` gives the joint
 /// command for command-mode cycle k (1 on entry) from the joints at entry.
-pub fn serve(emu: &mut Emulator, mut command: impl FnMut(u64, &[f64; 7]) -> [f64; 7]) -> Seen {
+pub fn serve(emu: &mut Emulator, command: impl FnMut(u64, &[f64; 7]) -> [f64; 7]) -> Seen {
+    serve_for(emu, command, Duration::from_secs(120))
+}
+
+/// As [`serve`], failing if the emulator has not finished within `limit`.
+pub fn serve_for(
+    emu: &mut Emulator,
+    mut command: impl FnMut(u64, &[f64; 7]) -> [f64; 7],
+    limit: Duration,
+) -> Seen {
     let mut session = RemoteSession::new(SessionConfig {
         cmd_flags: CmdFlags::JNTPOS,
         ..SessionConfig::default()
@@ -136,7 +145,7 @@ pub fn serve(emu: &mut Emulator, mut command: impl FnMut(u64, &[f64; 7]) -> [f64
     let mut out = [0u8; 376];
     let mut entry = [0.0; 7];
     let mut prev_cmd: Option<[f64; 7]> = None;
-    let deadline = Instant::now() + Duration::from_secs(120);
+    let deadline = Instant::now() + limit;
     loop {
         assert!(Instant::now() < deadline, "emulator did not finish");
         match emu.socket.recv_from(&mut buf) {

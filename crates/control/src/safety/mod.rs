@@ -42,6 +42,9 @@ pub enum FaultKind {
     FriQuality,
     /// The KRC left command mode without our request.
     Fallback,
+    /// The KRC's measurement sample time (`intf.desiredMsrSampleTime`, s) differs from the
+    /// configured `robot.sample_time_s`: the controller's dt would be wrong.
+    SampleTime,
 }
 
 impl FaultKind {
@@ -61,6 +64,7 @@ impl FaultKind {
             Self::SensorError => 1 << 10,
             Self::FriQuality => 1 << 11,
             Self::Fallback => 1 << 12,
+            Self::SampleTime => 1 << 13,
         }
     }
 
@@ -80,6 +84,7 @@ impl FaultKind {
             Self::SensorError => "sensor_error",
             Self::FriQuality => "fri_quality",
             Self::Fallback => "fallback",
+            Self::SampleTime => "sample_time",
         }
     }
 }

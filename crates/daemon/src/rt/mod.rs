@@ -3,7 +3,9 @@
 //! before the loop; the loop itself ([`cycle`]) does not allocate, lock or block except in
 //! the one receive.
 
+pub mod core;
 mod cycle;
+mod derive;
 pub mod latency;
 pub mod monitor;
 mod record;
@@ -20,6 +22,7 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 use telemetry::{CycleRecord, Event};
 
 use crate::config::{Config, SafetyLimits};
+pub use derive::{SensorFiltering, sensor_filtering};
 pub use monitor::{Monitor, MonitorSnapshot, RtState};
 
 thread_local! {
@@ -79,6 +82,8 @@ pub enum RtCommand {
         gains: Gains,
         /// Supervisor bounds.
         safety: SafetyConfig,
+        /// Sensor filter and deadband (applied at once, without a step).
+        filtering: SensorFiltering,
         /// Ramp, s.
         ramp_s: f64,
     },

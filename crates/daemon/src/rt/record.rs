@@ -3,7 +3,7 @@
 use control::{ControlOutput, Wrench};
 use dq::DualQuaternion;
 use fri::Measurement;
-use netft::{ClientStats, RdtRecord};
+use netft::RdtRecord;
 use telemetry::CycleRecord;
 
 fn vec8(x: &DualQuaternion) -> [f64; 8] {
@@ -15,7 +15,7 @@ pub(crate) fn fill_record(
     r: &mut CycleRecord,
     msr: &Measurement,
     sample: &Option<RdtRecord>,
-    rdt: &ClientStats,
+    sensor_lost_total: u64,
     wrench_base: &Wrench,
     output: Option<&ControlOutput>,
     x: &DualQuaternion,
@@ -54,7 +54,7 @@ pub(crate) fn fill_record(
         s.status = rec.status.0;
         s.counts = rec.counts;
     }
-    s.lost_total = u32::try_from(rdt.sequence.lost).unwrap_or(u32::MAX);
+    s.lost_total = u32::try_from(sensor_lost_total).unwrap_or(u32::MAX);
     s.wrench = [
         wrench_base.force.x,
         wrench_base.force.y,

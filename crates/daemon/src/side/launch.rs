@@ -173,6 +173,7 @@ pub fn launch(options: LaunchOptions) -> anyhow::Result<Daemon> {
         krl: options.krl,
         calibration,
     };
+    let session_info = crate::session_info::to_map(settings.krl, &settings.calibration);
     let handles = rt::start(settings, sockets)?;
     let side = super::start(
         SideSettings {
@@ -180,6 +181,7 @@ pub fn launch(options: LaunchOptions) -> anyhow::Result<Daemon> {
             config: options.config,
             config_text: options.config_text,
             overrides: options.overrides,
+            session_info,
         },
         handles,
     )?;

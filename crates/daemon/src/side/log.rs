@@ -25,7 +25,11 @@ pub(super) struct Logger {
 }
 
 impl Logger {
-    pub(super) fn start(config: &Config, text: &str) -> Self {
+    pub(super) fn start(
+        config: &Config,
+        text: &str,
+        session_info: &std::collections::BTreeMap<String, String>,
+    ) -> Self {
         let l = &config.logging;
         if !l.enabled {
             return Self {
@@ -43,7 +47,11 @@ impl Logger {
             flight_recorder_cycles: (FLIGHT_RECORDER_S / dt).ceil() as usize,
             ..LogOptions::default()
         };
-        match SessionLogWriter::create(&l.dir, text, URDF, options) {
+        let created = SessionLogWriter::create(&l.dir, text, URDF, options).and_then(|mut w| {
+            w.set_session_info(session_info.clone())?;
+            Ok(w)
+        });
+        match created {
             Ok(w) => {
                 let paths = w.paths().to_vec();
                 Self {

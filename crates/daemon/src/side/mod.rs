@@ -33,6 +33,8 @@ pub struct SideSettings {
     pub config_text: String,
     /// Applies the command-line overrides to a freshly read configuration.
     pub overrides: launch::Overrides,
+    /// Facts a replay needs besides the config ([`crate::session_info`]).
+    pub session_info: std::collections::BTreeMap<String, String>,
 }
 
 /// How the side thread ended.
@@ -96,7 +98,11 @@ async fn side_main(
         monitor,
     } = rt;
     let notifier = notify::Notifier::from_env();
-    let mut logger = log::Logger::start(&settings.config, &settings.config_text);
+    let mut logger = log::Logger::start(
+        &settings.config,
+        &settings.config_text,
+        &settings.session_info,
+    );
     if let Ok(mut s) = state.lock() {
         s.log_files = logger.paths();
         s.log_error = logger.error();
@@ -246,6 +252,7 @@ fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> R
         .send(RtCommand::Update {
             gains: update.gains,
             safety,
+            filtering: crate::rt::sensor_filtering(&update.conditioning),
             ramp_s: update.ramp_s,
         })
         .is_err()

@@ -66,7 +66,7 @@ impl SideState {
     }
 }
 
-const KINDS: [FaultKind; 13] = [
+const KINDS: [FaultKind; 14] = [
     FaultKind::JointPosition(0),
     FaultKind::JointVelocity(0),
     FaultKind::JointAcceleration(0),
@@ -80,6 +80,7 @@ const KINDS: [FaultKind; 13] = [
     FaultKind::SensorError,
     FaultKind::FriQuality,
     FaultKind::Fallback,
+    FaultKind::SampleTime,
 ];
 
 /// Name of a fault bit.

@@ -30,6 +30,8 @@ pub struct RigOptions<'a> {
     /// Real time at 1 ms instead of lockstep at 5 ms.
     pub realtime_1ms: bool,
     pub edit: &'a dyn Fn(String) -> String,
+    /// Extra emulator configuration (TOML tables), e.g. a sensor offset.
+    pub emulator_toml: &'a str,
 }
 
 fn ready(line: &str, key: &str) -> SocketAddr {
@@ -81,9 +83,13 @@ impl Rig {
         } else {
             emu.arg("--lockstep");
         }
-        if o.stanford {
+        if o.stanford || !o.emulator_toml.is_empty() {
+            let mut toml = o.emulator_toml.to_owned();
+            if o.stanford {
+                toml.push_str("\n[krl]\nconvention = \"stanford\"\n");
+            }
             let path = dir.path().join("emulator.toml");
-            std::fs::write(&path, "[krl]\nconvention = \"stanford\"\n").unwrap();
+            std::fs::write(&path, toml).unwrap();
             emu.arg("--config").arg(path);
         }
         if let Some(d) = o.duration_s {

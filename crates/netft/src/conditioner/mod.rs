@@ -87,6 +87,10 @@ pub struct WrenchConditioner {
     tare: Option<TareInProgress>,
     filter: Option<LowPass6>,
     filter_needs_init: bool,
+    /// Output of the filter stage last cycle (before the deadband), to seed a new filter.
+    last_filtered: Option<[f64; 6]>,
+    /// The next filter built starts from `last_filtered` (after a live change of cutoff).
+    seed_from_last: bool,
     last_raw: Option<Wrench>,
     last_id: Option<(u32, u32)>,
     cycles_without_sample: u32,
@@ -114,6 +118,8 @@ impl WrenchConditioner {
             tare: None,
             filter: None,
             filter_needs_init: true,
+            last_filtered: None,
+            seed_from_last: false,
             last_raw: None,
             last_id: None,
             cycles_without_sample: 0,
@@ -146,6 +152,30 @@ impl WrenchConditioner {
     pub fn note_device_bias(&mut self, tool_in_base: &Rotation3<f64>) {
         self.bias = self.tool_gravity(tool_in_base) * -1.0;
         self.filter_needs_init = true;
+    }
+
+    /// Changes the low-pass cutoff and the deadband while running (a live reload). A new
+    /// filter starts from the last filtered value, so the output does not step when the
+    /// cutoff changes (turning the filter off passes the raw value from the next cycle).
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`](crate::Error::InvalidConfig) naming the bad field; nothing is
+    /// changed then.
+    pub fn set_filtering(
+        &mut self,
+        low_pass_cutoff_hz: Option<f64>,
+        deadband: Option<Deadband>,
+    ) -> Result<()> {
+        let mut config = self.config;
+        config.low_pass_cutoff_hz = low_pass_cutoff_hz;
+        config.deadband = deadband;
+        config.validate()?;
+        if config.low_pass_cutoff_hz != self.config.low_pass_cutoff_hz {
+            self.filter = None;
+            self.seed_from_last = true;
+        }
+        self.config = config;
+        Ok(())
     }
 
     /// Starts averaging the next `samples` new samples (>= 1; 0 is treated as 1).
@@ -334,6 +364,7 @@ impl WrenchConditioner {
     /// Runs the low-pass filter if configured; `None` if `dt` is invalid for the cutoff.
     fn filter_step(&mut self, x: &[f64; 6], dt: f64) -> Option<[f64; 6]> {
         let Some(cutoff) = self.config.low_pass_cutoff_hz else {
+            self.last_filtered = Some(*x);
             return Some(*x);
         };
         let filter = match &mut self.filter {
@@ -343,12 +374,24 @@ impl WrenchConditioner {
                 }
                 filter
             }
-            None => self.filter.insert(LowPass6::new(cutoff, dt)?),
+            None => {
+                let filter = self.filter.insert(LowPass6::new(cutoff, dt)?);
+                if self.seed_from_last
+                    && !self.filter_needs_init
+                    && let Some(last) = &self.last_filtered
+                {
+                    filter.reset_to(last);
+                }
+                self.seed_from_last = false;
+                filter
+            }
         };
         if self.filter_needs_init {
             filter.reset_to(x);
             self.filter_needs_init = false;
         }
-        Some(filter.step(x))
+        let out = filter.step(x);
+        self.last_filtered = Some(out);
+        Some(out)
     }
 }

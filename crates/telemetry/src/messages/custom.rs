@@ -246,6 +246,16 @@ pub fn event(buf: &mut Vec<u8>, ev: &Event) {
         EventKind::Reload { accepted } => to = u32::from(accepted),
         EventKind::Tare { bias } => values = bias,
         EventKind::RecordsLost { lost: l, total: t } => (lost, total) = (l, t),
+        EventKind::GainsApplied {
+            after_cycles,
+            ramp_cycles,
+        } => (total, to) = (after_cycles, ramp_cycles),
+        EventKind::TareRequested {
+            after_cycles,
+            samples,
+        } => (total, to) = (after_cycles, samples),
+        EventKind::ClearFaultRequested { after_cycles }
+        | EventKind::ShutdownRequested { after_cycles } => total = after_cycles,
     }
     let mut w = CdrWriter::new(buf);
     w.stamp(ev.stamp_ns);
@@ -299,6 +309,20 @@ pub fn decode_event(bytes: &[u8]) -> Result<Event, CdrError> {
         6 => EventKind::Reload { accepted: to != 0 },
         7 => EventKind::Tare { bias: values },
         8 => EventKind::RecordsLost { lost, total },
+        9 => EventKind::GainsApplied {
+            after_cycles: total,
+            ramp_cycles: to,
+        },
+        10 => EventKind::TareRequested {
+            after_cycles: total,
+            samples: to,
+        },
+        11 => EventKind::ClearFaultRequested {
+            after_cycles: total,
+        },
+        12 => EventKind::ShutdownRequested {
+            after_cycles: total,
+        },
         _ => return Err(bad("kind")),
     };
     Ok(Event {

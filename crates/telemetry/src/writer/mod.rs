@@ -10,6 +10,8 @@
 
 mod segment;
 
+pub use segment::SESSION_METADATA;
+
 use std::collections::{BTreeMap, VecDeque};
 use std::fs::{File, OpenOptions};
 use std::io::BufWriter;
@@ -126,6 +128,7 @@ pub struct SessionLogWriter {
     options: LogOptions,
     config_toml: String,
     config_metadata: BTreeMap<String, String>,
+    session_info: BTreeMap<String, String>,
     urdf: String,
     segment: Option<Segment<FileSink>>,
     stopped: bool,
@@ -206,6 +209,7 @@ impl SessionLogWriter {
             options,
             config_toml: config_toml.to_owned(),
             config_metadata,
+            session_info: BTreeMap::new(),
             urdf: urdf.to_owned(),
             segment: None,
             stopped: false,
@@ -219,6 +223,21 @@ impl SessionLogWriter {
         };
         writer.open_segment(epoch_ns(start))?;
         Ok(writer)
+    }
+
+    /// Records facts about the session that the config text does not hold (e.g. the KRL
+    /// convention and a calibration read from the sensor), as the metadata record
+    /// [`SESSION_METADATA`] of this file and of every later one.
+    ///
+    /// # Errors
+    /// Writing the record failed (the writer stops).
+    pub fn set_session_info(
+        &mut self,
+        info: BTreeMap<String, String>,
+    ) -> Result<(), TelemetryError> {
+        self.session_info = info;
+        let info = self.session_info.clone();
+        self.with_segment(|seg, _| seg.write_metadata(SESSION_METADATA, info))
     }
 
     /// Counters so far.
@@ -268,6 +287,7 @@ impl SessionLogWriter {
             urdf: &self.urdf,
             session_stamp: &self.session_stamp,
             part: self.next_part - 1,
+            session_info: &self.session_info,
         };
         self.paths.push(path.clone());
         self.stats.files += 1;

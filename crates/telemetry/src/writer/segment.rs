@@ -91,7 +91,12 @@ pub(crate) struct SessionStatics<'a> {
     pub(crate) urdf: &'a str,
     pub(crate) session_stamp: &'a str,
     pub(crate) part: u32,
+    /// Facts about the session the config file does not hold (metadata record `session`).
+    pub(crate) session_info: &'a BTreeMap<String, String>,
 }
+
+/// Name of the metadata record with the session facts (KRL convention, sensor calibration).
+pub const SESSION_METADATA: &str = "session";
 
 /// One open MCAP file.
 pub(crate) struct Segment<W: Write + Seek> {
@@ -198,6 +203,9 @@ impl<W: Write + Seek> Segment<W> {
                 metadata: meta,
             })
             .map_err(|e| self.err(e))?;
+        if !statics.session_info.is_empty() {
+            self.write_metadata(SESSION_METADATA, statics.session_info.clone())?;
+        }
         self.attach(
             at_ns,
             "config.toml",

@@ -37,6 +37,7 @@ fn statics_for_test<'a>(meta: &'a BTreeMap<String, String>) -> SessionStatics<'a
         urdf: "<robot name=\"x\"/>",
         session_stamp: "20260101T000000Z",
         part: 0,
+        session_info: meta,
     }
 }
 

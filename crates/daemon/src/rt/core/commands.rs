@@ -1,0 +1,126 @@
+//! Commands from the side thread, applied between cycles: new gains (ramped), tare,
+//! clear-fault, shutdown.
+
+use std::sync::atomic::Ordering::Relaxed;
+
+use control::Gains;
+use fri::Mode;
+use telemetry::EventKind;
+
+use super::{CycleCore, Ramp};
+use crate::rt::RtCommand;
+use crate::rt::derive::blend;
+use crate::rt::monitor::RtState;
+
+impl CycleCore {
+    pub(super) fn advance_ramp(&mut self) {
+        let Some(mut ramp) = self.ramp else { return };
+        ramp.done += 1;
+        if ramp.done >= ramp.cycles {
+            self.gains = ramp.to;
+            self.ramp = None;
+            self.monitor.ramping.store(0, Relaxed);
+            return;
+        }
+        let s = f64::from(ramp.done) / f64::from(ramp.cycles);
+        if let Ok(g) = Gains::new(blend(&ramp.from, ramp.to.spec(), s)) {
+            self.gains = g;
+        }
+        self.ramp = Some(ramp);
+    }
+
+    /// Applies a command from the side thread between two cycles and logs it as an event
+    /// (with the cycles processed before it, for replay). Returns gains to free off the thread.
+    pub fn apply(&mut self, command: RtCommand) -> Option<Gains> {
+        let after = self.cycles_processed;
+        let mut old_gains = None;
+        match command {
+            RtCommand::Update {
+                gains,
+                safety,
+                filtering,
+                ramp_s,
+            } => {
+                // Validated by the side thread already; a refusal here keeps the old.
+                let _ = self
+                    .conditioner
+                    .set_filtering(filtering.low_pass_cutoff_hz, filtering.deadband);
+                let old = self.gains;
+                let cycles = (ramp_s / self.dt())
+                    .ceil()
+                    .max(1.0)
+                    .min(f64::from(u32::MAX)) as u32;
+                self.ramp = Some(Ramp {
+                    from: *old.spec(),
+                    to: gains,
+                    cycles,
+                    done: 0,
+                });
+                if self.controller.is_none() {
+                    // Not commanding: nothing to blend from.
+                    self.gains = gains;
+                    self.ramp = None;
+                }
+                let _ = self.supervisor.set_config(safety);
+                self.monitor.gain_updates.fetch_add(1, Relaxed);
+                self.monitor
+                    .ramping
+                    .store(u64::from(self.ramp.is_some()), Relaxed);
+                self.event(EventKind::GainsApplied {
+                    after_cycles: after,
+                    ramp_cycles: cycles,
+                });
+                old_gains = Some(old);
+            }
+            RtCommand::Tare { samples } => {
+                self.conditioner
+                    .request_tare(samples, netft::TareTool::Attached);
+                self.event(EventKind::TareRequested {
+                    after_cycles: after,
+                    samples,
+                });
+            }
+            RtCommand::ClearFault => {
+                self.event(EventKind::ClearFaultRequested {
+                    after_cycles: after,
+                });
+                self.clear_fault();
+            }
+            RtCommand::Shutdown => {
+                self.event(EventKind::ShutdownRequested {
+                    after_cycles: after,
+                });
+                self.shutting_down = true;
+                self.set_state(RtState::Stopping);
+                if self.session.mode() == Mode::Monitor {
+                    self.stop_requested = true;
+                }
+            }
+        }
+        old_gains
+    }
+
+    pub(super) fn clear_fault(&mut self) {
+        let Some(fault) = self.supervisor.clear() else {
+            return;
+        };
+        self.conditioner.clear_fault();
+        self.monitor.fault_bits.store(0, Relaxed);
+        self.event(EventKind::FaultCleared {
+            flags: fault.kind.bit(),
+        });
+        if self.shutting_down {
+            return;
+        }
+        self.hold = None;
+        self.start_requested = false;
+        if self.session.mode() == Mode::Command {
+            // Bumpless: re-seed from the measured pose, keep x_d.
+            let measured = self.record.measured_joints();
+            self.enter_command_mode(measured);
+            self.set_state(RtState::Commanding);
+        } else {
+            self.set_state(RtState::Monitor);
+        }
+    }
+}

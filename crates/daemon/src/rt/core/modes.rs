@@ -1,0 +1,194 @@
+//! Command and monitor mode: entering command mode, one command cycle (supervisor, then
+//! controller or hold), the shutdown hold, and latching faults.
+
+use std::sync::atomic::Ordering::Relaxed;
+
+use control::safety::{Fault, FaultKind, Hold, PreCheck, SensorHealth};
+use control::{ControlInput, Controller, Wrench};
+use fri::FriQuality;
+use telemetry::EventKind;
+
+use super::CycleCore;
+use crate::rt::KrlChoice;
+use crate::rt::monitor::{RtState, store_f64};
+
+/// Cycles the command stays still before the loop gives up waiting for monitor mode.
+const STOP_WAIT_CYCLES: u32 = 400;
+
+impl CycleCore {
+    pub(super) fn enter_command_mode(&mut self, q: [f64; 7]) {
+        match Controller::new(self.robot, q, self.x_d) {
+            Ok(c) => {
+                if self.x_d.is_none() {
+                    // `desired_pose.source = "start"`: the pose at the first entry stays x_d.
+                    self.x_d = Some(c.x_d());
+                }
+                self.controller = Some(c);
+            }
+            Err(_) => self.controller = None,
+        }
+        self.last_command = q;
+        self.last_qdot = [0.0; 7];
+        if self.supervisor.fault().is_some() || self.shutting_down {
+            self.hold = Some(Hold::start(q, [0.0; 7], self.hold_deceleration()));
+        }
+    }
+
+    pub(super) fn hold_deceleration(&self) -> f64 {
+        self.supervisor.config().hold_deceleration
+    }
+
+    /// One command-mode cycle; returns the joint command (rad).
+    pub(super) fn command_cycle(
+        &mut self,
+        cycle: u64,
+        q: [f64; 7],
+        wrench_base: Wrench,
+        sensor: SensorHealth,
+        quality_ok: bool,
+    ) -> [f64; 7] {
+        let dt = self.dt();
+        self.monitor.command_cycles.fetch_add(1, Relaxed);
+        if self.hold.is_none() && !self.shutting_down {
+            let pre = PreCheck {
+                q_measured: q,
+                wrench: wrench_base,
+                sensor,
+                quality_ok,
+                fallback: false,
+            };
+            if let Some(f) = self.supervisor.check_inputs(cycle, &pre) {
+                self.on_fault(f);
+            } else if self.controller.is_some() {
+                self.advance_ramp();
+                let gains = self.gains;
+                let input = ControlInput {
+                    q_measured: q,
+                    wrench_base,
+                    dt,
+                };
+                let stepped = self.controller.as_mut().map(|c| c.step(&input, &gains));
+                if let Some(out) = stepped {
+                    match self
+                        .supervisor
+                        .check_command(cycle, &out, &self.last_qdot, dt)
+                    {
+                        Some(f) => self.on_fault(f),
+                        None => {
+                            self.set_state(RtState::Commanding);
+                            self.track_step(&out.q_cmd);
+                            self.last_command = out.q_cmd;
+                            self.last_qdot = out.qdot_cmd;
+                            return out.q_cmd;
+                        }
+                    }
+                }
+            } else {
+                self.latch(Fault {
+                    kind: FaultKind::NonFinite,
+                    cycle,
+                    value: f64::NAN,
+                    limit: f64::NAN,
+                });
+            }
+        }
+        // Fault or shutdown: follow the hold.
+        let fresh = Hold::start(self.last_command, self.last_qdot, self.hold_deceleration());
+        let hold = self.hold.get_or_insert(fresh);
+        let next = hold.step(dt);
+        let still = hold.is_still();
+        self.last_qdot = hold.qdot();
+        self.track_step(&next);
+        self.last_command = next;
+        if self.shutting_down {
+            self.still_cycles = if still { self.still_cycles + 1 } else { 0 };
+            self.stop_when_still();
+        }
+        next
+    }
+
+    /// At a hold during a shutdown. Stanford KRL: ask to leave command mode and wait for
+    /// the KRC's monitor mode. Auto KRL has no request, so the loop stops answering; the KRC
+    /// then leaves command mode by its own timing supervision with the arm already still,
+    /// and the loop ends at the first measurement in monitor mode (or after
+    /// `STOP_WAIT_CYCLES` either way).
+    pub(super) fn stop_when_still(&mut self) {
+        if self.still_cycles == 1 && self.settings.krl == KrlChoice::Stanford {
+            let _ = self.session.request_monitor_mode();
+        }
+        if self.settings.krl == KrlChoice::Auto && self.still_cycles >= 2 {
+            self.silent = true;
+        }
+        if self.still_cycles >= STOP_WAIT_CYCLES {
+            self.stop_requested = true;
+        }
+    }
+
+    pub(super) fn monitor_cycle(&mut self, status: &fri::CycleStatus) {
+        if self.shutting_down {
+            // Out of command mode (or never in it): done.
+            self.stop_requested = true;
+            return;
+        }
+        if self.supervisor.fault().is_none() {
+            self.set_state(RtState::Monitor);
+        }
+        self.hold = None;
+        if self.settings.krl == KrlChoice::Stanford
+            && !self.start_requested
+            && self.supervisor.fault().is_none()
+            && status.quality == FriQuality::Perfect
+            && self.conditioner.stats().new_samples > 0
+        {
+            self.start_requested = self.session.request_command_mode().is_ok();
+        }
+    }
+
+    pub(super) fn track_step(&mut self, next: &[f64; 7]) {
+        let step = next
+            .iter()
+            .zip(&self.last_command)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let max = f64::from_bits(self.monitor.max_command_step_rad.load(Relaxed));
+        if step > max || max.is_nan() {
+            store_f64(&self.monitor.max_command_step_rad, step);
+        }
+    }
+
+    pub(super) fn on_fault(&mut self, fault: Fault) {
+        self.latch(fault);
+    }
+
+    pub(super) fn latch(&mut self, fault: Fault) {
+        let latched = self.supervisor.latch(fault);
+        if self.hold.is_none() {
+            self.hold = Some(Hold::start(
+                self.last_command,
+                self.last_qdot,
+                self.hold_deceleration(),
+            ));
+        }
+        if self.monitor.fault_bits.load(Relaxed) == 0 {
+            let m = &self.monitor;
+            m.fault_bits.store(u64::from(latched.kind.bit()), Relaxed);
+            m.fault_cycle.store(latched.cycle, Relaxed);
+            store_f64(&m.fault_value, latched.value);
+            store_f64(&m.fault_limit, latched.limit);
+            let joint = match latched.kind {
+                FaultKind::JointPosition(j)
+                | FaultKind::JointVelocity(j)
+                | FaultKind::JointAcceleration(j) => u64::from(j) + 1,
+                _ => 0,
+            };
+            m.fault_joint.store(joint, Relaxed);
+            m.faults_total.fetch_add(1, Relaxed);
+            self.event(EventKind::Fault {
+                flags: latched.kind.bit(),
+            });
+        }
+        if !self.shutting_down {
+            self.set_state(RtState::Fault);
+        }
+    }
+}
