@@ -409,11 +409,7 @@ impl EmulatorConfig {
     /// [`ConfigError::Io`], [`ConfigError::Toml`] (with the key TOML reports) or
     /// [`ConfigError::Invalid`] naming the key.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_toml(&text)
+        Self::from_toml(&crate::error::read_text(path)?)
     }
 
     /// Parses and validates TOML text.
@@ -421,7 +417,7 @@ impl EmulatorConfig {
     /// # Errors
     /// As [`EmulatorConfig::load`].
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let config: Self = toml::from_str(text).map_err(|e| ConfigError::Toml(e.to_string()))?;
+        let config: Self = crate::error::parse_toml(text)?;
         config.validate()?;
         Ok(config)
     }

@@ -30,3 +30,16 @@ pub enum ConfigError {
 pub(crate) fn invalid(key: &'static str, reason: &'static str) -> ConfigError {
     ConfigError::Invalid { key, reason }
 }
+
+/// Reads a config or scenario file.
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Parses TOML into `T` (unknown keys are refused by `T`'s serde attributes).
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T, ConfigError> {
+    toml::from_str(text).map_err(|e| ConfigError::Toml(e.to_string()))
+}

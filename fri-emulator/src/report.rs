@@ -177,6 +177,12 @@ pub struct Report {
     pub faults_injected: FaultSummary,
     /// Net F/T.
     pub netft: NetftCounters,
+    /// Real time only: round trip of each answered measurement, from just after the
+    /// measurement's `send_to` to the return of the FRI receive thread's `recv_from` with the
+    /// answer (both `Instant`, CLOCK_MONOTONIC); measurements without an answer in time are
+    /// not counted (they are in `fri.misses`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub round_trip_us: Option<latency::Summary>,
     /// Arm.
     pub arm: ArmSummary,
 }

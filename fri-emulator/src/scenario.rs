@@ -182,11 +182,7 @@ impl Scenario {
     /// # Errors
     /// [`ConfigError`] naming the file problem or the key.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        Self::from_toml(&text)
+        Self::from_toml(&crate::error::read_text(path)?)
     }
 
     /// Parses and validates TOML text.
@@ -194,8 +190,7 @@ impl Scenario {
     /// # Errors
     /// [`ConfigError`] naming the key.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let mut scenario: Self =
-            toml::from_str(text).map_err(|e| ConfigError::Toml(e.to_string()))?;
+        let mut scenario: Self = crate::error::parse_toml(text)?;
         scenario.validate()?;
         if let Some(wall) = scenario.world.wall.as_mut() {
             let n = wall.normal;

@@ -77,6 +77,10 @@ fn quality_reaches_perfect_command_mode_follows_and_netft_serves() {
     assert_eq!(report["fri"]["command_entries"], 1);
     assert_eq!(report["fri"]["fallbacks"], 0);
     assert_eq!(report["run"]["mode"], "lockstep");
+    assert!(
+        report.get("round_trip_us").is_none(),
+        "simulated time has no round trip to report"
+    );
     assert_eq!(report["run"]["end"], "duration");
     assert!((report["run"]["duration_s"].as_f64().unwrap() - 3.0).abs() < 0.01);
     let cycles = report["run"]["cycles"].as_u64().unwrap();
@@ -222,6 +226,19 @@ fn real_time_cycles_at_the_sample_time() {
     );
     let wall = report["run"]["wall_time_s"].as_f64().unwrap();
     assert!((1.9..3.0).contains(&wall), "{wall}");
+    // Each answer in time closes the round trip of its measurement (no faults injected).
+    let rtt = &report["round_trip_us"];
+    assert_eq!(rtt["count"].as_u64(), Some(answers), "{rtt}");
+    let (p50, p99, p99_9) = (
+        rtt["p50"].as_u64().unwrap(),
+        rtt["p99"].as_u64().unwrap(),
+        rtt["p99_9"].as_u64().unwrap(),
+    );
+    let max = rtt["max"].as_f64().unwrap();
+    assert!(
+        0 < p50 && p50 <= p99 && p99 <= p99_9 && p99_9 as f64 <= max.ceil() + 1.0,
+        "{rtt}"
+    );
 }
 
 /// The soak run of issue 4: the emulator in real time at 1 ms against the test remote for
@@ -243,7 +260,15 @@ fn soak_real_time_at_1ms_stays_perfect() {
         true,
     );
     let limit = Duration::from_secs_f64(seconds + 60.0);
-    let seen = common::serve_for(&mut emu, ramp, limit);
+    // A slow sway of A1 (0.2 rad at 0.1 Hz, at most 0.13 rad/s) that stays inside the limits
+    // for any length of run.
+    let sway = |k: u64, entry: &[f64; 7]| {
+        let mut q = *entry;
+        let t = k as f64 * 0.001;
+        q[0] += 0.2 * (2.0 * std::f64::consts::PI * 0.1 * t).sin();
+        q
+    };
+    let seen = common::serve_for(&mut emu, sway, limit);
     let report = finish(&mut emu);
     let q = &report["quality_time_s"];
     let perfect = q["perfect"].as_f64().unwrap();

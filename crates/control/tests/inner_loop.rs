@@ -328,12 +328,7 @@ fn start_is_bumpless() {
             },
             &gains,
         );
-        let moved = out
-            .q_cmd
-            .iter()
-            .zip(Q0.iter())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let moved = moved_from_start(&out.q_cmd);
         assert!(moved < 1e-12, "start not bumpless: {moved:e}");
         assert!(out.x_r.max_abs_diff(&x0) < 1e-12);
     }

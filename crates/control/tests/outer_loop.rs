@@ -119,12 +119,7 @@ fn case3_minus_one_nothing_moves() {
         let mut sim = arm_loop(gains, -DualQuaternion::ONE, |_, _| Wrench::ZERO);
         for _ in 0..2000 {
             let out = sim.step();
-            let moved = out
-                .q_cmd
-                .iter()
-                .zip(Q0.iter())
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let moved = moved_from_start(&out.q_cmd);
             assert!(moved < 1e-12, "{law:?} moved {moved}");
             assert!(error_norm(&out.y_dr) < 1e-12);
         }

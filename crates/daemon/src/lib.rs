@@ -2,6 +2,8 @@
 pub mod config;
 pub mod demo;
 pub mod experiment;
+pub mod latency_bench;
+pub mod replay;
 pub mod rt;
 pub mod session_info;
 pub mod side;

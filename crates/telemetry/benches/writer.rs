@@ -61,6 +61,35 @@ fn bench_writer(c: &mut Criterion) {
         ..defaults.clone()
     };
     size_report(1_000_000, "1 kHz, defaults but zstd level 3", &level3);
+    let half_rate_view = LogOptions {
+        tf_decimation: 20,
+        view_decimation: 20,
+        ..defaults.clone()
+    };
+    size_report(
+        1_000_000,
+        "1 kHz, viewing and /tf at 50 Hz",
+        &half_rate_view,
+    );
+    let level3_half_rate = LogOptions {
+        compression_level: 3,
+        ..half_rate_view.clone()
+    };
+    size_report(
+        1_000_000,
+        "1 kHz, viewing and /tf at 50 Hz, zstd level 3",
+        &level3_half_rate,
+    );
+    let big_chunks = LogOptions {
+        chunk_bytes: 4 << 20,
+        chunk_duration: Duration::from_secs(4),
+        ..defaults.clone()
+    };
+    size_report(
+        1_000_000,
+        "1 kHz, defaults but 4 MiB / 4 s chunks",
+        &big_chunks,
+    );
     let inline = LogOptions {
         compression_threads: 0,
         ..defaults.clone()

@@ -85,6 +85,18 @@ pub enum TelemetryError {
     /// A message failed to decode.
     #[error(transparent)]
     Cdr(#[from] CdrError),
+    /// A topic's schema has this crate's name but another definition: the log was written
+    /// by another version of dq-admittance, whose message layout this one cannot decode.
+    #[error(
+        "topic {topic}: schema {name} in this file differs from the one this dq-admittance \
+         writes (the log comes from another version; read it with that version)"
+    )]
+    SchemaVersion {
+        /// Topic.
+        topic: String,
+        /// Schema name.
+        name: &'static str,
+    },
     /// A topic carries a schema other than the one this crate writes.
     #[error("topic {topic} has schema {found}, expected {expected}")]
     SchemaMismatch {

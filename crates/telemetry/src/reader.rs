@@ -102,7 +102,8 @@ enum Topic {
 /// handled while this is mutated.
 #[derive(Debug, Default)]
 struct Decoder {
-    schemas: HashMap<u16, String>,
+    /// Schema name and definition text by id.
+    schemas: HashMap<u16, (String, Vec<u8>)>,
     channels: HashMap<u16, Topic>,
     pending: VecDeque<Result<LogItem, TelemetryError>>,
     report: RecoveryReport,
@@ -111,20 +112,34 @@ struct Decoder {
 impl Decoder {
     fn channel(&mut self, ch: &mcap::records::Channel) {
         let expected = match ch.topic.as_str() {
-            schemas::TOPIC_CONTROLLER_STATE => {
-                Some((Topic::ControllerState, schemas::CONTROLLER_STATE))
+            schemas::TOPIC_CONTROLLER_STATE => Some((
+                Topic::ControllerState,
+                schemas::CONTROLLER_STATE,
+                schemas::controller_state_definition(),
+            )),
+            schemas::TOPIC_EVENTS => {
+                Some((Topic::Events, schemas::EVENT, schemas::event_definition()))
             }
-            schemas::TOPIC_EVENTS => Some((Topic::Events, schemas::EVENT)),
-            schemas::TOPIC_CONFIG => Some((Topic::Config, schemas::STRING)),
-            schemas::TOPIC_FLIGHT_RECORDER => {
-                Some((Topic::FlightRecorder, schemas::FLIGHT_RECORDER))
+            schemas::TOPIC_CONFIG => {
+                Some((Topic::Config, schemas::STRING, schemas::string_definition()))
             }
+            schemas::TOPIC_FLIGHT_RECORDER => Some((
+                Topic::FlightRecorder,
+                schemas::FLIGHT_RECORDER,
+                schemas::flight_recorder_definition(),
+            )),
             _ => None,
         };
         let topic = match expected {
-            Some((topic, name)) => {
-                let found = self.schemas.get(&ch.schema_id).cloned().unwrap_or_default();
-                if found == name && ch.message_encoding == "cdr" {
+            Some((topic, name, definition)) => {
+                let (found, text) = self.schemas.get(&ch.schema_id).cloned().unwrap_or_default();
+                if found == name && ch.message_encoding == "cdr" && text != definition.as_bytes() {
+                    self.pending.push_back(Err(TelemetryError::SchemaVersion {
+                        topic: ch.topic.clone(),
+                        name,
+                    }));
+                    Topic::Other
+                } else if found == name && ch.message_encoding == "cdr" {
                     topic
                 } else {
                     self.pending.push_back(Err(TelemetryError::SchemaMismatch {
@@ -174,8 +189,9 @@ impl Decoder {
     /// Handles one record; `Err` stops reading (reported, not returned).
     fn record(&mut self, record: Record<'_>) -> Result<(), mcap::McapError> {
         match record {
-            Record::Schema { header, .. } => {
-                self.schemas.insert(header.id, header.name);
+            Record::Schema { header, data } => {
+                self.schemas
+                    .insert(header.id, (header.name, data.into_owned()));
             }
             Record::Channel(ch) => self.channel(&ch),
             Record::Message { header, data } => self.message(&header, &data),

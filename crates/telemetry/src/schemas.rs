@@ -28,6 +28,10 @@ pub const TOPIC_JOINT_STATES: &str = "/lwr/joint_states";
 pub const TOPIC_JOINT_COMMAND: &str = "/lwr/joint_command";
 /// Conditioned external wrench (`geometry_msgs/msg/WrenchStamped`, frame `lwr_reference`).
 pub const TOPIC_WRENCH: &str = "/lwr/wrench";
+/// KUKA's estimated external joint torques (`estExtJntTrq`) as `JointState` effort.
+pub const TOPIC_KUKA_EXTERNAL_TORQUE: &str = "/lwr/kuka/external_torque";
+/// KUKA's estimated external wrench at its TCP (`estExtTcpFT`).
+pub const TOPIC_KUKA_EXTERNAL_WRENCH: &str = "/lwr/kuka/external_wrench";
 /// Measured pose x (`geometry_msgs/msg/PoseStamped`, frame `lwr_base_link`).
 pub const TOPIC_POSE_MEASURED: &str = "/lwr/pose/measured";
 /// Reference pose x_r.

@@ -11,14 +11,7 @@ const PERIOD_NS: u64 = 1_000_000;
 
 fn cycles_of(path: &Path) -> (Vec<u64>, telemetry::RecoveryReport) {
     let (items, report) = read_all(path).unwrap();
-    let cycles = items
-        .iter()
-        .filter_map(|i| match i {
-            LogItem::Cycle(c) => Some(c.cycle),
-            _ => None,
-        })
-        .collect();
-    (cycles, report)
+    (common::cycle_indices(&items), report)
 }
 
 #[test]
@@ -141,4 +134,47 @@ fn not_an_mcap_file_reads_as_empty_with_a_reason() {
     assert!(cycles.is_empty());
     assert_eq!(report.readable_bytes, 0);
     assert!(report.stopped_by.is_some());
+}
+
+/// A log whose ControllerState schema has our name but another layout (another version of
+/// dq-admittance) is refused with an error that says so, not decoded into garbage.
+#[test]
+fn a_log_of_another_message_layout_is_named_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("other-version.mcap");
+    let file = std::io::BufWriter::new(std::fs::File::create(&path).unwrap());
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .create(file)
+        .unwrap();
+    let schema = w
+        .add_schema(
+            telemetry::schemas::CONTROLLER_STATE,
+            "ros2msg",
+            b"uint64 cycle\n",
+        )
+        .unwrap();
+    let channel = w
+        .add_channel(
+            schema,
+            telemetry::schemas::TOPIC_CONTROLLER_STATE,
+            "cdr",
+            &Default::default(),
+        )
+        .unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: channel,
+        sequence: 0,
+        log_time: 1,
+        publish_time: 1,
+    };
+    w.write_to_known_channel(&header, &[0, 1, 0, 0, 7, 0, 0, 0, 0, 0, 0, 0])
+        .unwrap();
+    w.finish().unwrap();
+    let err = read_all(&path).unwrap_err();
+    assert!(
+        matches!(err, telemetry::TelemetryError::SchemaVersion { .. }),
+        "{err}"
+    );
+    assert!(err.to_string().contains("another version"), "{err}");
 }

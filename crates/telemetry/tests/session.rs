@@ -128,8 +128,18 @@ fn every_cycle_and_channel_reads_back() {
         })
         .collect();
     let expected: Vec<CycleRecord> = (0..n).map(|i| common::cycle(i, PERIOD_NS)).collect();
+    // KUKA's torque figures are not controller inputs: they travel on the viewing channels
+    // (checked below), not in the per-cycle state.
+    let logged = |full: &CycleRecord| {
+        let mut r = *full;
+        r.fri.msr_jnt_trq = [0.0; 7];
+        r.fri.est_ext_jnt_trq = [0.0; 7];
+        r.fri.est_ext_tcp_ft = [0.0; 6];
+        r
+    };
     assert_eq!(cycles.len(), expected.len());
-    for (got, want) in cycles.iter().zip(&expected) {
+    for (got, full) in cycles.iter().zip(&expected) {
+        let want = &logged(full);
         // PartialEq on f64 would accept -0.0 == 0.0; compare the bits through Debug of the
         // bytes instead by re-encoding both.
         let (mut a, mut b) = (Vec::new(), Vec::new());
@@ -170,8 +180,8 @@ fn every_cycle_and_channel_reads_back() {
     assert_eq!(dumps.len(), 1);
     assert_eq!((dumps[0].fault_cycle, dumps[0].fault_flags), (1500, 5));
     assert_eq!(dumps[0].cycles.len(), 1000);
-    assert_eq!(dumps[0].cycles.last().unwrap(), &expected[1500]);
-    assert_eq!(dumps[0].cycles[0], expected[501]);
+    assert_eq!(dumps[0].cycles.last().unwrap(), &logged(&expected[1500]));
+    assert_eq!(dumps[0].cycles[0], logged(&expected[501]));
 
     // The mcap crate with the summary, and every message against its schema text.
     let topics = decode_all_channels(&files[0]);
@@ -181,6 +191,8 @@ fn every_cycle_and_channel_reads_back() {
         schemas::TOPIC_JOINT_STATES,
         schemas::TOPIC_JOINT_COMMAND,
         schemas::TOPIC_WRENCH,
+        schemas::TOPIC_KUKA_EXTERNAL_TORQUE,
+        schemas::TOPIC_KUKA_EXTERNAL_WRENCH,
         schemas::TOPIC_POSE_MEASURED,
         schemas::TOPIC_POSE_REFERENCE,
         schemas::TOPIC_POSE_DESIRED,
@@ -209,6 +221,29 @@ fn every_cycle_and_channel_reads_back() {
         expected[1234].measured_joints()
     );
     assert!(js.field("velocity").as_array().is_empty());
+    assert_eq!(
+        floats(js.field("effort")),
+        expected[1234].fri.msr_jnt_trq.map(f64::from)
+    );
+    let ext = &topics[schemas::TOPIC_KUKA_EXTERNAL_TORQUE][1234].1;
+    assert_eq!(
+        floats(ext.field("effort")),
+        expected[1234].fri.est_ext_jnt_trq.map(f64::from)
+    );
+    let kuka = &topics[schemas::TOPIC_KUKA_EXTERNAL_WRENCH][1234].1;
+    let ft = expected[1234].fri.est_ext_tcp_ft.map(f64::from);
+    assert_eq!(
+        kuka.field("wrench").field("force").field("x").as_f64(),
+        ft[0]
+    );
+    assert_eq!(
+        kuka.field("wrench").field("torque").field("x").as_f64(),
+        ft[5]
+    );
+    assert_eq!(
+        kuka.field("wrench").field("torque").field("z").as_f64(),
+        ft[3]
+    );
     let cmd = &topics[schemas::TOPIC_JOINT_COMMAND][77].1;
     assert_eq!(
         floats(cmd.field("position")),
@@ -295,7 +330,7 @@ fn assert_self_contained(path: &Path) -> (Vec<u64>, bool) {
     let bytes = std::fs::read(path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     assert_eq!(summary.schemas.len(), 9);
-    assert_eq!(summary.channels.len(), 14);
+    assert_eq!(summary.channels.len(), 16);
     assert!(!summary.metadata_indexes.is_empty());
     assert!(
         summary
@@ -319,13 +354,7 @@ fn assert_self_contained(path: &Path) -> (Vec<u64>, bool) {
         })
         .collect();
     assert_eq!(session, [&session_info()], "{path:?}: session metadata");
-    let cycles = items
-        .iter()
-        .filter_map(|i| match i {
-            LogItem::Cycle(c) => Some(c.cycle),
-            _ => None,
-        })
-        .collect();
+    let cycles = common::cycle_indices(&items);
     (cycles, topics.contains_key(schemas::TOPIC_FLIGHT_RECORDER))
 }
 

@@ -13,7 +13,7 @@ use super::http::{HttpChange, HttpView};
 use super::net::{Datagram, Incoming, Port, RX_MAX};
 use crate::config::EmulatorConfig;
 use crate::faults::{FaultyLink, LinkFaults, MAX_DATAGRAM, Protocol, garbage};
-use crate::krc::{Krc, KrcEvent};
+use crate::krc::{Krc, KrcEvent, Receipt};
 use crate::netft_box::NetFtBox;
 use crate::random::{Draw, Stream};
 use crate::report::{
@@ -83,6 +83,11 @@ pub struct Model {
     view_dirty: bool,
     quiet_events: bool,
     warned_foreign: bool,
+    /// Real time: the measurement awaiting its answer (sequence counter, just after its
+    /// `send_to`).
+    rtt_pending: Option<(u16, Instant)>,
+    /// Real time: send of a measurement to the receive of its answer.
+    round_trip: latency::Histogram,
 }
 
 fn link_faults(f: &Faults, fri: bool) -> LinkFaults {
@@ -174,6 +179,8 @@ impl Model {
             view_dirty: false,
             quiet_events: false,
             warned_foreign: false,
+            rtt_pending: None,
+            round_trip: latency::Histogram::new(),
         })
     }
 
@@ -224,6 +231,11 @@ impl Model {
             let _ = out.fri.send_to(&self.tx_buf[..n], self.remote);
             if n == self.msr_len && self.tx_buf[..n] == self.msr_buf[..n] {
                 awaiting = true;
+                if !self.lockstep {
+                    let off = field::HEAD_SEND_SEQ_COUNT;
+                    let seq = u16::from_le_bytes([self.msr_buf[off], self.msr_buf[off + 1]]);
+                    self.rtt_pending = Some((seq, Instant::now()));
+                }
             }
         }
         while let Some(n) = self.netft_link.poll(now, &mut self.tx_buf) {
@@ -338,7 +350,7 @@ impl Model {
                 let t = stamp(&d);
                 let bytes = &d.data[..d.len.min(RX_MAX)];
                 match d.port {
-                    Port::Fri => self.on_fri(t, d.from, bytes),
+                    Port::Fri => self.on_fri(t, d.at, d.from, bytes),
                     Port::Netft => {
                         let sample = self.world.sensor_sample(t, NetFtBox::sample_index(t));
                         self.netft.handle_request(t, d.from, bytes, &sample);
@@ -366,7 +378,7 @@ impl Model {
         }
     }
 
-    fn on_fri(&mut self, t: f64, from: SocketAddr, bytes: &[u8]) {
+    fn on_fri(&mut self, t: f64, at: Instant, from: SocketAddr, bytes: &[u8]) {
         if from != self.remote {
             self.extra.foreign_datagrams += 1;
             if !self.warned_foreign {
@@ -386,8 +398,30 @@ impl Model {
             self.extra.answers_dropped += 1;
             return;
         }
-        let _ = self.krc.on_datagram(t, bytes);
+        let receipt = self.krc.on_datagram(t, bytes);
+        self.record_round_trip(receipt, at, bytes);
         self.drain_events();
+    }
+
+    /// Real time: an answer to the measurement sent last (the KRC took it as the answer in
+    /// time) closes that measurement's round trip.
+    fn record_round_trip(&mut self, receipt: Receipt, at: Instant, bytes: &[u8]) {
+        if !matches!(
+            receipt,
+            Receipt::Applied | Receipt::Monitor | Receipt::Rejected(_)
+        ) {
+            return;
+        }
+        let Some((seq, sent)) = self.rtt_pending else {
+            return;
+        };
+        let off = field::HEAD_REFL_SEQ_COUNT;
+        if bytes.len() >= off + 2 && u16::from_le_bytes([bytes[off], bytes[off + 1]]) == seq {
+            let ns = at.saturating_duration_since(sent).as_nanos();
+            self.round_trip
+                .record(u64::try_from(ns).unwrap_or(u64::MAX));
+            self.rtt_pending = None;
+        }
     }
 
     fn drain_events(&mut self) {
@@ -493,6 +527,7 @@ impl Model {
                 netft_garbage_sent: self.extra.netft_garbage,
             },
             netft: self.netft.counters(),
+            round_trip_us: (!lockstep).then(|| self.round_trip.summary()),
             arm: ArmSummary {
                 initial_tcp_m: self.initial_tcp,
                 final_tcp_m: arm.tcp.translation().into(),

@@ -50,6 +50,15 @@ pub fn arm_loop(
 }
 
 /// `‖2 vec6(log(short_way(x_r* x_d)))‖` style error: the paper's `e = 2 vec6(log x_d^r)`.
+/// Largest joint distance of a command from the start configuration `Q0`, rad.
+pub fn moved_from_start(q_cmd: &[f64; 7]) -> f64 {
+    q_cmd
+        .iter()
+        .zip(Q0.iter())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}
+
 pub fn error_norm(y: &dq::Vector6) -> f64 {
     2.0 * y.norm()
 }

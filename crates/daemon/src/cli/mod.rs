@@ -4,6 +4,8 @@ mod check_config;
 mod demo;
 mod emulator;
 mod kinematics;
+mod latency_bench;
+mod replay;
 mod run;
 mod status;
 
@@ -45,9 +47,18 @@ enum Command {
     ClearFault(status::SocketArgs),
     /// Run the daemon against the emulator on loopback and print a summary.
     Demo(demo::DemoArgs),
+    /// Summarise a session log; --verify re-runs the RT core on it bit for bit, --config
+    /// re-simulates it with other gains, --csv/--plot export it.
+    Replay(replay::ReplayArgs),
     /// The fri-emulator, in this process (used by `demo`).
     #[command(hide = true)]
     Emulator(emulator::EmulatorArgs),
+    /// Bare UDP echo with the shape of FRI: the floor of the end-to-end latency benchmark.
+    #[command(hide = true)]
+    LatencyFloor(latency_bench::FloorArgs),
+    /// The daemon's response time of every cycle in an MCAP session log, as JSON.
+    #[command(hide = true)]
+    LogTiming(latency_bench::LogTimingArgs),
 }
 
 /// Runs the chosen subcommand and maps its outcome to the process exit status.
@@ -61,6 +72,9 @@ pub(crate) fn run(cli: Cli) -> ExitCode {
         Command::Tare(args) => status::run(&args, "tare"),
         Command::ClearFault(args) => status::run(&args, "clear-fault"),
         Command::Demo(args) => demo::run(&args),
+        Command::Replay(args) => replay::run(&args),
         Command::Emulator(args) => emulator::run(&args),
+        Command::LatencyFloor(args) => latency_bench::run_floor(&args),
+        Command::LogTiming(args) => latency_bench::run_log_timing(&args),
     }
 }

@@ -30,7 +30,7 @@ pub mod statistical;
 pub mod unwinding;
 pub mod wilcoxon;
 
-mod plot_helpers;
+pub(crate) mod plot_helpers;
 
 use std::path::PathBuf;
 use std::time::Instant;

@@ -18,7 +18,7 @@ pub(super) const ACLOG_COLOR: RGBColor = RGBColor(31, 119, 180);
 pub(super) const ACIM_COLOR: RGBColor = RGBColor(214, 39, 40);
 
 /// Registers the embedded font as "sans-serif" once.
-pub(super) fn ensure_font() -> Result<(), ExperimentError> {
+pub(crate) fn ensure_font() -> Result<(), ExperimentError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok =
         *REGISTERED.get_or_init(|| register_font("sans-serif", FontStyle::Normal, FONT).is_ok());
@@ -98,7 +98,7 @@ impl BoxStats {
 
 /// A tick label without trailing zeros: plain decimals for moderate magnitudes, else
 /// scientific notation.
-pub(super) fn tick_label(v: f64) -> String {
+pub(crate) fn tick_label(v: f64) -> String {
     if v == 0.0 || !v.is_finite() {
         return "0".to_string();
     }

@@ -13,9 +13,9 @@ use netft::{RdtClient, RdtRequest};
 use telemetry::{CycleRecord, Event};
 
 use super::core::{CycleCore, CycleInput};
-use super::latency::Histogram;
 use super::monitor::Monitor;
 use super::{RtCommand, RtSettings, RtSockets, RtStartError, sys};
+use latency::Histogram;
 
 /// Channels of the loop.
 #[derive(Debug)]

@@ -6,7 +6,6 @@
 pub mod core;
 mod cycle;
 mod derive;
-pub mod latency;
 pub mod monitor;
 mod record;
 pub mod sys;

@@ -16,6 +16,12 @@ const URDF: &str = include_str!("../../../../config/lwr4plus.urdf");
 /// Flight recorder length, s.
 const FLIGHT_RECORDER_S: f64 = 2.0;
 
+/// `/tf` every this many cycles for `logging.tf_rate_hz`.
+fn tf_decimation(config: &Config) -> u32 {
+    let rate = 1.0 / config.robot.sample_time_s;
+    ((rate / config.logging.tf_rate_hz.max(1e-3)).round() as u32).max(1)
+}
+
 /// The writer, or why there is none.
 #[derive(Debug)]
 pub(super) struct Logger {
@@ -39,11 +45,10 @@ impl Logger {
             };
         }
         let dt = config.robot.sample_time_s;
-        let rate = 1.0 / dt;
         let options = LogOptions {
             max_file_bytes: l.rotate_size_mb.saturating_mul(1 << 20).max(64 * 1024),
             max_file_duration: Duration::from_secs_f64(l.rotate_duration_s.max(1.0)),
-            tf_decimation: ((rate / l.tf_rate_hz.max(1e-3)).round() as u32).max(1),
+            tf_decimation: tf_decimation(config),
             flight_recorder_cycles: (FLIGHT_RECORDER_S / dt).ceil() as usize,
             ..LogOptions::default()
         };
@@ -124,7 +129,7 @@ impl Logger {
         }
     }
 
-    pub(super) fn reload(&mut self, outcome: &ReloadOutcome, text: &str) {
+    pub(super) fn reload(&mut self, outcome: &ReloadOutcome, text: &str, config: &Config) {
         let stamp_ns = crate::rt::sys::realtime_ns();
         self.event(&Event {
             stamp_ns,
@@ -136,7 +141,9 @@ impl Logger {
         if outcome.accepted
             && !outcome.changed.is_empty()
             && let Some(w) = self.writer.as_mut()
-            && let Err(e) = w.config_changed(text)
+            && let Err(e) = w
+                .config_changed(text)
+                .and_then(|()| w.set_tf_decimation(tf_decimation(config)))
         {
             self.fail(&e);
         }

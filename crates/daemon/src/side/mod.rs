@@ -161,7 +161,7 @@ async fn side_main(
             }
             _ = hup.recv() => {
                 let outcome = reload_config(&mut settings, &commands);
-                logger.reload(&outcome, &settings.config_text);
+                logger.reload(&outcome, &settings.config_text, &settings.config);
                 eprintln!("dq-admittance: reload: {}", outcome.message);
                 if let Ok(mut s) = state.lock() {
                     if outcome.accepted {
@@ -208,6 +208,18 @@ fn request_stop(commands: &Sender<RtCommand>, notifier: &notify::Notifier, why: 
     let _ = commands.send(RtCommand::Shutdown);
 }
 
+/// The command a reload sends to the RT thread for a planned update ([`reload::plan`] of the
+/// running and the new configuration). Pure, so `replay --verify` rebuilds the very same
+/// command from the logged config snapshots.
+pub fn update_command(update: &reload::LiveUpdate, new: &Config) -> RtCommand {
+    RtCommand::Update {
+        gains: update.gains,
+        safety: safety_config(&update.limits, &new.robot.model),
+        filtering: crate::rt::sensor_filtering(&update.conditioning),
+        ramp_s: update.ramp_s,
+    }
+}
+
 /// Re-reads and validates the whole file; sends live changes (ramped); refuses restart keys.
 fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> ReloadOutcome {
     let refused = |message: String| ReloadOutcome {
@@ -247,16 +259,7 @@ fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> R
             changed: Vec::new(),
         };
     }
-    let safety = safety_config(&update.limits, &new.robot.model);
-    if commands
-        .send(RtCommand::Update {
-            gains: update.gains,
-            safety,
-            filtering: crate::rt::sensor_filtering(&update.conditioning),
-            ramp_s: update.ramp_s,
-        })
-        .is_err()
-    {
+    if commands.send(update_command(&update, &new)).is_err() {
         return refused("the RT thread has stopped".into());
     }
     let changed: Vec<String> = update.changed.iter().map(|k| (*k).to_owned()).collect();

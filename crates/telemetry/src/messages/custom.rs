@@ -63,6 +63,10 @@ impl<T: CdrField + Copy + Default, const N: usize> CdrField for [T; N] {
 
 /// The `ControllerState` table: `name: rust type = path in CycleRecord, "comment";`.
 /// The message starts with `builtin_interfaces/Time stamp` (from `stamp_ns`).
+// KUKA's torque measurement and estimates (`msrJntTrq`, `estExtJntTrq`, `estExtTcpFT`) are not
+// controller inputs; they go to the viewing channels (`/lwr/joint_states` effort,
+// `/lwr/kuka/external_torque`, `/lwr/kuka/external_wrench`) at the viewing rate. Every cycle
+// they would cost about 90 of the 740 bytes a cycle takes (noise-like f32 arrays).
 macro_rules! controller_state_fields {
     ($then:ident) => {
         $then! {
@@ -87,9 +91,6 @@ macro_rules! controller_state_fields {
             fri_msr_jnt_pos: [f32; 7] = fri.msr_jnt_pos, "rad, A1 A2 E1 A3 A4 A5 A6";
             fri_cmd_jnt_pos: [f32; 7] = fri.cmd_jnt_pos, "rad, commanded before FRI";
             fri_cmd_jnt_pos_fri_offset: [f32; 7] = fri.cmd_jnt_pos_fri_offset, "rad, offset due to FRI";
-            fri_msr_jnt_trq: [f32; 7] = fri.msr_jnt_trq, "Nm";
-            fri_est_ext_jnt_trq: [f32; 7] = fri.est_ext_jnt_trq, "Nm";
-            fri_est_ext_tcp_ft: [f32; 6] = fri.est_ext_tcp_ft, "N Nm, [Fx Fy Fz Tz Ty Tx] as on the wire";
             fri_krl_real: [f32; 16] = fri.krl_real, "KRL realData";
             fri_krl_int: [i32; 16] = fri.krl_int, "KRL intData";
             fri_krl_bool: u16 = fri.krl_bool, "KRL boolData";

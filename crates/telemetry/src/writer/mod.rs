@@ -240,6 +240,18 @@ impl SessionLogWriter {
         self.with_segment(|seg, _| seg.write_metadata(SESSION_METADATA, info))
     }
 
+    /// Changes the `/tf` rate from the next cycle on (a live reload of the log rate).
+    ///
+    /// # Errors
+    /// `cycles` is 0.
+    pub fn set_tf_decimation(&mut self, cycles: u32) -> Result<(), TelemetryError> {
+        let mut options = self.options.clone();
+        options.tf_decimation = cycles;
+        options.validate()?;
+        self.options = options;
+        Ok(())
+    }
+
     /// Counters so far.
     pub fn stats(&self) -> WriterStats {
         self.stats

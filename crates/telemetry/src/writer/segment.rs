@@ -63,6 +63,8 @@ struct Channels {
     joint_states: u16,
     joint_command: u16,
     wrench: u16,
+    kuka_external_torque: u16,
+    kuka_external_wrench: u16,
     pose_measured: u16,
     pose_reference: u16,
     pose_desired: u16,
@@ -282,6 +284,14 @@ impl<W: Write + Seek> Segment<W> {
             self.put(self.ch.joint_command, seq, t, buf)?;
             messages::wrench_stamped(buf, t, robot::REFERENCE_FRAME, &rec.sensor.wrench);
             self.put(self.ch.wrench, seq, t, buf)?;
+            let external = rec.fri.est_ext_jnt_trq.map(f64::from);
+            messages::joint_state(buf, t, &robot::JOINT_NAMES, &[], &[], &external);
+            self.put(self.ch.kuka_external_torque, seq, t, buf)?;
+            // On the wire [Fx Fy Fz Tz Ty Tx] (Z-Y-X, fri.md); in the message [f; tau].
+            let ft = rec.fri.est_ext_tcp_ft.map(f64::from);
+            let kuka_wrench = [ft[0], ft[1], ft[2], ft[5], ft[4], ft[3]];
+            messages::wrench_stamped(buf, t, robot::FLANGE_FRAME, &kuka_wrench);
+            self.put(self.ch.kuka_external_wrench, seq, t, buf)?;
             for (ch, pose) in [
                 (self.ch.pose_measured, &out.x),
                 (self.ch.pose_reference, &out.x_r),
@@ -453,6 +463,8 @@ fn register_channels<W: Write + Seek>(w: &mut Writer<W>) -> Result<Channels, mca
         joint_states: channel(joint_state, schemas::TOPIC_JOINT_STATES, &none)?,
         joint_command: channel(joint_state, schemas::TOPIC_JOINT_COMMAND, &none)?,
         wrench: channel(wrench, schemas::TOPIC_WRENCH, &none)?,
+        kuka_external_torque: channel(joint_state, schemas::TOPIC_KUKA_EXTERNAL_TORQUE, &none)?,
+        kuka_external_wrench: channel(wrench, schemas::TOPIC_KUKA_EXTERNAL_WRENCH, &none)?,
         pose_measured: channel(pose, schemas::TOPIC_POSE_MEASURED, &none)?,
         pose_reference: channel(pose, schemas::TOPIC_POSE_REFERENCE, &none)?,
         pose_desired: channel(pose, schemas::TOPIC_POSE_DESIRED, &none)?,

@@ -4,13 +4,24 @@
 
 pub mod ros2msg;
 
-use telemetry::{CycleRecord, robot};
+use telemetry::{CycleRecord, LogItem, robot};
 
 /// Session start used by the tests: 2026-01-02T03:04:05Z.
 pub const START_S: u64 = 1_767_323_045;
 
 /// A realistic cycle: f32 measurements (as FRI sends them), full-precision f64 outputs,
 /// poses from the URDF chain, every field non-trivial so a misplaced field shows.
+/// The cycle indices of the cycle records among `items`, in order.
+pub fn cycle_indices(items: &[LogItem]) -> Vec<u64> {
+    items
+        .iter()
+        .filter_map(|i| match i {
+            LogItem::Cycle(c) => Some(c.cycle),
+            _ => None,
+        })
+        .collect()
+}
+
 pub fn cycle(i: u64, period_ns: u64) -> CycleRecord {
     let t = i as f64 * period_ns as f64 * 1e-9;
     let mut rec = CycleRecord {

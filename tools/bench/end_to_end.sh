@@ -1,0 +1,155 @@
+#!/usr/bin/env bash
+# End-to-end latency load run (issue 5 point 6). Method and the table it prints:
+# docs/performance.md, "End-to-end latency".
+#
+# For each placement and sample time: (a) the bare UDP echo `dq-admittance latency-floor`,
+# (b) `fri-emulator` (real time, the push-release scenario, --report) and `dq-admittance run`
+# (the shipped config with robot.sample_time_s edited, realtime.require = false, its
+# SCHED_FIFO priority, realtime.cpu = the daemon's CPU, logging to a temp dir), each process
+# pinned with taskset; then one Markdown table on stdout.
+#
+# Usage: tools/bench/end_to_end.sh            (from the repository root or anywhere)
+#   E2E_SECONDS=60           length of each run, s (try 5 first)
+#   E2E_PERIODS="0.001 0.005" sample times, s
+#   E2E_PLACEMENTS=one-vcpu   "one-vcpu" (all on cpu 0) and/or "two-vcpu" (emulator and echo
+#                             sender on cpu 1, daemon and echo responder on cpu 0)
+#   E2E_SCENARIO=push-release a file in config/scenarios/
+#   E2E_NO_BUILD=1            use the binaries already in $CARGO_TARGET_DIR/release
+#   E2E_KEEP=1                keep the work directory (logs, reports, stderr)
+# SCHED_FIFO and mlockall need root (or CAP_SYS_NICE and a memlock limit); without them the
+# runs still happen and the table says what was not active.
+set -euo pipefail
+
+repo=$(cd "$(dirname "$0")/../.." && pwd)
+seconds=${E2E_SECONDS:-60}
+periods=${E2E_PERIODS:-0.001 0.005}
+placements=${E2E_PLACEMENTS:-one-vcpu}
+scenario=${E2E_SCENARIO:-push-release}
+target=${CARGO_TARGET_DIR:-$repo/target}
+bin=$target/release
+# The emulator's default timing.realtime_priority (config/fri-emulator.toml).
+emulator_priority=80
+# The emulator runs this much longer than the echo: the daemon starts after it (it needs the
+# emulator's addresses) and its first second is left out as warm-up (the measurements that
+# queue while the daemon sets up are answered late; log.json's response_all_us has them).
+startup=2
+warm_up=1
+
+if [[ -z ${E2E_NO_BUILD:-} ]]; then
+    (cd "$repo" && cargo build --release -p dq-admittance -p fri-emulator >&2)
+fi
+for b in dq-admittance fri-emulator; do
+    [[ -x $bin/$b ]] || { echo "end_to_end: $bin/$b not built" >&2; exit 1; }
+done
+
+work=$(mktemp -d "${TMPDIR:-/tmp}/dq-e2e.XXXXXX")
+pids=()
+cleanup() {
+    for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done
+    if [[ -n ${E2E_KEEP:-} ]]; then echo "end_to_end: work directory kept: $work" >&2
+    else rm -rf "$work"; fi
+}
+trap cleanup EXIT
+
+daemon_priority=$(awk '/^\[/{r=($0=="[realtime]")} r&&/^priority *=/{print $3; exit}' \
+    "$repo/config/dq-admittance.toml")
+
+free_udp_port() {
+    python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
+}
+
+# "p50 / p99 / p99.9 / max" of a latency summary.
+quantiles() { jq -r "$1 | \"\(.p50) / \(.p99) / \(.p99_9) / \(.max * 10 | round / 10)\"" "$2"; }
+yes_no() { if [[ $1 == true ]]; then echo yes; else echo no; fi; }
+
+rows=()
+details=()
+for placement in $placements; do
+    case $placement in
+        one-vcpu) daemon_cpu=0 emulator_cpu=0 ;;
+        two-vcpu) daemon_cpu=0 emulator_cpu=1 ;;
+        *) echo "end_to_end: unknown placement $placement" >&2; exit 2 ;;
+    esac
+    for period in $periods; do
+        run=$work/$placement-$period
+        mkdir -p "$run/log"
+        ms=$(awk -v p="$period" 'BEGIN{print p * 1000}')
+        echo "end_to_end: $placement, $ms ms: echo floor, $seconds s" >&2
+
+        # (a) The floor: sender where the emulator runs, responder where the daemon runs.
+        "$bin/dq-admittance" latency-floor --sample-time "$period" --seconds "$seconds" \
+            --cpu "$daemon_cpu" --sender-cpu "$emulator_cpu" \
+            --priority "$daemon_priority" --sender-priority "$emulator_priority" \
+            --json "$run/floor.json" >&2
+
+        # (b) Emulator and daemon.
+        echo "end_to_end: $placement, $ms ms: emulator + daemon, $seconds s" >&2
+        awk -v p="$period" -v cpu="$daemon_cpu" '
+            /^\[/ { section = $0 }
+            section == "[robot]" && /^sample_time_s *=/ { $0 = "sample_time_s = " p }
+            section == "[realtime]" && /^require *=/ { $0 = "require = false" }
+            section == "[realtime]" && /^cpu *=/ { $0 = "cpu = " cpu }
+            { print }' "$repo/config/dq-admittance.toml" > "$run/daemon.toml"
+        "$bin/dq-admittance" check-config "$run/daemon.toml" > /dev/null
+
+        daemon_port=$(free_udp_port)
+        taskset -c "$emulator_cpu" "$bin/fri-emulator" \
+            --scenario "$repo/config/scenarios/$scenario.toml" \
+            --remote "127.0.0.1:$daemon_port" \
+            --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
+            --sample-time "$period" --duration "$((seconds + startup))" --quiet \
+            --report "$run/emulator.json" > "$run/emulator.out" 2> "$run/emulator.err" &
+        emulator=$!
+        pids+=("$emulator")
+        for _ in $(seq 100); do
+            grep -q '^ready ' "$run/emulator.out" 2>/dev/null && break
+            sleep 0.1
+        done
+        read -r _ fri netft http < "$run/emulator.out" \
+            || { echo "end_to_end: the emulator did not start:" >&2; cat "$run/emulator.err" >&2; exit 1; }
+        taskset -c "$daemon_cpu" "$bin/dq-admittance" run --config "$run/daemon.toml" \
+            --fri-bind "127.0.0.1:$daemon_port" --robot-address "${fri#fri=}" \
+            --netft "${netft#netft=}" --netft-http "${http#http=}" \
+            --log-dir "$run/log" --control-socket "$run/control.sock" 2> "$run/daemon.err" &
+        daemon=$!
+        pids+=("$daemon")
+        wait "$emulator" || { echo "end_to_end: the emulator failed:" >&2; cat "$run/emulator.err" >&2; exit 1; }
+        kill -TERM "$daemon"
+        wait "$daemon" || { echo "end_to_end: the daemon failed:" >&2; cat "$run/daemon.err" >&2; exit 1; }
+
+        "$bin/dq-admittance" log-timing --skip-s "$warm_up" "$run"/log/*.mcap > "$run/log.json"
+        daemon_fifo=yes daemon_mlock=yes
+        grep -q 'not available: SCHED_FIFO' "$run/daemon.err" && daemon_fifo=no
+        grep -q 'not available: mlockall' "$run/daemon.err" && daemon_mlock=no
+        emulator_fifo=$(yes_no "$(jq -r .run.realtime_priority "$run/emulator.json")")
+        floor_fifo=$(yes_no "$(jq -r .realtime.sched_fifo "$run/floor.json")")
+        floor_mlock=$(yes_no "$(jq -r .realtime.mlockall "$run/floor.json")")
+
+        response_p99=$(jq -r .response_us.p99 "$run/log.json")
+        floor_p99=$(jq -r .response_us.p99 "$run/floor.json")
+        ratio=$(awk -v a="$response_p99" -v b="$floor_p99" 'BEGIN{ if (b > 0) printf "%.2f", a / b; else print "-" }')
+        rows+=("| $placement (emulator cpu $emulator_cpu, daemon cpu $daemon_cpu) | $ms ms \
+| $(quantiles .response_us "$run/floor.json") | $(quantiles .round_trip_us "$run/floor.json") \
+| $(quantiles .response_us "$run/log.json") | $(quantiles .round_trip_us "$run/emulator.json") \
+| $ratio \
+| $(jq -r .deadline_misses_after_warm_up "$run/log.json") / $(jq -r '.fri.misses' "$run/emulator.json") / $(jq -r .lost "$run/floor.json") \
+| daemon $daemon_fifo/$daemon_mlock, emulator $emulator_fifo/no, echo $floor_fifo/$floor_mlock \
+| $(jq -r '.bytes_per_cycle | round' "$run/log.json") |")
+        details+=("$placement, $ms ms: echo $(jq -r .sent "$run/floor.json") sent \
+($(jq -r .overruns "$run/floor.json") re-phased); daemon $(jq -r .cycles "$run/log.json") cycles logged, \
+the first $(jq -r .warm_up_cycles "$run/log.json") (${warm_up} s) left out as warm-up \
+($(jq -r .deadline_misses "$run/log.json") deadline misses with them, $(jq -r .log_drops "$run/log.json") log drops; response with them \
+$(quantiles .response_all_us "$run/log.json"); controller step $(quantiles .compute_us "$run/log.json")); emulator $(jq -r .fri.measurements "$run/emulator.json") \
+measurements, $(jq -r .round_trip_us.count "$run/emulator.json") round trips, \
+$(jq -r .fri.late_answers "$run/emulator.json") late answers, $(jq -r .run.overruns "$run/emulator.json") re-phased cycles")
+    done
+done
+
+echo
+echo "End-to-end latency, $seconds s per run, scenario $scenario, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg). Latencies in µs: p50 / p99 / p99.9 / max."
+echo
+echo "| placement | period | echo response | echo round trip | daemon response | round trip (emulator) | response p99 / echo p99 | misses: daemon / KRC / echo | SCHED_FIFO/mlockall | log bytes per cycle |"
+echo "|---|---|---|---|---|---|---|---|---|---|"
+printf '%s\n' "${rows[@]}"
+echo
+printf -- '- %s\n' "${details[@]}"
