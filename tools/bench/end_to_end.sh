@@ -51,8 +51,11 @@ cleanup() {
 }
 trap cleanup EXIT
 
-daemon_priority=$(awk '/^\[/{r=($0=="[realtime]")} r&&/^priority *=/{print $3; exit}' \
-    "$repo/config/dq-admittance.toml")
+# The responder (the daemon, and the echo's responder) runs one level group above the sender
+# (the emulator, the echo's sender), so that on one vCPU it is woken the moment the
+# measurement arrives instead of after the sender's own work, as on a real cell where the KRC
+# is another machine. The shipped config's priority (80) is raised for the run.
+daemon_priority=$((emulator_priority + 10))
 
 free_udp_port() {
     python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
@@ -84,11 +87,12 @@ for placement in $placements; do
 
         # (b) Emulator and daemon.
         echo "end_to_end: $placement, $ms ms: emulator + daemon, $seconds s" >&2
-        awk -v p="$period" -v cpu="$daemon_cpu" '
+        awk -v p="$period" -v cpu="$daemon_cpu" -v prio="$daemon_priority" '
             /^\[/ { section = $0 }
             section == "[robot]" && /^sample_time_s *=/ { $0 = "sample_time_s = " p }
             section == "[realtime]" && /^require *=/ { $0 = "require = false" }
             section == "[realtime]" && /^cpu *=/ { $0 = "cpu = " cpu }
+            section == "[realtime]" && /^priority *=/ { $0 = "priority = " prio }
             { print }' "$repo/config/dq-admittance.toml" > "$run/daemon.toml"
         "$bin/dq-admittance" check-config "$run/daemon.toml" > /dev/null
 
@@ -114,6 +118,11 @@ for placement in $placements; do
         daemon=$!
         pids+=("$daemon")
         wait "$emulator" || { echo "end_to_end: the emulator failed:" >&2; cat "$run/emulator.err" >&2; exit 1; }
+        # CPU time per daemon thread (utime + stime, clock ticks) before it stops: the side
+        # thread's share is the log writer's cost.
+        for t in /proc/"$daemon"/task/*; do
+            sed -E 's/^[0-9]+ \(([^)]*)\) (.*)$/\1 \2/' "$t/stat" | awk '{print $1, $13 + $14}'
+        done > "$run/threads.txt" 2>/dev/null || true
         kill -TERM "$daemon"
         wait "$daemon" || { echo "end_to_end: the daemon failed:" >&2; cat "$run/daemon.err" >&2; exit 1; }
 
@@ -141,7 +150,8 @@ the first $(jq -r .warm_up_cycles "$run/log.json") (${warm_up} s) left out as wa
 ($(jq -r .deadline_misses "$run/log.json") deadline misses with them, $(jq -r .log_drops "$run/log.json") log drops; response with them \
 $(quantiles .response_all_us "$run/log.json"); controller step $(quantiles .compute_us "$run/log.json")); emulator $(jq -r .fri.measurements "$run/emulator.json") \
 measurements, $(jq -r .round_trip_us.count "$run/emulator.json") round trips, \
-$(jq -r .fri.late_answers "$run/emulator.json") late answers, $(jq -r .run.overruns "$run/emulator.json") re-phased cycles")
+$(jq -r .fri.late_answers "$run/emulator.json") late answers, $(jq -r .run.overruns "$run/emulator.json") re-phased cycles; \
+daemon CPU per thread over the run (s): $(awk -v hz="$(getconf CLK_TCK)" '{printf "%s %.2f, ", $1, $2 / hz}' "$run/threads.txt")of $((seconds + startup)) s")
     done
 done
 

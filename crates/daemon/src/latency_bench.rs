@@ -7,7 +7,7 @@
 //!   bytes. The responder's "response" is exactly what the daemon's RT loop measures (kernel
 //!   receive timestamp, `SO_TIMESTAMPNS`, to just after `send_to`, through the same
 //!   [`sys`] calls); the sender's round trip is exactly what the emulator measures (just
-//!   after `send_to` to the return of the receive, `Instant`).
+//!   before `send_to` to the return of the receive, `Instant`).
 //! - [`log_timing`]: the daemon's response time of every cycle, read back from its MCAP log.
 
 use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
@@ -86,7 +86,7 @@ pub struct FloorReport {
     pub overruns: u64,
     /// Responder: kernel receive timestamp to just after `send_to`.
     pub response_us: Summary,
-    /// Sender: just after `send_to` to the return of the receive of the answer.
+    /// Sender: just before `send_to` to the return of the receive of the answer.
     pub round_trip_us: Summary,
     /// Real-time settings in effect.
     pub realtime: RealtimeApplied,
@@ -183,8 +183,10 @@ fn sender(
     for seq in 0..cycles {
         let seq = seq as u32;
         msg[..4].copy_from_slice(&seq.to_le_bytes());
-        socket.send_to(&msg, to)?;
+        // Stamped before the send: with the responder at a higher priority on the same vCPU,
+        // it runs inside this send, and a stamp after it would miss its whole answer.
         let sent_at = Instant::now();
+        socket.send_to(&msg, to)?;
         out.sent += 1;
         let mut answered = false;
         // Wait up to a period for this datagram's answer; older answers are skipped.

@@ -313,8 +313,10 @@ fn tare_on_request_removes_the_sensor_offset() {
     let before = rig.wait_for("command mode with the offset", LONG, |s| {
         s["fri_state"] == "command" && u(&s["command_cycles"]) > 200
     });
+    // The shipped deadband ("shrink", 0.5 N per axis of the sensor) takes 0.5 N off the
+    // 3 N along the sensor's x.
     assert!(
-        (force_norm(&before) - 3.0).abs() < 0.5,
+        (force_norm(&before) - 2.5).abs() < 0.2,
         "offset before the tare: {}",
         before["force_n"]
     );

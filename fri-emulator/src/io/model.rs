@@ -83,7 +83,7 @@ pub struct Model {
     view_dirty: bool,
     quiet_events: bool,
     warned_foreign: bool,
-    /// Real time: the measurement awaiting its answer (sequence counter, just after its
+    /// Real time: the measurement awaiting its answer (sequence counter, just before its
     /// `send_to`).
     rtt_pending: Option<(u16, Instant)>,
     /// Real time: send of a measurement to the receive of its answer.
@@ -228,13 +228,16 @@ impl Model {
         }
         let mut awaiting = false;
         while let Some(n) = self.fri_link.poll(now, &mut self.tx_buf) {
+            // Stamped before the send: a remote of higher priority on the same vCPU answers
+            // inside this call, and a stamp after it would miss the remote's whole work.
+            let before_send = Instant::now();
             let _ = out.fri.send_to(&self.tx_buf[..n], self.remote);
             if n == self.msr_len && self.tx_buf[..n] == self.msr_buf[..n] {
                 awaiting = true;
                 if !self.lockstep {
                     let off = field::HEAD_SEND_SEQ_COUNT;
                     let seq = u16::from_le_bytes([self.msr_buf[off], self.msr_buf[off + 1]]);
-                    self.rtt_pending = Some((seq, Instant::now()));
+                    self.rtt_pending = Some((seq, before_send));
                 }
             }
         }

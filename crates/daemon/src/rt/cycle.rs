@@ -30,6 +30,12 @@ pub(crate) struct Channels {
 const PERCENTILE_EVERY: u64 = 200;
 /// Receive timeouts in a row after a shutdown request before the loop gives up waiting.
 const SHUTDOWN_TIMEOUTS: u32 = 50;
+/// The rehearsal runs this long before the next measurement is due (at most a quarter of
+/// the sample time), ns: long enough for a cold dry run, short enough that the caches are
+/// still warm when the measurement arrives.
+const REHEARSAL_LEAD_NS: u64 = 250_000;
+/// RDT datagrams taken per system call (a cycle of 5 ms at 1 kHz RDT brings 5).
+const RDT_BATCH: usize = 16;
 /// Implausible RDT datagrams in a row after which the stream is taken as restarted.
 const IMPLAUSIBLE_RESYNC: u32 = 50;
 
@@ -44,7 +50,7 @@ pub(crate) struct RtLoop {
     monitor: Arc<Monitor>,
     rx: Box<[u8; 2048]>,
     tx: Box<[u8; 512]>,
-    netft_rx: Box<[u8; 2048]>,
+    netft_rx: sys::RecvBatch<RDT_BATCH, 2048>,
     rdt: RdtClient,
     histogram: Histogram,
     timeouts_in_row: u32,
@@ -52,6 +58,8 @@ pub(crate) struct RtLoop {
     implausible_in_row: u32,
     log_drops: u64,
     deadline_misses: u64,
+    /// The last measurement from the robot and its kernel receive time (for the rehearsal).
+    last_msr: Option<(Measurement, u64)>,
 }
 
 impl RtLoop {
@@ -71,7 +79,7 @@ impl RtLoop {
             monitor,
             rx: Box::new([0; 2048]),
             tx: Box::new([0; 512]),
-            netft_rx: Box::new([0; 2048]),
+            netft_rx: sys::RecvBatch::new(),
             rdt: RdtClient::new(),
             histogram: Histogram::new(),
             timeouts_in_row: 0,
@@ -79,6 +87,7 @@ impl RtLoop {
             implausible_in_row: 0,
             log_drops: 0,
             deadline_misses: 0,
+            last_msr: None,
         };
         rt_loop.prefault();
         rt_loop.start_sensor();
@@ -90,7 +99,6 @@ impl RtLoop {
     fn prefault(&mut self) {
         self.rx.fill(1);
         self.tx.fill(1);
-        self.netft_rx.fill(1);
         self.rx.fill(0);
         self.histogram.record(0);
         self.histogram = Histogram::new();
@@ -110,6 +118,7 @@ impl RtLoop {
     /// Runs until a shutdown completes.
     pub(crate) fn run(&mut self) {
         loop {
+            self.rehearse_before_next();
             match sys::recv_timestamped(&self.sockets.fri, &mut self.rx[..]) {
                 Ok((n, source, rx_ns)) => {
                     self.timeouts_in_row = 0;
@@ -151,48 +160,57 @@ impl RtLoop {
         self.core.finish();
     }
 
+    /// Shortly before the next measurement is due: drain the sensor socket and rehearse the
+    /// cycle on copies of the state ([`CycleCore::rehearse`]), so that the real cycle finds
+    /// its code and data in the caches. The wait for that moment ends early when the
+    /// measurement arrives first (then there is no rehearsal: it must not delay the answer).
+    fn rehearse_before_next(&mut self) {
+        let Some((msr, rx_ns)) = self.last_msr.take() else {
+            return;
+        };
+        let period = (self.core.settings().config.robot.sample_time_s * 1e9) as u64;
+        let wake = rx_ns + period - REHEARSAL_LEAD_NS.min(period / 4);
+        let now = sys::realtime_ns();
+        if wake <= now || wake - now > period {
+            return;
+        }
+        if sys::wait_readable(&self.sockets.fri, wake - now) {
+            return;
+        }
+        self.drain_sensor();
+        self.core.rehearse(&msr, &mut self.tx[..]);
+    }
+
+    /// Takes every RDT datagram waiting, in as few `recvmmsg` calls as it takes.
     fn drain_sensor(&mut self) {
         let sensor = self.sensor_address();
+        let window = 2 * self.core.settings().config.sensor.rdt_rate_hz.max(1);
         loop {
-            match self.sockets.netft.recv_from(&mut self.netft_rx[..]) {
-                Ok((n, source)) => {
-                    if source != sensor {
-                        self.monitor.foreign_netft.fetch_add(1, Relaxed);
-                    } else if !self.plausible_rdt(n)
-                        || self.rdt.handle_datagram(&self.netft_rx[..n]).is_err()
-                    {
-                        self.monitor.malformed_netft.fetch_add(1, Relaxed);
-                    }
+            let received = self.netft_rx.recv(&self.sockets.netft).unwrap_or(0);
+            for i in 0..received {
+                let Some((bytes, source)) = self.netft_rx.datagram(i) else {
+                    break;
+                };
+                if source != Some(sensor) {
+                    self.monitor.foreign_netft.fetch_add(1, Relaxed);
+                } else if !plausible_rdt(
+                    bytes,
+                    self.last_rdt_sequence,
+                    window,
+                    &mut self.implausible_in_row,
+                ) || self.rdt.handle_datagram(bytes).is_err()
+                {
+                    self.monitor.malformed_netft.fetch_add(1, Relaxed);
                 }
-                Err(e) if e.kind() == ErrorKind::WouldBlock => break,
-                Err(_) => break,
+            }
+            if received < self.netft_rx.capacity() {
+                break;
             }
         }
     }
 
-    /// Well-formed datagrams whose `rdt_sequence` jumps further than two seconds of records
-    /// from the last one used are taken as garbage that happens to have the right length
-    /// (random bytes from the box's address), unless they keep coming (a box restart).
-    fn plausible_rdt(&mut self, n: usize) -> bool {
-        let Ok(datagram) = netft::RdtDatagram::new_checked(&self.netft_rx[..n]) else {
-            return true; // the client rejects and counts it
-        };
-        let Some(last) = self.last_rdt_sequence else {
-            return true;
-        };
-        let window = 2 * self.core.settings().config.sensor.rdt_rate_hz.max(1);
-        let plausible = datagram.records().all(|r| {
-            r.rdt_sequence.wrapping_sub(last).wrapping_add(window / 4) <= window + window / 4
-        });
-        if plausible {
-            self.implausible_in_row = 0;
-            return true;
-        }
-        self.implausible_in_row += 1;
-        self.implausible_in_row > IMPLAUSIBLE_RESYNC
-    }
-
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
+        self.last_msr = Some((*msr, rx_ns));
         self.drain_sensor();
         let sample = self.rdt.take_newest();
         if let Some(r) = &sample {
@@ -206,15 +224,17 @@ impl RtLoop {
             sensor_lost_total,
             rx_ns,
         };
-        let outcome = self.core.step(&input, &mut self.tx[..]);
-        self.deadline_misses += u64::from(outcome.lost_measurements);
+        let outcome = self.core.step_answer(&input, &mut self.tx[..]);
         if let Some(n) = outcome.answer {
             let _ = self.sockets.fri.send_to(&self.tx[..n], source);
         }
+        let sent_ns = sys::realtime_ns();
+        // Off the answer's path from here on.
+        self.core.finish_cycle(msr);
+        self.deadline_misses += u64::from(outcome.lost_measurements);
         if !outcome.recorded {
             return;
         }
-        let sent_ns = sys::realtime_ns();
         let response_ns = sent_ns.saturating_sub(rx_ns);
         self.histogram.record(response_ns);
         if response_ns as f64 > self.core.settings().config.robot.sample_time_s * 1e9 {
@@ -253,4 +273,30 @@ impl RtLoop {
         }
         m.latency_max_ns.store(self.histogram.max_ns(), Relaxed);
     }
+}
+
+/// Well-formed datagrams whose `rdt_sequence` jumps further than `window` records (two
+/// seconds) from the last one used are taken as garbage that happens to have the right length
+/// (random bytes from the box's address), unless they keep coming (a box restart).
+fn plausible_rdt(
+    bytes: &[u8],
+    last: Option<u32>,
+    window: u32,
+    implausible_in_row: &mut u32,
+) -> bool {
+    let Ok(datagram) = netft::RdtDatagram::new_checked(bytes) else {
+        return true; // the client rejects and counts it
+    };
+    let Some(last) = last else {
+        return true;
+    };
+    let plausible = datagram
+        .records()
+        .all(|r| r.rdt_sequence.wrapping_sub(last).wrapping_add(window / 4) <= window + window / 4);
+    if plausible {
+        *implausible_in_row = 0;
+        return true;
+    }
+    *implausible_in_row += 1;
+    *implausible_in_row > IMPLAUSIBLE_RESYNC
 }

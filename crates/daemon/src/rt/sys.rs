@@ -1,5 +1,6 @@
 //! The few OS calls std does not offer: kernel receive timestamps (`SO_TIMESTAMPNS` with
-//! `recvmsg`), `CLOCK_REALTIME`, SCHED_FIFO, CPU affinity and `mlockall`. Each `unsafe`
+//! `recvmsg`), batched receives (`recvmmsg`), `CLOCK_REALTIME`, SCHED_FIFO, CPU affinity and
+//! `mlockall`. Each `unsafe`
 //! block is a plain libc call on memory owned by the caller.
 #![allow(unsafe_code)]
 
@@ -19,6 +20,23 @@ pub fn realtime_ns() -> u64 {
     // SAFETY: rc == 0, so the timespec was written.
     let ts = unsafe { ts.assume_init() };
     timespec_ns(&ts)
+}
+
+/// Waits until `socket` has a datagram or `timeout_ns` has passed (`ppoll`); true when a
+/// datagram is waiting.
+pub fn wait_readable(socket: &UdpSocket, timeout_ns: u64) -> bool {
+    let mut fd = libc::pollfd {
+        fd: socket.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let ts = libc::timespec {
+        tv_sec: (timeout_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (timeout_ns % 1_000_000_000) as libc::c_long,
+    };
+    // SAFETY: one valid pollfd and a valid timespec, both outliving the call.
+    let n = unsafe { libc::ppoll(&raw mut fd, 1, &raw const ts, std::ptr::null()) };
+    n > 0
 }
 
 fn timespec_ns(ts: &libc::timespec) -> u64 {
@@ -90,6 +108,96 @@ pub fn recv_timestamped(
     let source = to_socket_addr(&addr)
         .ok_or_else(|| io::Error::new(io::ErrorKind::InvalidData, "unknown address family"))?;
     Ok((n as usize, source, stamp.unwrap_or_else(realtime_ns)))
+}
+
+/// Datagrams received by one `recvmmsg`: up to `K` of up to `N` bytes each, in buffers
+/// allocated once (draining a socket costs one system call instead of one per datagram).
+#[derive(Debug)]
+pub struct RecvBatch<const K: usize, const N: usize> {
+    bufs: Box<[[u8; N]; K]>,
+    lens: [usize; K],
+    sources: [Option<SocketAddr>; K],
+    count: usize,
+}
+
+impl<const K: usize, const N: usize> Default for RecvBatch<K, N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const K: usize, const N: usize> RecvBatch<K, N> {
+    /// Empty, buffers allocated and touched.
+    pub fn new() -> Self {
+        Self {
+            bufs: Box::new([[1; N]; K]),
+            lens: [0; K],
+            sources: [None; K],
+            count: 0,
+        }
+    }
+
+    /// Receives what is waiting on `socket` without blocking: up to `K` datagrams (0 when
+    /// none). Longer datagrams are cut to `N` bytes (and so fail their size check later).
+    ///
+    /// # Errors
+    /// The OS error of `recvmmsg`, except "would block".
+    pub fn recv(&mut self, socket: &UdpSocket) -> io::Result<usize> {
+        self.count = 0;
+        // SAFETY: all-zero is a valid sockaddr_storage / iovec / mmsghdr.
+        let mut addrs: [libc::sockaddr_storage; K] = unsafe { zeroed() };
+        let mut iovs: [libc::iovec; K] = unsafe { zeroed() };
+        let mut msgs: [libc::mmsghdr; K] = unsafe { zeroed() };
+        for ((buf, iov), (msg, addr)) in self
+            .bufs
+            .iter_mut()
+            .zip(iovs.iter_mut())
+            .zip(msgs.iter_mut().zip(addrs.iter_mut()))
+        {
+            iov.iov_base = buf.as_mut_ptr().cast();
+            iov.iov_len = N;
+            msg.msg_hdr.msg_name = (addr as *mut libc::sockaddr_storage).cast();
+            msg.msg_hdr.msg_namelen = size_of::<libc::sockaddr_storage>() as libc::socklen_t;
+            msg.msg_hdr.msg_iov = iov;
+            msg.msg_hdr.msg_iovlen = 1;
+        }
+        // SAFETY: `msgs` holds K headers whose pointers refer to live buffers of the stated
+        // sizes (`addrs`, `iovs`, `self.bufs`), all outliving the call.
+        let n = unsafe {
+            libc::recvmmsg(
+                socket.as_raw_fd(),
+                msgs.as_mut_ptr(),
+                K as libc::c_uint,
+                libc::MSG_DONTWAIT,
+                std::ptr::null_mut(),
+            )
+        };
+        if n < 0 {
+            let e = io::Error::last_os_error();
+            return if e.kind() == io::ErrorKind::WouldBlock {
+                Ok(0)
+            } else {
+                Err(e)
+            };
+        }
+        let n = n as usize;
+        for i in 0..n {
+            self.lens[i] = (msgs[i].msg_len as usize).min(N);
+            self.sources[i] = to_socket_addr(&addrs[i]);
+        }
+        self.count = n;
+        Ok(n)
+    }
+
+    /// Datagram `i` of the last receive and its source (`None` for an unknown family).
+    pub fn datagram(&self, i: usize) -> Option<(&[u8], Option<SocketAddr>)> {
+        (i < self.count).then(|| (&self.bufs[i][..self.lens[i]], self.sources[i]))
+    }
+
+    /// The batch size `K`.
+    pub const fn capacity(&self) -> usize {
+        K
+    }
 }
 
 fn to_socket_addr(addr: &libc::sockaddr_storage) -> Option<SocketAddr> {

@@ -23,6 +23,7 @@ use super::derive::conditioner_config;
 
 mod commands;
 mod modes;
+mod rehearse;
 use super::monitor::{Monitor, RtState, store_f64};
 use super::record::fill_record;
 use super::{KrlChoice, RtSettings, RtStartError, safety_config};
@@ -72,6 +73,19 @@ pub struct CycleOutcome {
     pub recorded: bool,
 }
 
+/// What the second half of a cycle needs from the first.
+#[derive(Debug, Clone, Copy)]
+struct PendingRecord {
+    x: DualQuaternion,
+    wrench_base: Wrench,
+    sample: Option<RdtRecord>,
+    sensor_lost_total: u64,
+    rx_ns: u64,
+    cycle: u64,
+    period_ns: u64,
+    command_mode: bool,
+}
+
 /// The state of the loop that decides what to answer.
 #[derive(Debug)]
 pub struct CycleCore {
@@ -99,6 +113,9 @@ pub struct CycleCore {
     last_rx_ns: u64,
     cycles_processed: u64,
     record: CycleRecord,
+    pending: Option<PendingRecord>,
+    /// The sensor sample of the last cycle (for [`Self::rehearse`]).
+    last_sample: Option<RdtRecord>,
     state: RtState,
     last_fri_state: u16,
     last_quality: u16,
@@ -158,6 +175,8 @@ impl CycleCore {
             last_rx_ns: 0,
             cycles_processed: 0,
             record: CycleRecord::default(),
+            pending: None,
+            last_sample: None,
             state: RtState::Starting,
             last_fri_state: 0,
             last_quality: 0,
@@ -251,9 +270,10 @@ impl CycleCore {
         });
     }
 
-    /// One cycle: the session, the sensor, the supervisor and the controller; the answer is
-    /// written into `tx`.
-    pub fn step(&mut self, input: &CycleInput<'_>, tx: &mut [u8]) -> CycleOutcome {
+    /// First half of a cycle, everything the answer depends on: the session, the sensor, the
+    /// supervisor and the controller; the answer is written into `tx`. The record follows in
+    /// [`Self::finish_cycle`], after the send.
+    pub fn step_answer(&mut self, input: &CycleInput<'_>, tx: &mut [u8]) -> CycleOutcome {
         let msr = input.msr;
         let status = self.session.on_measurement(msr);
         if status.stale {
@@ -274,6 +294,9 @@ impl CycleCore {
 
         // Sensor: newest record, conditioned at the measured pose.
         let newest = input.sample;
+        if newest.is_some() {
+            self.last_sample = newest;
+        }
         let q = msr.measured_joint_positions();
         let x = self.robot.fk(&Vector7::from(q));
         let r_bt = Rotation3::from_matrix_unchecked(x.rotation().rotation_matrix());
@@ -356,36 +379,61 @@ impl CycleCore {
                 self.session.answer(None, tx)
             }
         };
-        self.publish(&x, &wrench_base);
-
-        fill_record(
-            &mut self.record,
-            msr,
-            &newest,
-            input.sensor_lost_total,
-            &wrench_base,
-            self.controller.as_ref().map(Controller::last_output),
-            &x,
-        );
-        let r = &mut self.record;
-        r.stamp_ns = input.rx_ns;
-        r.cycle = cycle;
-        r.sample_time_s = dt;
-        r.sensor.fresh = u8::from(newest.is_some());
-        r.output.state = self.state as u8;
-        r.output.status_flags = u32::from(status.mode == Mode::Command)
-            | (u32::from(self.ramp.is_some()) << 1)
-            | (u32::from(self.hold.is_some()) << 2)
-            | (u32::from(self.silent) << 3);
-        r.output.fault_flags = self.supervisor.fault().map_or(0, |f| f.kind.bit());
-        r.output.joint_position_command = self.session.last_joint_command();
-        r.timing.period_ns = u32::try_from(period_ns).unwrap_or(u32::MAX);
+        self.pending = Some(PendingRecord {
+            x,
+            wrench_base,
+            sample: newest,
+            sensor_lost_total: input.sensor_lost_total,
+            rx_ns: input.rx_ns,
+            cycle,
+            period_ns,
+            command_mode: status.mode == Mode::Command,
+        });
         CycleOutcome {
             answer: answer.ok().filter(|_| !self.silent),
             lost_measurements: u32::from(status.lost_measurements),
             compute_ns,
             recorded: true,
         }
+    }
+
+    /// Second half of a cycle, after the answer is on its way: the published values and the
+    /// cycle's [`CycleRecord`]. Does nothing after a stale measurement.
+    pub fn finish_cycle(&mut self, msr: &Measurement) {
+        let Some(p) = self.pending.take() else {
+            return;
+        };
+        self.publish(&p.x, &p.wrench_base);
+        fill_record(
+            &mut self.record,
+            msr,
+            &p.sample,
+            p.sensor_lost_total,
+            &p.wrench_base,
+            self.controller.as_ref().map(Controller::last_output),
+            &p.x,
+        );
+        let r = &mut self.record;
+        r.stamp_ns = p.rx_ns;
+        r.cycle = p.cycle;
+        r.sample_time_s = self.settings.config.robot.sample_time_s;
+        r.sensor.fresh = u8::from(p.sample.is_some());
+        r.output.state = self.state as u8;
+        r.output.status_flags = u32::from(p.command_mode)
+            | (u32::from(self.ramp.is_some()) << 1)
+            | (u32::from(self.hold.is_some()) << 2)
+            | (u32::from(self.silent) << 3);
+        r.output.fault_flags = self.supervisor.fault().map_or(0, |f| f.kind.bit());
+        r.output.joint_position_command = self.session.last_joint_command();
+        r.timing.period_ns = u32::try_from(p.period_ns).unwrap_or(u32::MAX);
+    }
+
+    /// One whole cycle: [`Self::step_answer`] then [`Self::finish_cycle`] (replay and tests;
+    /// the RT loop sends the answer in between).
+    pub fn step(&mut self, input: &CycleInput<'_>, tx: &mut [u8]) -> CycleOutcome {
+        let outcome = self.step_answer(input, tx);
+        self.finish_cycle(input.msr);
+        outcome
     }
 
     fn fri_events(&mut self, msr: &Measurement) {

@@ -1,0 +1,59 @@
+//! A dry run of the cycle on copies of the state, shortly before the next measurement is
+//! due. On a machine where the RT thread shares its CPU (or the CPU idles between cycles, as
+//! a VM's vCPU does), the code and data of the cycle are evicted from the caches during the
+//! wait, and the first cycle after it runs several times slower than a warm one (measured
+//! here: a 3.5 µs controller step took 10 µs at 1 ms and 40 µs at 5 ms). Rehearsing the
+//! cycle a little before the measurement arrives brings them back, so the real cycle runs
+//! warm. Nothing of the real state changes: every part is `Copy` and only copies step.
+
+use std::hint::black_box;
+
+use control::safety::{PreCheck, SensorHealth};
+use control::{ControlInput, Wrench};
+use dq::Vector7;
+use fri::Measurement;
+use netft::nalgebra::Rotation3;
+
+use super::CycleCore;
+
+impl CycleCore {
+    /// Runs the cycle's code on copies: session, kinematics, conditioner, supervisor,
+    /// controller and the answer (into `scratch`, which is overwritten by the next answer).
+    /// `msr` is the last measurement (the next one is not there yet).
+    pub fn rehearse(&self, msr: &Measurement, scratch: &mut [u8]) {
+        let dt = self.settings.config.robot.sample_time_s;
+        let q = msr.measured_joint_positions();
+        let x = self.robot.fk(&Vector7::from(q));
+        let r_bt = Rotation3::from_matrix_unchecked(x.rotation().rotation_matrix());
+        let mut conditioner = self.conditioner;
+        let wrench = match conditioner.step(self.last_sample.as_ref(), &r_bt, dt) {
+            Ok(w) => Wrench::new(r_bt * w.force, r_bt * w.torque),
+            Err(_) => Wrench::ZERO,
+        };
+        let mut session = self.session;
+        black_box(session.on_measurement(msr));
+        let Some(mut controller) = self.controller else {
+            black_box(session.answer(None, scratch).ok());
+            return;
+        };
+        let mut supervisor = self.supervisor;
+        let pre = PreCheck {
+            q_measured: q,
+            wrench,
+            sensor: SensorHealth::Ok,
+            quality_ok: true,
+            fallback: false,
+        };
+        black_box(supervisor.check_inputs(0, &pre));
+        let out = controller.step(
+            &ControlInput {
+                q_measured: q,
+                wrench_base: wrench,
+                dt,
+            },
+            &self.gains,
+        );
+        black_box(supervisor.check_command(0, &out, &self.last_qdot, dt));
+        black_box(session.answer(Some(&out.q_cmd), scratch).ok());
+    }
+}
