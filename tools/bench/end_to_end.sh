@@ -11,8 +11,10 @@
 # Usage: tools/bench/end_to_end.sh            (from the repository root or anywhere)
 #   E2E_SECONDS=60           length of each run, s (try 5 first)
 #   E2E_PERIODS="0.001 0.005" sample times, s
-#   E2E_PLACEMENTS=one-vcpu   "one-vcpu" (all on cpu 0) and/or "two-vcpu" (emulator and echo
-#                             sender on cpu 1, daemon and echo responder on cpu 0)
+#   E2E_PLACEMENTS=one-vcpu   "one-vcpu" (all on cpu 0), "one-vcpu-rt" (the same, but the
+#                             daemon's side thread free to use either vCPU; its RT thread is
+#                             pinned to cpu 0 by realtime.cpu) and/or "two-vcpu" (emulator and
+#                             echo sender on cpu 1, daemon and echo responder on cpu 0)
 #   E2E_SCENARIO=push-release a file in config/scenarios/
 #   E2E_NO_BUILD=1            use the binaries already in $CARGO_TARGET_DIR/release
 #   E2E_KEEP=1                keep the work directory (logs, reports, stderr)
@@ -69,8 +71,12 @@ rows=()
 details=()
 for placement in $placements; do
     case $placement in
-        one-vcpu) daemon_cpu=0 emulator_cpu=0 ;;
-        two-vcpu) daemon_cpu=0 emulator_cpu=1 ;;
+        one-vcpu) daemon_cpu=0 emulator_cpu=0 daemon_mask=0 ;;
+        # Both RT paths on cpu 0 (the daemon's RT thread pinned by realtime.cpu, the emulator
+        # whole), the daemon's side thread (log writer, zstd, control socket) free to run on
+        # either vCPU, as the service runs.
+        one-vcpu-rt) daemon_cpu=0 emulator_cpu=0 daemon_mask=0,1 ;;
+        two-vcpu) daemon_cpu=0 emulator_cpu=1 daemon_mask=0 ;;
         *) echo "end_to_end: unknown placement $placement" >&2; exit 2 ;;
     esac
     for period in $periods; do
@@ -111,7 +117,7 @@ for placement in $placements; do
         done
         read -r _ fri netft http < "$run/emulator.out" \
             || { echo "end_to_end: the emulator did not start:" >&2; cat "$run/emulator.err" >&2; exit 1; }
-        taskset -c "$daemon_cpu" "$bin/dq-admittance" run --config "$run/daemon.toml" \
+        taskset -c "$daemon_mask" "$bin/dq-admittance" run --config "$run/daemon.toml" \
             --fri-bind "127.0.0.1:$daemon_port" --robot-address "${fri#fri=}" \
             --netft "${netft#netft=}" --netft-http "${http#http=}" \
             --log-dir "$run/log" --control-socket "$run/control.sock" 2> "$run/daemon.err" &
@@ -137,7 +143,7 @@ for placement in $placements; do
         response_p99=$(jq -r .response_us.p99 "$run/log.json")
         floor_p99=$(jq -r .response_us.p99 "$run/floor.json")
         ratio=$(awk -v a="$response_p99" -v b="$floor_p99" 'BEGIN{ if (b > 0) printf "%.2f", a / b; else print "-" }')
-        rows+=("| $placement (emulator cpu $emulator_cpu, daemon cpu $daemon_cpu) | $ms ms \
+        rows+=("| $placement (emulator cpu $emulator_cpu, daemon RT thread cpu $daemon_cpu, daemon process cpus $daemon_mask) | $ms ms \
 | $(quantiles .response_us "$run/floor.json") | $(quantiles .round_trip_us "$run/floor.json") \
 | $(quantiles .response_us "$run/log.json") | $(quantiles .round_trip_us "$run/emulator.json") \
 | $ratio \

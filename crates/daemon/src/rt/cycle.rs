@@ -49,6 +49,8 @@ pub(crate) struct RtLoop {
     records: Sender<CycleRecord>,
     monitor: Arc<Monitor>,
     rx: Box<[u8; 2048]>,
+    /// A second receive buffer, swapped with `rx` when a newer measurement is queued.
+    rx_newer: Box<[u8; 2048]>,
     tx: Box<[u8; 512]>,
     netft_rx: sys::RecvBatch<RDT_BATCH, 2048>,
     rdt: RdtClient,
@@ -78,6 +80,7 @@ impl RtLoop {
             records: channels.records,
             monitor,
             rx: Box::new([0; 2048]),
+            rx_newer: Box::new([0; 2048]),
             tx: Box::new([0; 512]),
             netft_rx: sys::RecvBatch::new(),
             rdt: RdtClient::new(),
@@ -98,6 +101,7 @@ impl RtLoop {
     /// and lazily initialised state exists before the loop.
     fn prefault(&mut self) {
         self.rx.fill(1);
+        self.rx_newer.fill(1);
         self.tx.fill(1);
         self.rx.fill(0);
         self.histogram.record(0);
@@ -122,6 +126,7 @@ impl RtLoop {
             match sys::recv_timestamped(&self.sockets.fri, &mut self.rx[..]) {
                 Ok((n, source, rx_ns)) => {
                     self.timeouts_in_row = 0;
+                    let (n, source, rx_ns) = self.skip_to_newest(n, source, rx_ns);
                     if !self.core.settings().robot.accepts(&source) {
                         self.monitor.foreign_fri.fetch_add(1, Relaxed);
                     } else {
@@ -158,6 +163,39 @@ impl RtLoop {
             .netft
             .send_to(&self.rdt.stop(), self.sensor_address());
         self.core.finish();
+    }
+
+    /// A measurement that waited more than half a sample time was queued behind a stall (or
+    /// the start): if newer ones from the robot wait behind it, answer only the newest (the
+    /// KRC takes an answer only to its latest measurement; the skipped ones count as lost).
+    /// On time, this costs one clock read.
+    fn skip_to_newest(
+        &mut self,
+        mut n: usize,
+        mut source: std::net::SocketAddr,
+        mut rx_ns: u64,
+    ) -> (usize, std::net::SocketAddr, u64) {
+        let half_period = (self.core.settings().config.robot.sample_time_s * 0.5e9) as u64;
+        if sys::realtime_ns().saturating_sub(rx_ns) <= half_period
+            || !self.core.settings().robot.accepts(&source)
+        {
+            return (n, source, rx_ns);
+        }
+        while sys::wait_readable(&self.sockets.fri, 0) {
+            let Ok((n2, source2, rx2)) =
+                sys::recv_timestamped(&self.sockets.fri, &mut self.rx_newer[..])
+            else {
+                break;
+            };
+            if !self.core.settings().robot.accepts(&source2) {
+                self.monitor.foreign_fri.fetch_add(1, Relaxed);
+                continue;
+            }
+            std::mem::swap(&mut self.rx, &mut self.rx_newer);
+            self.monitor.backlog_skipped.fetch_add(1, Relaxed);
+            (n, source, rx_ns) = (n2, source2, rx2);
+        }
+        (n, source, rx_ns)
     }
 
     /// Shortly before the next measurement is due: drain the sensor socket and rehearse the

@@ -99,6 +99,9 @@ monitor! {
     lost_measurements,
     /// Duplicated or reordered measurements (not answered).
     stale_measurements,
+    /// Measurements skipped unanswered because a newer one was already queued behind them
+    /// (after a stall or at start: answering an old measurement is useless to the KRC).
+    backlog_skipped,
     /// FRI datagrams from a foreign source.
     foreign_fri,
     /// FRI datagrams that failed to parse.
