@@ -164,14 +164,10 @@ fn sigterm_leaves_command_mode_and_exits_zero_auto_krl() {
 #[test]
 fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refused() {
     let scenario_dir = tempfile::tempdir().unwrap();
-    let scenario = scenario_dir.path().join("long-push.toml");
-    std::fs::write(
-        &scenario,
-        "name = \"long-push\"\n[[world.wrench]]\nstart_s = 1.0\nend_s = 2000.0\nramp_s = 0.5\nforce_n = [8.0, 0.0, 0.0]\n",
-    )
-    .unwrap();
+    let scenario =
+        daemon_common::write_scenario(scenario_dir.path(), "long-push", daemon_common::LONG_PUSH);
     let mut rig = Rig::start(RigOptions {
-        scenario: scenario.to_str().unwrap(),
+        scenario: &scenario,
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
@@ -290,14 +286,13 @@ fn realtime_60_s_at_1_ms_reports_latency_and_misses() {
 #[test]
 fn tare_on_request_removes_the_sensor_offset() {
     let scenarios = tempfile::tempdir().unwrap();
-    let scenario = scenarios.path().join("still.toml");
-    std::fs::write(
-        &scenario,
+    let scenario = daemon_common::write_scenario(
+        scenarios.path(),
+        "still",
         "name = \"still\"\ndescription = \"no contact\"\nduration_s = 600.0\n",
-    )
-    .unwrap();
+    );
     let mut rig = Rig::start(RigOptions {
-        scenario: scenario.to_str().unwrap(),
+        scenario: &scenario,
         duration_s: None,
         stanford: false,
         realtime_1ms: false,

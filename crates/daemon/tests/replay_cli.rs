@@ -417,14 +417,10 @@ fn what_if_with_double_stiffness_settles_at_half_the_displacement() {
 #[test]
 fn a_session_with_a_reload_and_a_tare_verifies_bit_exact() {
     let scenarios = tempfile::tempdir().unwrap();
-    let scenario = scenarios.path().join("long-push.toml");
-    std::fs::write(
-        &scenario,
-        "name = \"long-push\"\n[[world.wrench]]\nstart_s = 1.0\nend_s = 2000.0\nramp_s = 0.5\nforce_n = [8.0, 0.0, 0.0]\n",
-    )
-    .unwrap();
+    let scenario =
+        daemon_common::write_scenario(scenarios.path(), "long-push", daemon_common::LONG_PUSH);
     let mut rig = Rig::start(RigOptions {
-        scenario: scenario.to_str().unwrap(),
+        scenario: &scenario,
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
@@ -562,15 +558,14 @@ fn a_session_with_packet_loss_verifies_bit_exact() {
 #[test]
 fn a_session_with_a_fault_and_a_clear_fault_verifies_bit_exact() {
     let scenarios = tempfile::tempdir().unwrap();
-    let scenario = scenarios.path().join("shove.toml");
-    std::fs::write(
-        &scenario,
+    let scenario = daemon_common::write_scenario(
+        scenarios.path(),
+        "shove",
         "name = \"shove\"\n[[world.wrench]]\nstart_s = 2.0\nend_s = 2.5\nforce_n = [60.0, 0.0, 0.0]\n",
-    )
-    .unwrap();
+    );
     let limit = |t: String| t.replace("max_force_n = 80.0", "max_force_n = 40.0");
     let mut rig = Rig::start(RigOptions {
-        scenario: scenario.to_str().unwrap(),
+        scenario: &scenario,
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,

@@ -43,6 +43,17 @@ fn ready(line: &str, key: &str) -> SocketAddr {
         .unwrap_or_else(|| panic!("no {key} in {line:?}"))
 }
 
+/// A push along base x that lasts the whole run (8 N from 1 s).
+pub const LONG_PUSH: &str = "name = \"long-push\"\n[[world.wrench]]\nstart_s = 1.0\nend_s = 2000.0\nramp_s = 0.5\nforce_n = [8.0, 0.0, 0.0]\n";
+
+/// Writes a scenario file `NAME.toml` into `dir`; returns its path as a string for
+/// [`RigOptions::scenario`].
+pub fn write_scenario(dir: &std::path::Path, name: &str, text: &str) -> String {
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_owned()
+}
+
 /// The daemon's config for the rig: the shipped file, no real-time requirement, files in `dir`.
 pub fn config_text(dir: &std::path::Path) -> String {
     SHIPPED
