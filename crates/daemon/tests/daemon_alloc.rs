@@ -48,13 +48,15 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
-fn rt_loop_does_not_allocate_over_10000_cycles() {
+/// Runs the daemon in-process against the emulator (lockstep at 5 ms, or real time at 1 ms)
+/// until `cycles` cycles; returns the final counters and the RT thread's heap operations.
+fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSnapshot, u64) {
     let dir = tempfile::tempdir().unwrap();
     let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
     let daemon_addr = probe.local_addr().unwrap();
     drop(probe);
-    let mut emulator = Command::new(daemon_common::EXE)
+    let mut emulator = Command::new(daemon_common::EXE);
+    emulator
         .arg("emulator")
         .arg("--scenario")
         .arg(concat!(
@@ -68,10 +70,13 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
             "127.0.0.1:0",
         ])
         .args(["--netft-bind", "127.0.0.1:0", "--http-bind", "127.0.0.1:0"])
-        .args(["--lockstep", "--quiet", "--duration", "55"])
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
+        .args(["--quiet", "--duration", "55"]);
+    if realtime_1ms {
+        emulator.args(["--sample-time", "0.001"]);
+    } else {
+        emulator.arg("--lockstep");
+    }
+    let mut emulator = emulator.stdout(Stdio::piped()).spawn().unwrap();
     let mut line = String::new();
     BufReader::new(emulator.stdout.take().unwrap())
         .read_line(&mut line)
@@ -84,7 +89,10 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
             })
             .unwrap()
     };
-    let text = daemon_common::config_text(dir.path());
+    let mut text = daemon_common::config_text(dir.path());
+    if realtime_1ms {
+        text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
+    }
     let config = Config::from_toml_str(&text, "test").unwrap();
     let overrides = Overrides {
         fri_bind: Some(daemon_addr),
@@ -93,6 +101,7 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
         ..Overrides::default()
     };
     let config = overrides.apply(config);
+    let before = RT_ALLOCATIONS.load(Ordering::Relaxed);
     let daemon = launch(LaunchOptions {
         config_path: None,
         config,
@@ -103,7 +112,7 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
     })
     .unwrap();
     let t0 = Instant::now();
-    while daemon.snapshot().cycles < 10_500 {
+    while daemon.snapshot().cycles < cycles {
         assert!(
             t0.elapsed() < Duration::from_secs(900),
             "too slow: {:?}",
@@ -117,12 +126,28 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
         std::thread::sleep(Duration::from_millis(50));
     }
     let snapshot = daemon.snapshot();
-    let allocations = RT_ALLOCATIONS.load(Ordering::Relaxed);
+    let allocations = RT_ALLOCATIONS.load(Ordering::Relaxed) - before;
     daemon.shutdown();
     let _ = emulator.kill();
     let _ = emulator.wait();
     let _ = daemon.wait();
+    (snapshot, allocations)
+}
+
+#[test]
+fn rt_loop_does_not_allocate_over_10000_cycles() {
+    let (snapshot, allocations) = run_counted(false, 10_500);
     assert!(snapshot.command_cycles > 10_000, "{snapshot:?}");
     assert_eq!(snapshot.fault_bits, 0, "{snapshot:?}");
+    assert_eq!(allocations, 0, "heap operations on the RT thread");
+}
+
+/// In real time the loop also rehearses each cycle before its measurement is due (in
+/// lockstep the next measurement is always already there): that path allocates nothing
+/// either.
+#[test]
+fn rt_loop_does_not_allocate_in_real_time_with_rehearsals() {
+    let (snapshot, allocations) = run_counted(true, 3_000);
+    assert!(snapshot.rehearsals > 1_000, "{snapshot:?}");
     assert_eq!(allocations, 0, "heap operations on the RT thread");
 }

@@ -217,6 +217,7 @@ impl RtLoop {
         }
         self.drain_sensor();
         self.core.rehearse(&msr, &mut self.tx[..]);
+        self.monitor.rehearsals.fetch_add(1, Relaxed);
     }
 
     /// Takes every RDT datagram waiting, in as few `recvmmsg` calls as it takes.

@@ -102,6 +102,8 @@ monitor! {
     /// Measurements skipped unanswered because a newer one was already queued behind them
     /// (after a stall or at start: answering an old measurement is useless to the KRC).
     backlog_skipped,
+    /// Cycles rehearsed on copies before their measurement arrived (cache warming).
+    rehearsals,
     /// FRI datagrams from a foreign source.
     foreign_fri,
     /// FRI datagrams that failed to parse.

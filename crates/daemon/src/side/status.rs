@@ -136,6 +136,7 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         "lost_measurements": s.lost_measurements,
         "stale_measurements": s.stale_measurements,
         "backlog_skipped": s.backlog_skipped,
+        "rehearsals": s.rehearsals,
         "foreign_fri": s.foreign_fri,
         "malformed_fri": s.malformed_fri,
         "foreign_netft": s.foreign_netft,
