@@ -10,7 +10,7 @@ use super::ReplayError;
 use super::progress::Progress;
 use super::source::{FileReport, Session, for_each_item};
 use crate::rt::RtState;
-use crate::side::status::fault_name;
+use crate::side::status::{fault_name, fri_state_name};
 
 /// Entries of a list shown before "... and N more".
 const LIST_MAX: usize = 8;
@@ -230,15 +230,6 @@ fn percentiles(values: &[u32]) -> Option<[u32; 4]> {
     Some([rank(0.5), rank(0.99), rank(0.999), sorted[sorted.len() - 1]])
 }
 
-fn fri_state_name(code: u16) -> String {
-    match code {
-        0 => "off".into(),
-        1 => "monitor".into(),
-        2 => "command".into(),
-        other => format!("state {other}"),
-    }
-}
-
 fn rt_state_name(code: u8) -> String {
     format!("{:?}", RtState::from_code(u64::from(code))).to_lowercase()
 }
@@ -346,8 +337,8 @@ impl Summary {
         let fri = self.fri_changes.iter().map(|(c, a, b)| {
             format!(
                 "{} -> {} at cycle {c}",
-                fri_state_name(*a),
-                fri_state_name(*b)
+                fri_state_name(u64::from(*a)),
+                fri_state_name(u64::from(*b))
             )
         });
         let _ = writeln!(o, "FRI mode changes: {}", list(fri));

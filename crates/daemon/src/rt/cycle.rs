@@ -249,7 +249,6 @@ impl RtLoop {
     }
 
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
-        self.last_msr = Some((*msr, rx_ns));
         self.drain_sensor();
         let sample = self.rdt.take_newest();
         if let Some(r) = &sample {
@@ -270,6 +269,7 @@ impl RtLoop {
         let sent_ns = sys::realtime_ns();
         // Off the answer's path from here on.
         self.core.finish_cycle(msr);
+        self.last_msr = Some((*msr, rx_ns));
         self.deadline_misses += u64::from(outcome.lost_measurements);
         if !outcome.recorded {
             return;

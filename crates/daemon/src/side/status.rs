@@ -91,6 +91,15 @@ pub fn fault_name(bits: u64) -> &'static str {
         .map_or("unknown", |k| k.name())
 }
 
+/// Name of an FRI `intf.state` code (status output, replay summary).
+pub fn fri_state_name(state: u64) -> &'static str {
+    match state {
+        1 => "monitor",
+        2 => "command",
+        _ => "off",
+    }
+}
+
 fn quality_name(q: u64) -> &'static str {
     match q {
         0 => "UNACCEPTABLE",
@@ -118,7 +127,7 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
     });
     json!({
         "state": RtState::from_code(s.state),
-        "fri_state": if s.fri_state == 2 { "command" } else if s.fri_state == 1 { "monitor" } else { "off" },
+        "fri_state": fri_state_name(s.fri_state),
         "fri_quality": quality_name(s.fri_quality),
         "fault": fault,
         "faults_total": s.faults_total,

@@ -86,6 +86,11 @@ struct PendingRecord {
     command_mode: bool,
 }
 
+/// A conditioned wrench (effector axes, N and Nm) in the base frame, as the controller takes it.
+fn in_base(r_bt: &Rotation3<f64>, w: &netft::Wrench) -> Wrench {
+    Wrench::new(r_bt * w.force, r_bt * w.torque)
+}
+
 /// The state of the loop that decides what to answer.
 #[derive(Debug)]
 pub struct CycleCore {
@@ -242,6 +247,14 @@ impl CycleCore {
         }
     }
 
+    /// The effector pose for the measured joints and its rotation `R_BT` (the conditioner
+    /// takes it for gravity and for the output frame).
+    fn effector_pose(&self, q: &[f64; 7]) -> (DualQuaternion, Rotation3<f64>) {
+        let x = self.robot.fk(&Vector7::from(*q));
+        let r_bt = Rotation3::from_matrix_unchecked(x.rotation().rotation_matrix());
+        (x, r_bt)
+    }
+
     fn dt(&self) -> f64 {
         self.settings.config.robot.sample_time_s
     }
@@ -298,8 +311,7 @@ impl CycleCore {
             self.last_sample = newest;
         }
         let q = msr.measured_joint_positions();
-        let x = self.robot.fk(&Vector7::from(q));
-        let r_bt = Rotation3::from_matrix_unchecked(x.rotation().rotation_matrix());
+        let (x, r_bt) = self.effector_pose(&q);
         if self.settings.config.sensor.conditioning.tare == TarePolicy::AtStart
             && !self.tare_at_start_done
             && newest.is_some()
@@ -311,10 +323,7 @@ impl CycleCore {
         }
         let tares_before = self.conditioner.stats().tares;
         let (wrench_base, health) = match self.conditioner.step(newest.as_ref(), &r_bt, dt) {
-            Ok(w) => (
-                Wrench::new(r_bt * w.force, r_bt * w.torque),
-                SensorHealth::Ok,
-            ),
+            Ok(w) => (in_base(&r_bt, &w), SensorHealth::Ok),
             Err(ConditionFault::NoSample | ConditionFault::Stale { .. }) => {
                 (Wrench::ZERO, SensorHealth::Stale)
             }

@@ -10,9 +10,7 @@ use std::hint::black_box;
 
 use control::safety::{PreCheck, SensorHealth};
 use control::{ControlInput, Wrench};
-use dq::Vector7;
 use fri::Measurement;
-use netft::nalgebra::Rotation3;
 
 use super::CycleCore;
 
@@ -23,11 +21,10 @@ impl CycleCore {
     pub fn rehearse(&self, msr: &Measurement, scratch: &mut [u8]) {
         let dt = self.settings.config.robot.sample_time_s;
         let q = msr.measured_joint_positions();
-        let x = self.robot.fk(&Vector7::from(q));
-        let r_bt = Rotation3::from_matrix_unchecked(x.rotation().rotation_matrix());
+        let (_, r_bt) = self.effector_pose(&q);
         let mut conditioner = self.conditioner;
         let wrench = match conditioner.step(self.last_sample.as_ref(), &r_bt, dt) {
-            Ok(w) => Wrench::new(r_bt * w.force, r_bt * w.torque),
+            Ok(w) => super::in_base(&r_bt, &w),
             Err(_) => Wrench::ZERO,
         };
         let mut session = self.session;
