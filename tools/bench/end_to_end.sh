@@ -16,6 +16,11 @@
 #                             pinned to cpu 0 by realtime.cpu) and/or "two-vcpu" (emulator and
 #                             echo sender on cpu 1, daemon and echo responder on cpu 0)
 #   E2E_SCENARIO=push-release a file in config/scenarios/
+#   E2E_REPEAT=1              pairs (echo, then emulator + daemon) per placement and sample
+#                             time; this VM's floor moves between minutes, so judge ratios
+#                             over several pairs
+#   E2E_IDLE_POLL=1           realtime.idle_poll = true for the daemon and --idle-poll for the
+#                             echo (a SCHED_IDLE thread spinning on the responder's CPU)
 #   E2E_NO_BUILD=1            use the binaries already in $CARGO_TARGET_DIR/release
 #   E2E_KEEP=1                keep the work directory (logs, reports, stderr)
 # SCHED_FIFO and mlockall need root (or CAP_SYS_NICE and a memlock limit); without them the
@@ -27,8 +32,13 @@ seconds=${E2E_SECONDS:-60}
 periods=${E2E_PERIODS:-0.001 0.005}
 placements=${E2E_PLACEMENTS:-one-vcpu}
 scenario=${E2E_SCENARIO:-push-release}
+repeat=${E2E_REPEAT:-1}
 target=${CARGO_TARGET_DIR:-$repo/target}
 bin=$target/release
+idle_poll=${E2E_IDLE_POLL:+true}
+idle_poll=${idle_poll:-false}
+floor_idle_poll=()
+[[ $idle_poll == true ]] && floor_idle_poll=(--idle-poll)
 # The emulator's default timing.realtime_priority (config/fri-emulator.toml).
 emulator_priority=80
 # The emulator runs this much longer than the echo: the daemon starts after it (it needs the
@@ -80,77 +90,84 @@ for placement in $placements; do
         *) echo "end_to_end: unknown placement $placement" >&2; exit 2 ;;
     esac
     for period in $periods; do
-        run=$work/$placement-$period
-        mkdir -p "$run/log"
-        ms=$(awk -v p="$period" 'BEGIN{print p * 1000}')
-        echo "end_to_end: $placement, $ms ms: echo floor, $seconds s" >&2
+        for rep in $(seq "$repeat"); do
+            run=$work/$placement-$period-$rep
+            pair=""
+            [[ $repeat -gt 1 ]] && pair=", pair $rep"
+            mkdir -p "$run/log"
+            ms=$(awk -v p="$period" 'BEGIN{print p * 1000}')
+            echo "end_to_end: $placement, $ms ms, pair $rep of $repeat: echo floor, $seconds s" >&2
 
-        # (a) The floor: sender where the emulator runs, responder where the daemon runs.
-        "$bin/dq-admittance" latency-floor --sample-time "$period" --seconds "$seconds" \
-            --cpu "$daemon_cpu" --sender-cpu "$emulator_cpu" \
-            --priority "$daemon_priority" --sender-priority "$emulator_priority" \
-            --json "$run/floor.json" >&2
+            # (a) The floor: sender where the emulator runs, responder where the daemon runs.
+            "$bin/dq-admittance" latency-floor --sample-time "$period" --seconds "$seconds" \
+                --cpu "$daemon_cpu" --sender-cpu "$emulator_cpu" \
+                --priority "$daemon_priority" --sender-priority "$emulator_priority" \
+                "${floor_idle_poll[@]}" --json "$run/floor.json" >&2
 
-        # (b) Emulator and daemon.
-        echo "end_to_end: $placement, $ms ms: emulator + daemon, $seconds s" >&2
-        awk -v p="$period" -v cpu="$daemon_cpu" -v prio="$daemon_priority" '
-            /^\[/ { section = $0 }
-            section == "[robot]" && /^sample_time_s *=/ { $0 = "sample_time_s = " p }
-            section == "[realtime]" && /^require *=/ { $0 = "require = false" }
-            section == "[realtime]" && /^cpu *=/ { $0 = "cpu = " cpu }
-            section == "[realtime]" && /^priority *=/ { $0 = "priority = " prio }
-            { print }' "$repo/config/dq-admittance.toml" > "$run/daemon.toml"
-        "$bin/dq-admittance" check-config "$run/daemon.toml" > /dev/null
+            # (b) Emulator and daemon.
+            echo "end_to_end: $placement, $ms ms: emulator + daemon, $seconds s" >&2
+            awk -v p="$period" -v cpu="$daemon_cpu" -v prio="$daemon_priority" -v poll="$idle_poll" '
+                /^\[/ { section = $0 }
+                section == "[robot]" && /^sample_time_s *=/ { $0 = "sample_time_s = " p }
+                section == "[realtime]" && /^require *=/ { $0 = "require = false" }
+                section == "[realtime]" && /^cpu *=/ { $0 = "cpu = " cpu }
+                section == "[realtime]" && /^priority *=/ { $0 = "priority = " prio }
+                section == "[realtime]" && /^idle_poll *=/ { $0 = "idle_poll = " poll }
+                { print }' "$repo/config/dq-admittance.toml" > "$run/daemon.toml"
+            "$bin/dq-admittance" check-config "$run/daemon.toml" > /dev/null
 
-        daemon_port=$(free_udp_port)
-        taskset -c "$emulator_cpu" "$bin/fri-emulator" \
-            --scenario "$repo/config/scenarios/$scenario.toml" \
-            --remote "127.0.0.1:$daemon_port" \
-            --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
-            --sample-time "$period" --duration "$((seconds + startup))" --quiet \
-            --report "$run/emulator.json" > "$run/emulator.out" 2> "$run/emulator.err" &
-        emulator=$!
-        pids+=("$emulator")
-        for _ in $(seq 100); do
-            grep -q '^ready ' "$run/emulator.out" 2>/dev/null && break
-            sleep 0.1
-        done
-        read -r _ fri netft http < "$run/emulator.out" \
-            || { echo "end_to_end: the emulator did not start:" >&2; cat "$run/emulator.err" >&2; exit 1; }
-        taskset -c "$daemon_mask" "$bin/dq-admittance" run --config "$run/daemon.toml" \
-            --fri-bind "127.0.0.1:$daemon_port" --robot-address "${fri#fri=}" \
-            --netft "${netft#netft=}" --netft-http "${http#http=}" \
-            --log-dir "$run/log" --control-socket "$run/control.sock" 2> "$run/daemon.err" &
-        daemon=$!
-        pids+=("$daemon")
-        wait "$emulator" || { echo "end_to_end: the emulator failed:" >&2; cat "$run/emulator.err" >&2; exit 1; }
-        # CPU time per daemon thread (utime + stime, clock ticks) before it stops: the side
-        # thread's share is the log writer's cost.
-        for t in /proc/"$daemon"/task/*; do
-            sed -E 's/^[0-9]+ \(([^)]*)\) (.*)$/\1 \2/' "$t/stat" | awk '{print $1, $13 + $14}'
-        done > "$run/threads.txt" 2>/dev/null || true
-        kill -TERM "$daemon"
-        wait "$daemon" || { echo "end_to_end: the daemon failed:" >&2; cat "$run/daemon.err" >&2; exit 1; }
+            daemon_port=$(free_udp_port)
+            taskset -c "$emulator_cpu" "$bin/fri-emulator" \
+                --scenario "$repo/config/scenarios/$scenario.toml" \
+                --remote "127.0.0.1:$daemon_port" \
+                --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
+                --sample-time "$period" --duration "$((seconds + startup))" --quiet \
+                --report "$run/emulator.json" > "$run/emulator.out" 2> "$run/emulator.err" &
+            emulator=$!
+            pids+=("$emulator")
+            for _ in $(seq 100); do
+                grep -q '^ready ' "$run/emulator.out" 2>/dev/null && break
+                sleep 0.1
+            done
+            read -r _ fri netft http < "$run/emulator.out" \
+                || { echo "end_to_end: the emulator did not start:" >&2; cat "$run/emulator.err" >&2; exit 1; }
+            taskset -c "$daemon_mask" "$bin/dq-admittance" run --config "$run/daemon.toml" \
+                --fri-bind "127.0.0.1:$daemon_port" --robot-address "${fri#fri=}" \
+                --netft "${netft#netft=}" --netft-http "${http#http=}" \
+                --log-dir "$run/log" --control-socket "$run/control.sock" 2> "$run/daemon.err" &
+            daemon=$!
+            pids+=("$daemon")
+            wait "$emulator" || { echo "end_to_end: the emulator failed:" >&2; cat "$run/emulator.err" >&2; exit 1; }
+            # CPU time per daemon thread (utime + stime, clock ticks) before it stops: the side
+            # thread's share is the log writer's cost.
+            for t in /proc/"$daemon"/task/*; do
+                sed -E 's/^[0-9]+ \(([^)]*)\) (.*)$/\1 \2/' "$t/stat" | awk '{print $1, $13 + $14}'
+            done > "$run/threads.txt" 2>/dev/null || true
+            kill -TERM "$daemon"
+            wait "$daemon" || { echo "end_to_end: the daemon failed:" >&2; cat "$run/daemon.err" >&2; exit 1; }
 
-        "$bin/dq-admittance" log-timing --skip-s "$warm_up" "$run"/log/*.mcap > "$run/log.json"
-        daemon_fifo=yes daemon_mlock=yes
-        grep -q 'not available: SCHED_FIFO' "$run/daemon.err" && daemon_fifo=no
-        grep -q 'not available: mlockall' "$run/daemon.err" && daemon_mlock=no
-        emulator_fifo=$(yes_no "$(jq -r .run.realtime_priority "$run/emulator.json")")
-        floor_fifo=$(yes_no "$(jq -r .realtime.sched_fifo "$run/floor.json")")
-        floor_mlock=$(yes_no "$(jq -r .realtime.mlockall "$run/floor.json")")
+            "$bin/dq-admittance" log-timing --skip-s "$warm_up" "$run"/log/*.mcap > "$run/log.json"
+            daemon_fifo=yes daemon_mlock=yes
+            grep -q 'not available: SCHED_FIFO' "$run/daemon.err" && daemon_fifo=no
+            grep -q 'not available: mlockall' "$run/daemon.err" && daemon_mlock=no
+            daemon_poll=$idle_poll
+            grep -q 'not available: idle poller' "$run/daemon.err" && daemon_poll=false
+            emulator_fifo=$(yes_no "$(jq -r .run.realtime_priority "$run/emulator.json")")
+            floor_fifo=$(yes_no "$(jq -r .realtime.sched_fifo "$run/floor.json")")
+            floor_mlock=$(yes_no "$(jq -r .realtime.mlockall "$run/floor.json")")
+            floor_poll=$(yes_no "$(jq -r .realtime.idle_poll "$run/floor.json")")
 
-        response_p99=$(jq -r .response_us.p99 "$run/log.json")
-        floor_p99=$(jq -r .response_us.p99 "$run/floor.json")
-        ratio=$(awk -v a="$response_p99" -v b="$floor_p99" 'BEGIN{ if (b > 0) printf "%.2f", a / b; else print "-" }')
-        rows+=("| $placement (emulator cpu $emulator_cpu, daemon RT thread cpu $daemon_cpu, daemon process cpus $daemon_mask) | $ms ms \
+            response_p99=$(jq -r .response_us.p99 "$run/log.json")
+            floor_p99=$(jq -r .response_us.p99 "$run/floor.json")
+            ratio=$(awk -v a="$response_p99" -v b="$floor_p99" 'BEGIN{ if (b > 0) printf "%.2f", a / b; else print "-" }')
+            rows+=("| $placement (emulator cpu $emulator_cpu, daemon RT thread cpu $daemon_cpu, daemon process cpus $daemon_mask)$pair | $ms ms \
 | $(quantiles .response_us "$run/floor.json") | $(quantiles .round_trip_us "$run/floor.json") \
 | $(quantiles .response_us "$run/log.json") | $(quantiles .round_trip_us "$run/emulator.json") \
 | $ratio \
 | $(jq -r .deadline_misses_after_warm_up "$run/log.json") / $(jq -r '.fri.misses' "$run/emulator.json") / $(jq -r .lost "$run/floor.json") \
-| daemon $daemon_fifo/$daemon_mlock, emulator $emulator_fifo/no, echo $floor_fifo/$floor_mlock \
+| daemon $daemon_fifo/$daemon_mlock/$(yes_no "$daemon_poll"), emulator $emulator_fifo/no/no, echo $floor_fifo/$floor_mlock/$floor_poll \
 | $(jq -r '.bytes_per_cycle | round' "$run/log.json") |")
-        details+=("$placement, $ms ms: echo $(jq -r .sent "$run/floor.json") sent \
+            details+=("$placement, $ms ms$pair: echo $(jq -r .sent "$run/floor.json") sent \
 ($(jq -r .overruns "$run/floor.json") re-phased); daemon $(jq -r .cycles "$run/log.json") cycles logged, \
 the first $(jq -r .warm_up_cycles "$run/log.json") (${warm_up} s) left out as warm-up \
 ($(jq -r .deadline_misses "$run/log.json") deadline misses with them, $(jq -r .log_drops "$run/log.json") log drops; response with them \
@@ -158,13 +175,14 @@ $(quantiles .response_all_us "$run/log.json"); controller step $(quantiles .comp
 measurements, $(jq -r .round_trip_us.count "$run/emulator.json") round trips, \
 $(jq -r .fri.late_answers "$run/emulator.json") late answers, $(jq -r .run.overruns "$run/emulator.json") re-phased cycles; \
 daemon CPU per thread over the run (s): $(awk -v hz="$(getconf CLK_TCK)" '{printf "%s %.2f, ", $1, $2 / hz}' "$run/threads.txt")of $((seconds + startup)) s")
+        done
     done
 done
 
 echo
 echo "End-to-end latency, $seconds s per run, scenario $scenario, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg). Latencies in µs: p50 / p99 / p99.9 / max."
 echo
-echo "| placement | period | echo response | echo round trip | daemon response | round trip (emulator) | response p99 / echo p99 | misses: daemon / KRC / echo | SCHED_FIFO/mlockall | log bytes per cycle |"
+echo "| placement | period | echo response | echo round trip | daemon response | round trip (emulator) | response p99 / echo p99 | misses: daemon / KRC / echo | SCHED_FIFO/mlockall/idle poll | log bytes per cycle |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"
 echo

@@ -52,6 +52,9 @@ pub struct FloorOptions {
     pub responder: ThreadPlacement,
     /// `mlockall` before the threads start (the daemon does).
     pub lock_memory: bool,
+    /// Run the daemon's idle poller ([`crate::rt::idle_poll`]) on the responder's CPU, as
+    /// the daemon does with `realtime.idle_poll = true`.
+    pub idle_poll: bool,
 }
 
 /// Which real-time settings took effect.
@@ -63,6 +66,8 @@ pub struct RealtimeApplied {
     pub affinity: bool,
     /// `mlockall` succeeded (false when not asked for).
     pub mlockall: bool,
+    /// The idle poller ran on the responder's CPU (false when not asked for).
+    pub idle_poll: bool,
     /// What failed, one line each.
     pub warnings: Vec<String>,
 }
@@ -249,6 +254,23 @@ pub fn echo_floor(options: &FloorOptions) -> anyhow::Result<FloorReport> {
             Err(e) => realtime.warnings.push(format!("mlockall failed: {e}")),
         }
     }
+    let poller = match (options.idle_poll, options.responder.cpu) {
+        (false, _) => None,
+        (true, None) => {
+            realtime
+                .warnings
+                .push("idle poller: needs the responder's CPU (--cpu)".into());
+            None
+        }
+        (true, Some(cpu)) => match crate::rt::idle_poll::IdlePoller::start(cpu) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                realtime.warnings.push(format!("idle poller failed: {e}"));
+                None
+            }
+        },
+    };
+    realtime.idle_poll = poller.is_some();
     let responder_socket = UdpSocket::bind((Ipv4Addr::LOCALHOST, 0)).context("binding")?;
     sys::enable_timestamps(&responder_socket).context("SO_TIMESTAMPNS")?;
     responder_socket.set_read_timeout(Some(RESPONDER_POLL))?;
@@ -268,6 +290,7 @@ pub fn echo_floor(options: &FloorOptions) -> anyhow::Result<FloorReport> {
     let sent = sender_thread.join();
     stop.store(true, Ordering::Relaxed);
     let answered = responder_thread.join();
+    drop(poller);
     let sent = sent
         .map_err(|_| anyhow::anyhow!("the sender thread panicked"))?
         .context("sender")?;

@@ -401,3 +401,21 @@ fn load_reports_unreadable_files() {
     assert_eq!(e.source, "/nonexistent/dq.toml");
     assert!(e.issues[0].message.starts_with("cannot read the file"));
 }
+
+#[test]
+fn idle_poll_is_optional_and_typed() {
+    let shipped = Config::from_toml_str(SHIPPED_CONFIG, "t").expect("shipped config");
+    assert!(!shipped.realtime.idle_poll);
+    let on = Config::from_toml_str(&edit(&[("idle_poll = false", "idle_poll = true")]), "t")
+        .expect("idle_poll = true");
+    assert!(on.realtime.idle_poll);
+    // Files written before the key existed still load, with the poller off.
+    let absent = Config::from_toml_str(&edit(&[("idle_poll = false\n", "")]), "t")
+        .expect("without idle_poll");
+    assert!(!absent.realtime.idle_poll);
+    let text = edit(&[("idle_poll = false", "idle_poll = 1")]);
+    let e = Config::from_toml_str(&text, "t").expect_err("an integer");
+    let (at, message) = only(&e, "realtime.idle_poll");
+    assert_eq!(at, Some(line(&text, "idle_poll")));
+    assert_eq!(message, "expected true or false, found an integer (1)");
+}

@@ -122,3 +122,57 @@ fn log_timing_names_a_missing_file() {
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(stderr.contains("/nonexistent/session.mcap"), "{stderr}");
 }
+
+#[test]
+fn the_echo_floor_runs_the_idle_poller_on_the_responders_cpu() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("floor.json");
+    // SCHED_IDLE and pinning need no privilege.
+    let out = run(&[
+        "latency-floor",
+        "--sample-time",
+        "0.005",
+        "--seconds",
+        "0.5",
+        "--cpu",
+        "0",
+        "--priority",
+        "0",
+        "--sender-priority",
+        "0",
+        "--no-lock-memory",
+        "--idle-poll",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rt = &report["realtime"];
+    assert_eq!(rt["idle_poll"], true, "{rt}");
+    assert_eq!(rt["affinity"], true, "{rt}");
+    assert_eq!(report["sent"].as_u64(), Some(100));
+    // Without a responder CPU there is nowhere to poll: a warning, not a failure.
+    let out = run(&[
+        "latency-floor",
+        "--sample-time",
+        "0.005",
+        "--seconds",
+        "0.1",
+        "--priority",
+        "0",
+        "--sender-priority",
+        "0",
+        "--no-lock-memory",
+        "--idle-poll",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{out:?}");
+    let stderr = String::from_utf8(out.stderr).unwrap();
+    assert!(
+        stderr.contains("idle poller: needs the responder's CPU"),
+        "{stderr}"
+    );
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["realtime"]["idle_poll"], false);
+}

@@ -1,7 +1,7 @@
 //! Hidden subcommands of the end-to-end latency benchmark (`tools/bench/end_to_end.sh`):
 //!
 //! - `dq-admittance latency-floor --sample-time S --seconds N --cpu C [--sender-cpu C]
-//!   [--priority P] [--sender-priority P] [--json FILE]`: the bare UDP echo
+//!   [--priority P] [--sender-priority P] [--idle-poll] [--json FILE]`: the bare UDP echo
 //!   ([`dq_admittance::latency_bench::echo_floor`]); one summary line on stdout.
 //! - `dq-admittance log-timing [--skip-s S] FILE...`: the daemon's response time of every
 //!   cycle in an MCAP session log (the first S seconds apart), as one JSON object on stdout.
@@ -40,6 +40,9 @@ pub(crate) struct FloorArgs {
     /// Skip `mlockall`.
     #[arg(long)]
     no_lock_memory: bool,
+    /// Spin a SCHED_IDLE thread on the responder's CPU (the daemon's `realtime.idle_poll`).
+    #[arg(long)]
+    idle_poll: bool,
     /// Write the full report here as JSON.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -59,6 +62,7 @@ pub(crate) fn run_floor(args: &FloorArgs) -> ExitCode {
             priority: args.priority,
         },
         lock_memory: !args.no_lock_memory,
+        idle_poll: args.idle_poll,
     };
     let report = match echo_floor(&options) {
         Ok(r) => r,

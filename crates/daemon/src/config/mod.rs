@@ -221,6 +221,9 @@ pub struct RealtimeConfig {
     pub cpu: usize,
     /// `mlockall(MCL_CURRENT | MCL_FUTURE)`.
     pub lock_memory: bool,
+    /// Keep `cpu` from halting between cycles with a `SCHED_IDLE` spinning thread
+    /// ([`crate::rt::idle_poll`]); `false` when the key is absent.
+    pub idle_poll: bool,
 }
 
 /// `[control_socket]`.

@@ -134,6 +134,7 @@ pub const KEYS: &[KeySpec] = &[
     restart("realtime.priority"),
     restart("realtime.cpu"),
     restart("realtime.lock_memory"),
+    restart_optional("realtime.idle_poll"),
     restart("control_socket.path"),
     restart("logging.dir"),
     restart("logging.enabled"),

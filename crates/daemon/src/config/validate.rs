@@ -402,6 +402,11 @@ fn realtime(s: &mut Section<'_, '_>) -> Option<RealtimeConfig> {
     let priority = s.integer("priority", 1, 99).map(|p| p as i32);
     let cpu = s.integer("cpu", 0, 1023).map(|c| c as usize);
     let lock_memory = s.boolean("lock_memory");
+    let idle_poll = if s.has("idle_poll") {
+        s.boolean("idle_poll")
+    } else {
+        Some(false)
+    };
     if require == Some(true) && lock_memory == Some(false) {
         s.error(
             "lock_memory",
@@ -414,6 +419,7 @@ fn realtime(s: &mut Section<'_, '_>) -> Option<RealtimeConfig> {
         priority: priority?,
         cpu: cpu?,
         lock_memory: lock_memory?,
+        idle_poll: idle_poll?,
     })
 }
 

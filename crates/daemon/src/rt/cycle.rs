@@ -12,6 +12,7 @@ use fri::Measurement;
 use netft::{RdtClient, RdtRequest};
 use telemetry::{CycleRecord, Event};
 
+use super::arrival::ArrivalPhase;
 use super::core::{CycleCore, CycleInput};
 use super::monitor::Monitor;
 use super::{RtCommand, RtSettings, RtSockets, RtStartError, sys};
@@ -30,9 +31,11 @@ pub(crate) struct Channels {
 const PERCENTILE_EVERY: u64 = 200;
 /// Receive timeouts in a row after a shutdown request before the loop gives up waiting.
 const SHUTDOWN_TIMEOUTS: u32 = 50;
-/// The rehearsal runs this long before the next measurement is due (at most a quarter of
-/// the sample time), ns: long enough for a cold dry run, short enough that the caches are
-/// still warm when the measurement arrives.
+/// The rehearsal starts this long before the next measurement is predicted
+/// ([`ArrivalPhase`]; at most a quarter of the sample time), ns. A cold dry run takes 10-20
+/// us; a lead of 50 us (less time for other work to evict what the rehearsal brought in)
+/// measured the same as 250 us here (docs/performance.md), and 250 us keeps a measurement
+/// that comes early from waiting behind a rehearsal.
 const REHEARSAL_LEAD_NS: u64 = 250_000;
 /// RDT datagrams taken per system call (a cycle of 5 ms at 1 kHz RDT brings 5).
 const RDT_BATCH: usize = 16;
@@ -60,8 +63,10 @@ pub(crate) struct RtLoop {
     implausible_in_row: u32,
     log_drops: u64,
     deadline_misses: u64,
-    /// The last measurement from the robot and its kernel receive time (for the rehearsal).
-    last_msr: Option<(Measurement, u64)>,
+    /// The last measurement from the robot (for the rehearsal).
+    last_msr: Option<Measurement>,
+    /// When the next one should arrive (for the rehearsal).
+    arrival: ArrivalPhase,
 }
 
 impl RtLoop {
@@ -71,6 +76,7 @@ impl RtLoop {
         channels: Channels,
         monitor: Arc<Monitor>,
     ) -> Result<Self, RtStartError> {
+        let period_ns = (settings.config.robot.sample_time_s * 1e9) as u64;
         let core = CycleCore::new(settings, monitor.clone(), channels.events, sys::realtime_ns)?;
         let mut rt_loop = Self {
             core,
@@ -91,6 +97,7 @@ impl RtLoop {
             log_drops: 0,
             deadline_misses: 0,
             last_msr: None,
+            arrival: ArrivalPhase::new(period_ns),
         };
         rt_loop.prefault();
         rt_loop.start_sensor();
@@ -203,11 +210,11 @@ impl RtLoop {
     /// its code and data in the caches. The wait for that moment ends early when the
     /// measurement arrives first (then there is no rehearsal: it must not delay the answer).
     fn rehearse_before_next(&mut self) {
-        let Some((msr, rx_ns)) = self.last_msr.take() else {
+        let (Some(msr), Some(next)) = (self.last_msr.take(), self.arrival.next_ns()) else {
             return;
         };
         let period = (self.core.settings().config.robot.sample_time_s * 1e9) as u64;
-        let wake = rx_ns + period - REHEARSAL_LEAD_NS.min(period / 4);
+        let wake = next.saturating_sub(REHEARSAL_LEAD_NS.min(period / 4));
         let now = sys::realtime_ns();
         if wake <= now || wake - now > period {
             return;
@@ -269,7 +276,8 @@ impl RtLoop {
         let sent_ns = sys::realtime_ns();
         // Off the answer's path from here on.
         self.core.finish_cycle(msr);
-        self.last_msr = Some((*msr, rx_ns));
+        self.last_msr = Some(*msr);
+        self.arrival.observe(rx_ns);
         self.deadline_misses += u64::from(outcome.lost_measurements);
         if !outcome.recorded {
             return;

@@ -3,9 +3,11 @@
 //! before the loop; the loop itself ([`cycle`]) does not allocate, lock or block except in
 //! the one receive.
 
+mod arrival;
 pub mod core;
 mod cycle;
 mod derive;
+pub mod idle_poll;
 pub mod monitor;
 mod record;
 pub mod sys;
@@ -252,6 +254,34 @@ pub fn apply_realtime(config: &crate::config::RealtimeConfig) -> Result<Vec<Stri
     Ok(failures)
 }
 
+/// Starts the idle poller when `realtime.idle_poll` asks for it; a refusal is an error with
+/// `require`, else a warning and no poller.
+///
+/// # Errors
+/// [`RtStartError::Realtime`] when required and the poller could not be set up.
+fn start_idle_poll(
+    config: &crate::config::RealtimeConfig,
+    warnings: &mut Vec<String>,
+) -> Result<Option<idle_poll::IdlePoller>, RtStartError> {
+    if !config.idle_poll {
+        return Ok(None);
+    }
+    match idle_poll::IdlePoller::start(config.cpu) {
+        Ok(poller) => Ok(Some(poller)),
+        Err(e) => {
+            let setting = format!("idle poller (SCHED_IDLE on CPU {})", config.cpu);
+            if config.require {
+                return Err(RtStartError::Realtime {
+                    setting,
+                    reason: e.to_string(),
+                });
+            }
+            warnings.push(format!("{setting} failed: {e}"));
+            Ok(None)
+        }
+    }
+}
+
 /// Starts the RT thread. Real-time setup happens on the thread itself; its outcome is
 /// returned here before the loop runs (so `require = true` refuses to start).
 ///
@@ -269,22 +299,28 @@ pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtSt
         .name("dq-rt".into())
         .spawn(move || {
             let realtime = apply_realtime(&settings.config.realtime);
+            // Held for the loop's lifetime; dropping it stops the spinning thread.
+            let realtime = realtime.and_then(|mut warnings| {
+                start_idle_poll(&settings.config.realtime, &mut warnings)
+                    .map(|poller| (poller, warnings))
+            });
             let channels = cycle::Channels {
                 commands: commands_rx,
                 gains_back: gains_back_tx,
                 records: records_tx,
                 events: events_tx,
             };
-            let built = realtime.and_then(|warnings| {
+            let built = realtime.and_then(|(poller, warnings)| {
                 cycle::RtLoop::new(settings, sockets, channels, thread_monitor)
-                    .map(|l| (l, warnings))
+                    .map(|l| (l, poller, warnings))
             });
             match built {
-                Ok((mut rt_loop, warnings)) => {
+                Ok((mut rt_loop, poller, warnings)) => {
                     let _ = setup_tx.send(Ok(warnings));
                     set_in_rt_loop(true);
                     rt_loop.run();
                     set_in_rt_loop(false);
+                    drop(poller);
                 }
                 Err(e) => {
                     let _ = setup_tx.send(Err(e));

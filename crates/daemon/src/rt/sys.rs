@@ -1,5 +1,5 @@
 //! The few OS calls std does not offer: kernel receive timestamps (`SO_TIMESTAMPNS` with
-//! `recvmsg`), batched receives (`recvmmsg`), `CLOCK_REALTIME`, SCHED_FIFO, CPU affinity and
+//! `recvmsg`), batched receives (`recvmmsg`), `CLOCK_REALTIME`, SCHED_FIFO and SCHED_IDLE, CPU affinity and
 //! `mlockall`. Each `unsafe`
 //! block is a plain libc call on memory owned by the caller.
 #![allow(unsafe_code)]
@@ -236,6 +236,20 @@ pub fn set_fifo(priority: i32) -> io::Result<()> {
     // SAFETY: pthread_self is the calling thread; param is read only.
     let rc = unsafe {
         libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &raw const param)
+    };
+    if rc == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::from_raw_os_error(rc))
+    }
+}
+
+/// SCHED_IDLE (below every nice level) for the calling thread.
+pub fn set_sched_idle() -> io::Result<()> {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: pthread_self is the calling thread; param is read only.
+    let rc = unsafe {
+        libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_IDLE, &raw const param)
     };
     if rc == 0 {
         Ok(())
