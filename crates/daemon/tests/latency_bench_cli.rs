@@ -14,6 +14,31 @@ fn run(args: &[&str]) -> Output {
         .expect("binary runs")
 }
 
+/// `latency-floor` at 5 ms for `seconds`, unprivileged (no SCHED_FIFO, no mlockall), with
+/// `extra` arguments, the report written to `json`; returns the output and the report.
+fn echo_floor(seconds: &str, extra: &[&str], json: &std::path::Path) -> (Output, Option<Value>) {
+    let mut args = vec![
+        "latency-floor",
+        "--sample-time",
+        "0.005",
+        "--seconds",
+        seconds,
+        "--priority",
+        "0",
+        "--sender-priority",
+        "0",
+        "--no-lock-memory",
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    let report = std::fs::read_to_string(json)
+        .ok()
+        .and_then(|text| serde_json::from_str(&text).ok());
+    (out, report)
+}
+
 fn quantiles(v: &Value) -> (u64, u64, u64, f64, u64) {
     (
         v["p50"].as_u64().unwrap(),
@@ -29,27 +54,14 @@ fn the_echo_floor_answers_every_datagram_and_reports_both_figures() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("floor.json");
     // No SCHED_FIFO, pinning or mlockall: the test must pass unprivileged.
-    let out = run(&[
-        "latency-floor",
-        "--sample-time",
-        "0.005",
-        "--seconds",
-        "1",
-        "--priority",
-        "0",
-        "--sender-priority",
-        "0",
-        "--no-lock-memory",
-        "--json",
-        json.to_str().unwrap(),
-    ]);
+    let (out, report) = echo_floor("1", &[], &json);
     assert!(out.status.success(), "{out:?}");
     let stdout = String::from_utf8(out.stdout).unwrap();
     assert!(
         stdout.starts_with("echo 1 s at 5 ms: response p50 "),
         "{stdout}"
     );
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let report = report.expect("the JSON report");
     let sent = report["sent"].as_u64().unwrap();
     let lost = report["lost"].as_u64().unwrap();
     assert_eq!(sent, 200);
@@ -128,51 +140,21 @@ fn the_echo_floor_runs_the_idle_poller_on_the_responders_cpu() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("floor.json");
     // SCHED_IDLE and pinning need no privilege.
-    let out = run(&[
-        "latency-floor",
-        "--sample-time",
-        "0.005",
-        "--seconds",
-        "0.5",
-        "--cpu",
-        "0",
-        "--priority",
-        "0",
-        "--sender-priority",
-        "0",
-        "--no-lock-memory",
-        "--idle-poll",
-        "--json",
-        json.to_str().unwrap(),
-    ]);
+    let (out, report) = echo_floor("0.5", &["--cpu", "0", "--idle-poll"], &json);
     assert!(out.status.success(), "{out:?}");
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let report = report.expect("the JSON report");
     let rt = &report["realtime"];
     assert_eq!(rt["idle_poll"], true, "{rt}");
     assert_eq!(rt["affinity"], true, "{rt}");
     assert_eq!(report["sent"].as_u64(), Some(100));
     // Without a responder CPU there is nowhere to poll: a warning, not a failure.
-    let out = run(&[
-        "latency-floor",
-        "--sample-time",
-        "0.005",
-        "--seconds",
-        "0.1",
-        "--priority",
-        "0",
-        "--sender-priority",
-        "0",
-        "--no-lock-memory",
-        "--idle-poll",
-        "--json",
-        json.to_str().unwrap(),
-    ]);
+    let (out, report) = echo_floor("0.1", &["--idle-poll"], &json);
     assert!(out.status.success(), "{out:?}");
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(
         stderr.contains("idle poller: needs the responder's CPU"),
         "{stderr}"
     );
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let report = report.expect("the JSON report");
     assert_eq!(report["realtime"]["idle_poll"], false);
 }

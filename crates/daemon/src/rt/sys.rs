@@ -230,27 +230,20 @@ fn to_socket_addr(addr: &libc::sockaddr_storage) -> Option<SocketAddr> {
 
 /// SCHED_FIFO at `priority` for the calling thread.
 pub fn set_fifo(priority: i32) -> io::Result<()> {
-    let param = libc::sched_param {
-        sched_priority: priority,
-    };
-    // SAFETY: pthread_self is the calling thread; param is read only.
-    let rc = unsafe {
-        libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &raw const param)
-    };
-    if rc == 0 {
-        Ok(())
-    } else {
-        Err(io::Error::from_raw_os_error(rc))
-    }
+    set_policy(libc::SCHED_FIFO, priority)
 }
 
 /// SCHED_IDLE (below every nice level) for the calling thread.
 pub fn set_sched_idle() -> io::Result<()> {
-    let param = libc::sched_param { sched_priority: 0 };
-    // SAFETY: pthread_self is the calling thread; param is read only.
-    let rc = unsafe {
-        libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_IDLE, &raw const param)
+    set_policy(libc::SCHED_IDLE, 0)
+}
+
+fn set_policy(policy: libc::c_int, priority: i32) -> io::Result<()> {
+    let param = libc::sched_param {
+        sched_priority: priority,
     };
+    // SAFETY: pthread_self is the calling thread; param is read only.
+    let rc = unsafe { libc::pthread_setschedparam(libc::pthread_self(), policy, &raw const param) };
     if rc == 0 {
         Ok(())
     } else {
