@@ -7,19 +7,13 @@ use control::{
     Wrench, inner_step,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
-use dq::{DualQuaternion, Quaternion, Vector3, Vector6, Vector7, q8, q8_dot};
-use kinematics::Lwr4;
+use dq::{Vector3, Vector6, Vector7, q8, q8_dot};
+
+#[path = "support/displaced.rs"]
+mod displaced;
 
 fn displaced_controller() -> (Controller, [f64; 7]) {
-    let q = [0.1, 0.6, -0.2, -1.2, 0.3, 0.8, 0.2];
-    let robot = Lwr4::with_flange();
-    let x0 = robot.fk(&Vector7::from(q));
-    let dx = DualQuaternion::from_rotation_translation(
-        Quaternion::from_axis_angle(&Vector3::new(0.3, -0.5, 0.8).normalize(), 0.4),
-        &Vector3::new(0.05, -0.03, 0.02),
-    );
-    let c = Controller::new(robot, q, Some(x0 * dx)).expect("finite start");
-    (c, q)
+    (displaced::displaced_controller(), displaced::Q)
 }
 
 fn bench(c: &mut Criterion) {

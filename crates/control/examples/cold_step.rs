@@ -11,27 +11,19 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use control::{ControlInput, Controller, Gains, Wrench};
-use dq::{DualQuaternion, Quaternion, Vector3, Vector7};
-use kinematics::Lwr4;
+use control::{ControlInput, Gains, Wrench};
+use dq::Vector3;
+
+#[path = "../benches/support/displaced.rs"]
+mod displaced;
 
 const STEPS: usize = 2000;
 
 fn main() {
-    let q = [0.1, 0.6, -0.2, -1.2, 0.3, 0.8, 0.2];
-    let robot = Lwr4::with_flange();
-    let x0 = robot.fk(&Vector7::from(q));
-    let dx = DualQuaternion::from_rotation_translation(
-        Quaternion::from_axis_angle(&Vector3::new(0.3, -0.5, 0.8).normalize(), 0.4),
-        &Vector3::new(0.05, -0.03, 0.02),
-    );
-    let Ok(mut controller) = Controller::new(robot, q, Some(x0 * dx)) else {
-        eprintln!("cold_step: the start pose is not finite");
-        return;
-    };
+    let mut controller = displaced::displaced_controller();
     let gains = Gains::paper();
     let input = ControlInput {
-        q_measured: q,
+        q_measured: displaced::Q,
         wrench_base: Wrench::new(Vector3::new(3.0, -2.0, 1.0), Vector3::new(0.1, 0.2, -0.1)),
         dt: 0.005,
     };

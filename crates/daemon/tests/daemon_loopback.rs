@@ -164,16 +164,7 @@ fn sigterm_leaves_command_mode_and_exits_zero_auto_krl() {
 #[test]
 fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refused() {
     let scenario_dir = tempfile::tempdir().unwrap();
-    let scenario =
-        daemon_common::write_scenario(scenario_dir.path(), "long-push", daemon_common::LONG_PUSH);
-    let mut rig = Rig::start(RigOptions {
-        scenario: &scenario,
-        duration_s: Some(2000.0),
-        stanford: false,
-        realtime_1ms: false,
-        edit: &no_change,
-        emulator_toml: "",
-    });
+    let mut rig = daemon_common::start_long_push(scenario_dir.path());
     let krc_t = |s: &serde_json::Value| f(&s["krc_time_s"]);
     let settled = |s: &serde_json::Value, k: f64| {
         let (dx, fx) = (f(&s["displacement_m"][0]), f(&s["force_n"][0]));

@@ -417,16 +417,7 @@ fn what_if_with_double_stiffness_settles_at_half_the_displacement() {
 #[test]
 fn a_session_with_a_reload_and_a_tare_verifies_bit_exact() {
     let scenarios = tempfile::tempdir().unwrap();
-    let scenario =
-        daemon_common::write_scenario(scenarios.path(), "long-push", daemon_common::LONG_PUSH);
-    let mut rig = Rig::start(RigOptions {
-        scenario: &scenario,
-        duration_s: Some(2000.0),
-        stanford: false,
-        realtime_1ms: false,
-        edit: &daemon_common::no_change,
-        emulator_toml: "",
-    });
+    let mut rig = daemon_common::start_long_push(scenarios.path());
     let krc_t = |s: &serde_json::Value| f(&s["krc_time_s"]);
     rig.wait_for("pushed", LONG, |s| krc_t(s) > 3.0);
     let text = rig.config_text.replace(

@@ -54,6 +54,20 @@ pub fn write_scenario(dir: &std::path::Path, name: &str, text: &str) -> String {
     path.to_str().unwrap().to_owned()
 }
 
+/// A lockstep rig under [`LONG_PUSH`] (scenario file written into `scenario_dir`), the shipped
+/// config unchanged: the push-and-reload tests' common start.
+pub fn start_long_push(scenario_dir: &std::path::Path) -> Rig {
+    let scenario = write_scenario(scenario_dir, "long-push", LONG_PUSH);
+    Rig::start(RigOptions {
+        scenario: &scenario,
+        duration_s: Some(2000.0),
+        stanford: false,
+        realtime_1ms: false,
+        edit: &no_change,
+        emulator_toml: "",
+    })
+}
+
 /// The daemon's config for the rig: the shipped file, no real-time requirement, files in `dir`.
 pub fn config_text(dir: &std::path::Path) -> String {
     SHIPPED
