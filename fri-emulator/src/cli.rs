@@ -99,20 +99,20 @@ where
     let settings = match settings(cli) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("fri-emulator: {e:#}");
+            tracing::error!("{e:#}");
             return ExitCode::from(2);
         }
     };
     let stop = Arc::new(AtomicBool::new(false));
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         if let Err(e) = signal_hook::flag::register(signal, stop.clone()) {
-            eprintln!("fri-emulator: warning: cannot handle signal {signal}: {e}");
+            tracing::warn!("cannot handle signal {signal}: {e}");
         }
     }
     match run(settings, stop) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("fri-emulator: {e:#}");
+            tracing::error!("{e:#}");
             ExitCode::FAILURE
         }
     }

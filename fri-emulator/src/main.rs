@@ -2,5 +2,6 @@
 //! emulator ...` can run the same emulator in-process.
 
 fn main() -> std::process::ExitCode {
+    diag::init("fri-emulator");
     fri_emulator::cli::main_from(std::env::args_os())
 }

@@ -252,7 +252,7 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         krl: KrlChoice::Auto,
     })?;
     if options.progress {
-        eprintln!(
+        tracing::info!(
             "demo: emulator {fri} (RDT {netft}), daemon {daemon_addr}; scenario {}",
             options.scenario
         );
@@ -269,7 +269,7 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         if options.progress && last.elapsed() >= Duration::from_secs(1) {
             last = Instant::now();
             let s = daemon.snapshot();
-            eprintln!(
+            tracing::info!(
                 "demo: {} | displacement {:.4} m",
                 crate::side::status::one_line(&s),
                 (f64_of(s.displacement_x).powi(2)

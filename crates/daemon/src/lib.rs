@@ -3,6 +3,7 @@ pub mod config;
 pub mod demo;
 pub mod experiment;
 pub mod latency_bench;
+pub mod output;
 pub mod replay;
 pub mod rt;
 pub mod session_info;

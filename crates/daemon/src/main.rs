@@ -7,5 +7,6 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    diag::init("dq-admittance");
     cli::run(cli::Cli::parse())
 }

@@ -119,9 +119,7 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
     if let Some(p) = fifo {
         match realtime::set_fifo(p) {
             Ok(()) => realtime_ok = true,
-            Err(e) => eprintln!(
-                "fri-emulator: warning: SCHED_FIFO {p} not permitted ({e}); running without it"
-            ),
+            Err(e) => tracing::warn!("SCHED_FIFO {p} not permitted ({e}); running without it"),
         }
     }
     let rx_priority = if realtime_ok { fifo } else { None };
@@ -196,7 +194,7 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
         if last_status.elapsed() >= Duration::from_secs(1) {
             last_status = Instant::now();
             if !settings.quiet {
-                eprintln!("fri-emulator: {}", model.status_line());
+                tracing::info!("{}", model.status_line());
             }
         }
         if last_view.elapsed() >= Duration::from_millis(100) || model.take_view_dirty() {
@@ -254,7 +252,7 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
 
     let report = model.report(end, lockstep, start.elapsed().as_secs_f64(), realtime_ok);
     if !settings.quiet {
-        eprintln!("fri-emulator: {} (end: {end})", model.status_line());
+        tracing::info!("{} (end: {end})", model.status_line());
     }
     if let Some(path) = &settings.report {
         let text = serde_json::to_string_pretty(&report)?;

@@ -372,8 +372,8 @@ impl Model {
                     HttpChange::BufferSize(b) => self.netft.set_buffer_size(b),
                 };
                 if !applied {
-                    eprintln!(
-                        "fri-emulator: web setting {change:?} refused (out of range, or buffer size while streaming)"
+                    tracing::warn!(
+                        "web setting {change:?} refused (out of range, or buffer size while streaming)"
                     );
                 }
                 self.view_dirty = true;
@@ -386,8 +386,8 @@ impl Model {
             self.extra.foreign_datagrams += 1;
             if !self.warned_foreign {
                 self.warned_foreign = true;
-                eprintln!(
-                    "fri-emulator: ignoring FRI datagrams from {from} (the remote is {})",
+                tracing::warn!(
+                    "ignoring FRI datagrams from {from} (the remote is {})",
                     self.remote
                 );
             }
@@ -434,7 +434,7 @@ impl Model {
                 *self.violations.entry(violation.kind()).or_insert(0) += 1;
             }
             if !self.quiet_events {
-                eprintln!("fri-emulator: t={:.3}s {}", r.t, r.message);
+                tracing::info!("t={:.3}s {}", r.t, r.message);
             }
             if self.events.len() < MAX_REPORT_EVENTS {
                 self.events.push(r);

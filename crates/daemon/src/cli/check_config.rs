@@ -13,7 +13,7 @@ use std::process::ExitCode;
 use clap::Args;
 use dq_admittance::config::{Config, derived};
 
-use super::EXIT_IO;
+use dq_admittance::output;
 
 /// Exit status for an invalid configuration.
 const EXIT_INVALID: u8 = 1;
@@ -30,7 +30,7 @@ pub(crate) struct CheckConfigArgs {
 
 /// Runs the subcommand.
 pub(crate) fn run(args: &CheckConfigArgs) -> ExitCode {
-    let mut out = io::stdout().lock();
+    let mut out = output::Stdout;
     match Config::load(&args.path) {
         Ok(config) => {
             let report = derived::behaviour(&config);
@@ -49,7 +49,7 @@ pub(crate) fn run(args: &CheckConfigArgs) -> ExitCode {
             };
             match written.and_then(|()| out.flush()) {
                 Ok(()) => ExitCode::SUCCESS,
-                Err(_) => ExitCode::from(EXIT_IO),
+                Err(e) => output::exit_after(&e, "dq-admittance check-config"),
             }
         }
         Err(errors) => {

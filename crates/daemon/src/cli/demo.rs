@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use dq_admittance::demo::{DemoOptions, run as run_demo};
+use dq_admittance::output;
 
 /// `demo` arguments.
 #[derive(Debug, clap::Args)]
@@ -30,12 +31,12 @@ pub(crate) fn run(args: &DemoArgs) -> ExitCode {
         log_dir: args.log_dir.clone(),
         progress: true,
     }) {
-        Ok(summary) => {
-            print!("{}", summary.render());
-            ExitCode::SUCCESS
-        }
+        Ok(summary) => match dq_admittance::out!("{}", summary.render()) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => output::exit_after(&e, "dq-admittance demo"),
+        },
         Err(e) => {
-            eprintln!("dq-admittance demo: {e:#}");
+            tracing::error!("demo: {e:#}");
             ExitCode::FAILURE
         }
     }

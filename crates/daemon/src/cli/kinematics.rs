@@ -14,6 +14,8 @@ use dq::Vector7;
 use kinematics::{LWR4_DOF, Lwr4};
 use serde::Serialize;
 
+use dq_admittance::output;
+
 use super::{EXIT_BAD_INPUT, EXIT_IO};
 
 /// Options of the `kinematics` subcommand.
@@ -72,13 +74,13 @@ pub(crate) fn run(args: &KinematicsArgs) -> ExitCode {
         EffectorChoice::None => Lwr4::dqrobotics(),
     };
     let stdin = io::stdin();
-    let stdout = io::stdout();
-    match process(&robot, stdin.lock(), &mut stdout.lock()) {
+    match process(&robot, stdin.lock(), &mut output::Stdout) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::BadLine { line, error }) => {
             eprintln!("dq-admittance kinematics: line {line}: {error}");
             ExitCode::from(EXIT_BAD_INPUT)
         }
+        Err(Failure::Io(error)) if output::closed() => output::exit_after(&error, "kinematics"),
         Err(Failure::Io(error)) => {
             eprintln!("dq-admittance kinematics: I/O error: {error}");
             ExitCode::from(EXIT_IO)

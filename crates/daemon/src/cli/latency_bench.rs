@@ -13,6 +13,8 @@ use std::process::ExitCode;
 
 use dq_admittance::latency_bench::{FloorOptions, ThreadPlacement, echo_floor, log_timing};
 
+use dq_admittance::output;
+
 use super::EXIT_IO;
 
 /// Options of `latency-floor`.
@@ -75,7 +77,7 @@ pub(crate) fn run_floor(args: &FloorArgs) -> ExitCode {
         eprintln!("dq-admittance latency-floor: warning: {w}");
     }
     let (r, t) = (&report.response_us, &report.round_trip_us);
-    println!(
+    let printed = dq_admittance::outln!(
         "echo {} s at {} ms: response p50 {} p99 {} p99.9 {} max {:.1} us; round trip p50 {} p99 {} p99.9 {} max {:.1} us; {} sent, {} lost",
         report.seconds,
         report.sample_time_s * 1e3,
@@ -90,6 +92,9 @@ pub(crate) fn run_floor(args: &FloorArgs) -> ExitCode {
         report.sent,
         report.lost
     );
+    if let Err(e) = printed {
+        return output::exit_after(&e, "dq-admittance latency-floor");
+    }
     if let Some(path) = &args.json {
         let written = serde_json::to_string_pretty(&report)
             .map_err(std::io::Error::other)
@@ -118,10 +123,10 @@ pub(crate) fn run_log_timing(args: &LogTimingArgs) -> ExitCode {
     let files: Vec<&std::path::Path> = args.files.iter().map(PathBuf::as_path).collect();
     match log_timing(&files, args.skip_s) {
         Ok(t) => match serde_json::to_string_pretty(&t) {
-            Ok(text) => {
-                println!("{text}");
-                ExitCode::SUCCESS
-            }
+            Ok(text) => match dq_admittance::outln!("{text}") {
+                Ok(()) => ExitCode::SUCCESS,
+                Err(e) => output::exit_after(&e, "dq-admittance log-timing"),
+            },
             Err(e) => {
                 eprintln!("dq-admittance log-timing: {e}");
                 ExitCode::from(EXIT_IO)

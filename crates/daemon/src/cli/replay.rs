@@ -4,6 +4,7 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use dq_admittance::output;
 use dq_admittance::replay::{ReplayOptions, run as run_replay};
 
 /// `replay` arguments.
@@ -43,10 +44,12 @@ pub(crate) fn run(args: &ReplayArgs) -> ExitCode {
         plot: args.plot.clone(),
         quiet: args.quiet,
     };
-    let mut stdout = std::io::stdout().lock();
+    let mut stdout = output::Stdout;
     let outcome = run_replay(&options, &mut stdout);
     let _ = stdout.flush();
     match outcome {
+        // The reader has gone (`replay LOG | head`): it has what it wanted.
+        _ if output::closed() => ExitCode::SUCCESS,
         Ok(o) if matches!(o.verify, Some(Err(_))) => ExitCode::FAILURE,
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {

@@ -56,17 +56,14 @@ pub(crate) fn run(args: &RunArgs) -> ExitCode {
     let text = match std::fs::read_to_string(&args.config) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!(
-                "dq-admittance: {}: cannot read the file: {e}",
-                args.config.display()
-            );
+            tracing::error!("{}: cannot read the file: {e}", args.config.display());
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };
     let config = match Config::from_toml_str(&text, &args.config.display().to_string()) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("{e}");
+            tracing::error!("{e}");
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };
@@ -74,7 +71,7 @@ pub(crate) fn run(args: &RunArgs) -> ExitCode {
         Ok(Some((ip, port))) => (Some(ip), port),
         Ok(None) => (None, None),
         Err(e) => {
-            eprintln!("dq-admittance: {e}");
+            tracing::error!("{e}");
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };
@@ -97,20 +94,21 @@ pub(crate) fn run(args: &RunArgs) -> ExitCode {
     }) {
         Ok(d) => d,
         Err(e) => {
-            eprintln!("dq-admittance: cannot start: {e:#}");
+            tracing::error!("cannot start: {e:#}");
             return ExitCode::FAILURE;
         }
     };
     if let Some(a) = daemon.fri_addr {
-        eprintln!("dq-admittance: running; FRI on {a}");
+        tracing::info!("running; FRI on {a}");
     }
     let outcome = daemon.wait();
     for f in &outcome.log_files {
-        eprintln!("dq-admittance: log {}", f.display());
+        tracing::info!("log {}", f.display());
     }
     if let Some(e) = outcome.log_error {
-        eprintln!("dq-admittance: {e}");
+        // The exit status stays 0: control ended in order, only the log is short.
+        tracing::warn!("{e}");
     }
-    eprintln!("dq-admittance: stopped");
+    tracing::info!("stopped");
     ExitCode::SUCCESS
 }

@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use dq_admittance::outln;
+use dq_admittance::output;
 use dq_admittance::side::control_socket::request;
 use serde_json::Value;
 
@@ -46,14 +48,20 @@ pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
         }
     };
     let ok = reply.get("ok").and_then(Value::as_bool).unwrap_or(false);
-    if args.json {
-        println!("{reply}");
+    let printed = if args.json {
+        outln!("{reply}")
     } else if let Some(status) = reply.get("status") {
-        print_status(status);
+        print_status(status)
     } else if let Some(m) = reply.get("message").and_then(Value::as_str) {
-        println!("{m}");
-    } else if let Some(e) = reply.get("error").and_then(Value::as_str) {
-        eprintln!("dq-admittance: {e}");
+        outln!("{m}")
+    } else {
+        if let Some(e) = reply.get("error").and_then(Value::as_str) {
+            eprintln!("dq-admittance: {e}");
+        }
+        Ok(())
+    };
+    if let Err(e) = printed {
+        return output::exit_after(&e, "dq-admittance");
     }
     if ok {
         ExitCode::SUCCESS
@@ -62,40 +70,64 @@ pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
     }
 }
 
-fn print_status(s: &Value) {
+fn print_status(s: &Value) -> std::io::Result<()> {
     let g = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
     let lat = g("latency_us");
-    println!("state:            {}", g("state"));
-    println!(
+    outln!("state:            {}", g("state"))?;
+    outln!(
         "FRI:              {} quality {}",
         g("fri_state"),
         g("fri_quality")
-    );
+    )?;
     match s.get("fault") {
-        Some(Value::Null) | None => println!("fault:            none"),
-        Some(f) => println!("fault:            {f}"),
+        Some(Value::Null) | None => outln!("fault:            none")?,
+        Some(f) => outln!("fault:            {f}")?,
     }
-    println!(
+    outln!(
         "cycles:           {} ({} in command mode)",
         g("cycles"),
         g("command_cycles")
-    );
-    println!(
+    )?;
+    outln!(
         "latency (us):     p50 {} p99 {} p99.9 {} max {}",
-        lat["p50"], lat["p99"], lat["p99_9"], lat["max"]
-    );
-    println!("deadline misses:  {}", g("deadline_misses"));
-    println!("sensor losses:    {}", g("sensor_losses"));
-    println!("log drops:        {}", g("log_drops"));
-    println!(
+        lat["p50"],
+        lat["p99"],
+        lat["p99_9"],
+        lat["max"]
+    )?;
+    outln!("deadline misses:  {}", g("deadline_misses"))?;
+    outln!(
+        "measurements:     {} lost, {} receive timeouts",
+        g("lost_measurements"),
+        g("receive_timeouts")
+    )?;
+    outln!("sensor losses:    {}", g("sensor_losses"))?;
+    outln!("tares:            {}", g("tares"))?;
+    outln!("log drops:        {}", g("log_drops"))?;
+    match s.get("log_error") {
+        Some(Value::String(e)) => outln!("log error:        {e}")?,
+        _ => outln!("log error:        none")?,
+    }
+    outln!("diagnostics lost: {}", g("diagnostics_dropped"))?;
+    let sock = g("control_socket");
+    outln!(
+        "control socket:   {} open, {} refused, {} accept errors, {} oversized, {} idle closed",
+        sock["open"],
+        sock["refused"],
+        sock["accept_errors"],
+        sock["oversized"],
+        sock["idle_closed"]
+    )?;
+    outln!(
         "ignored:          {} foreign / {} malformed FRI, {} foreign / {} malformed RDT",
         g("foreign_fri"),
         g("malformed_fri"),
         g("foreign_netft"),
         g("malformed_netft")
-    );
-    println!("gains:            {}", g("gains"));
+    )?;
+    outln!("gains:            {}", g("gains"))?;
     if let Some(r) = s.get("last_reload").filter(|r| !r.is_null()) {
-        println!("last reload:      {r}");
+        outln!("last reload:      {r}")?;
     }
+    Ok(())
 }

@@ -168,6 +168,8 @@ pub const EXIT_FAILURE: u8 = 1;
 pub fn run_cli(args: &ExperimentArgs) -> std::process::ExitCode {
     match run(args) {
         Ok(_) => std::process::ExitCode::SUCCESS,
+        // Stdout's reader has gone (`experiment | head`): it has what it wanted.
+        Err(_) if crate::output::closed() => std::process::ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("dq-admittance experiment: {error}");
             let status = if matches!(error, ExperimentError::InvalidParameter { .. }) {
@@ -193,15 +195,20 @@ pub fn run(args: &ExperimentArgs) -> Result<report::ExperimentReport, Experiment
     let (special, special_traces) = special_cases::run(&setup)?;
     let (unwinding, unwinding_paths) = unwinding::run(&setup)?;
     let report = report::ExperimentReport::new(&setup, args, statistical, special, unwinding);
-    print!("{}", report::render_table(&report));
+    let stdout = |e: std::io::Error| ExperimentError::Output {
+        path: "stdout".into(),
+        reason: e.to_string(),
+    };
+    crate::out!("{}", report::render_table(&report)).map_err(stdout)?;
     if let Some(path) = &args.json {
         report::write_json(&report, path)?;
-        println!("JSON written to {}", path.display());
+        crate::outln!("JSON written to {}", path.display()).map_err(stdout)?;
     }
     if let Some(dir) = &args.plots {
         let files = plots::write_all(dir, &report, &special_traces, &unwinding_paths)?;
-        println!("Plots written to {}: {}", dir.display(), files.join(", "));
+        crate::outln!("Plots written to {}: {}", dir.display(), files.join(", "))
+            .map_err(stdout)?;
     }
-    println!("Experiment took {:.1} s", started.elapsed().as_secs_f64());
+    crate::outln!("Experiment took {:.1} s", started.elapsed().as_secs_f64()).map_err(stdout)?;
     Ok(report)
 }

@@ -331,8 +331,8 @@ pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtSt
     match setup_rx.recv() {
         Ok(Ok(warnings)) => {
             for w in warnings {
-                eprintln!(
-                    "dq-admittance: WARNING: real time not available: {w}; running without it (realtime.require = false)"
+                tracing::warn!(
+                    "real time not available: {w}; running without it (realtime.require = false)"
                 );
             }
         }

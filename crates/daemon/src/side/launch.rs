@@ -145,6 +145,22 @@ pub fn fetch_calibration(http: SocketAddr) -> anyhow::Result<netft::Calibration>
 /// Calibration, sockets, real-time setup (when required) or the control socket.
 pub fn launch(options: LaunchOptions) -> anyhow::Result<Daemon> {
     let config = &options.config;
+    // First, so that a bad path refuses the start before the sensor or the robot is touched.
+    let socket_path = config.control_socket.path.clone();
+    let listener = super::control_socket::bind(&socket_path)?;
+    let started = start_threads(options, listener);
+    if started.is_err() {
+        // Ours (just bound): leave no stale socket behind a refused start.
+        let _ = std::fs::remove_file(&socket_path);
+    }
+    started
+}
+
+fn start_threads(
+    options: LaunchOptions,
+    listener: std::os::unix::net::UnixListener,
+) -> anyhow::Result<Daemon> {
+    let config = &options.config;
     let calibration = match config.sensor.calibration {
         Calibration::Auto => fetch_calibration(config.network.sensor_http)?,
         Calibration::Explicit {
@@ -184,6 +200,7 @@ pub fn launch(options: LaunchOptions) -> anyhow::Result<Daemon> {
             session_info,
         },
         handles,
+        listener,
     )?;
     Ok(Daemon { side, fri_addr })
 }

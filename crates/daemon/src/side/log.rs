@@ -70,7 +70,7 @@ impl Logger {
                     "logging disabled: cannot start a log in {}: {e}",
                     l.dir.display()
                 );
-                eprintln!("dq-admittance: {msg}");
+                tracing::warn!("{msg}");
                 Self {
                     writer: None,
                     error: Some(msg),
@@ -90,7 +90,8 @@ impl Logger {
 
     fn fail(&mut self, e: &telemetry::TelemetryError) {
         let msg = format!("logging stopped: {e}; control goes on without a log");
-        eprintln!("dq-admittance: {msg}");
+        // Once: the writer is dropped here, later records are not written (nor reported).
+        tracing::warn!("{msg}");
         self.error = Some(msg);
         if let Some(w) = self.writer.take() {
             self.paths = w.paths().to_vec();
@@ -108,8 +109,8 @@ impl Logger {
         }
         while let Ok(ev) = events.try_recv() {
             if let EventKind::Fault { flags } = ev.kind {
-                eprintln!(
-                    "dq-admittance: FAULT {} at cycle {}: holding; `dq-admittance clear-fault` to resume",
+                tracing::error!(
+                    "FAULT {} at cycle {}: holding; `dq-admittance clear-fault` to resume",
                     super::status::fault_name(u64::from(flags)),
                     ev.cycle
                 );

@@ -6,6 +6,7 @@ pub mod control_socket;
 pub mod launch;
 mod log;
 pub mod notify;
+pub mod request;
 pub mod status;
 
 use std::path::PathBuf;
@@ -59,12 +60,16 @@ pub struct SideHandle {
     pub monitor: Arc<Monitor>,
 }
 
-/// Starts the side thread; the control socket is bound before this returns.
+/// Starts the side thread on the bound control socket ([`control_socket::bind`], done before
+/// anything else starts so that a bad `control_socket.path` refuses the start at once).
 ///
 /// # Errors
-/// Binding the control socket or building the runtime failed.
-pub fn start(settings: SideSettings, rt: RtHandles) -> anyhow::Result<SideHandle> {
-    let listener = control_socket::bind(&settings.config.control_socket.path)?;
+/// Building the runtime or the thread failed.
+pub fn start(
+    settings: SideSettings,
+    rt: RtHandles,
+    listener: std::os::unix::net::UnixListener,
+) -> anyhow::Result<SideHandle> {
     let state = Arc::new(Mutex::new(SideState::new(&settings.config)));
     let commands = rt.commands.clone();
     let monitor = rt.monitor.clone();
@@ -103,17 +108,23 @@ async fn side_main(
         &settings.config_text,
         &settings.session_info,
     );
-    if let Ok(mut s) = state.lock() {
-        s.log_files = logger.paths();
-        s.log_error = logger.error();
-    }
+    let mut log_error = logger.error();
+    let socket_stats = state
+        .lock()
+        .map(|mut s| {
+            s.log_files = logger.paths();
+            s.log_error.clone_from(&log_error);
+            s.control_socket.clone()
+        })
+        .unwrap_or_default();
     let listener = match tokio::net::UnixListener::from_std(listener) {
         Ok(l) => Some(l),
         Err(e) => {
-            eprintln!("dq-admittance: control socket unusable: {e}");
+            tracing::error!("control socket unusable: {e}");
             None
         }
     };
+    let mut backoff = AcceptBackoff::default();
     let (mut hup, mut term, mut int) = match (
         signal(SignalKind::hangup()),
         signal(SignalKind::terminate()),
@@ -121,7 +132,7 @@ async fn side_main(
     ) {
         (Ok(h), Ok(t), Ok(i)) => (h, t, i),
         _ => {
-            eprintln!("dq-admittance: cannot install signal handlers; stopping");
+            tracing::error!("cannot install signal handlers; stopping");
             let _ = commands.send(RtCommand::Shutdown);
             let _ = rt_thread.join();
             return logger.finish();
@@ -140,6 +151,12 @@ async fn side_main(
         tokio::select! {
             _ = tick.tick() => {
                 logger.drain(&records, &events);
+                if logger.error() != log_error {
+                    log_error = logger.error();
+                    if let Ok(mut s) = state.lock() {
+                        s.log_error.clone_from(&log_error);
+                    }
+                }
                 while gains_back.try_recv().is_ok() {}
                 let snap = monitor.snapshot();
                 let heartbeat = snap.cycles + snap.receive_timeouts;
@@ -162,7 +179,11 @@ async fn side_main(
             _ = hup.recv() => {
                 let outcome = reload_config(&mut settings, &commands);
                 logger.reload(&outcome, &settings.config_text, &settings.config);
-                eprintln!("dq-admittance: reload: {}", outcome.message);
+                if outcome.accepted {
+                    tracing::info!("reload: {}", outcome.message);
+                } else {
+                    tracing::warn!("reload: {}", outcome.message);
+                }
                 if let Ok(mut s) = state.lock() {
                     if outcome.accepted {
                         s.set_gains(&settings.config);
@@ -172,16 +193,28 @@ async fn side_main(
             }
             _ = term.recv() => request_stop(&commands, &notifier, "SIGTERM"),
             _ = int.recv() => request_stop(&commands, &notifier, "SIGINT"),
-            accepted = accept(listener.as_ref()) => {
-                if let Some(stream) = accepted {
-                    let ctx = control_socket::Context {
-                        monitor: monitor.clone(),
-                        state: state.clone(),
-                        commands: commands.clone(),
-                        tare_samples: settings.config.sensor.conditioning.tare_samples,
-                    };
-                    tokio::spawn(control_socket::serve(stream, ctx));
+            accepted = accept(listener.as_ref(), backoff.pause) => match accepted {
+                Ok(stream) => {
+                    backoff.pause = None;
+                    match control_socket::Place::take(&socket_stats) {
+                        Some(place) => {
+                            let ctx = control_socket::Context {
+                                monitor: monitor.clone(),
+                                state: state.clone(),
+                                commands: commands.clone(),
+                                tare_samples: settings.config.sensor.conditioning.tare_samples,
+                            };
+                            tokio::spawn(control_socket::serve(
+                                stream,
+                                ctx,
+                                socket_stats.clone(),
+                                place,
+                            ));
+                        }
+                        None => control_socket::refuse(&stream, &socket_stats),
+                    }
                 }
+                Err(e) => backoff.failed(&e, &socket_stats),
             }
         }
     }
@@ -195,15 +228,47 @@ async fn side_main(
     outcome
 }
 
-async fn accept(listener: Option<&tokio::net::UnixListener>) -> Option<tokio::net::UnixStream> {
-    match listener {
-        Some(l) => l.accept().await.ok().map(|(s, _)| s),
-        None => std::future::pending().await,
+/// The next connection, after the pause a failed `accept` asked for.
+async fn accept(
+    listener: Option<&tokio::net::UnixListener>,
+    pause: Option<Duration>,
+) -> std::io::Result<tokio::net::UnixStream> {
+    let Some(l) = listener else {
+        return std::future::pending().await;
+    };
+    if let Some(p) = pause {
+        tokio::time::sleep(p).await;
+    }
+    l.accept().await.map(|(s, _)| s)
+}
+
+/// Pauses between failed `accept`s (EMFILE, ENFILE: the pending connection stays queued, so
+/// retrying at once would spin).
+#[derive(Debug, Default)]
+struct AcceptBackoff {
+    pause: Option<Duration>,
+}
+
+impl AcceptBackoff {
+    fn failed(&mut self, e: &std::io::Error, stats: &control_socket::Stats) {
+        let n = stats
+            .accept_errors
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if n == 0 {
+            // Once: a flood would otherwise fill the journal.
+            tracing::warn!(
+                "control socket: accept failed ({e}); pausing accepts, counted in status control_socket.accept_errors"
+            );
+        }
+        let next = self
+            .pause
+            .map_or(control_socket::ACCEPT_BACKOFF_MIN, |p| p * 2);
+        self.pause = Some(next.min(control_socket::ACCEPT_BACKOFF_MAX));
     }
 }
 
 fn request_stop(commands: &Sender<RtCommand>, notifier: &notify::Notifier, why: &str) {
-    eprintln!("dq-admittance: {why}: decelerating to a hold and leaving command mode");
+    tracing::info!("{why}: decelerating to a hold and leaving command mode");
     notifier.notify("STOPPING=1\nSTATUS=stopping");
     let _ = commands.send(RtCommand::Shutdown);
 }

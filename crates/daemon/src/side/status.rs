@@ -31,6 +31,8 @@ pub struct SideState {
     pub log_files: Vec<PathBuf>,
     /// Why logging stopped.
     pub log_error: Option<String>,
+    /// Control-socket counters.
+    pub control_socket: std::sync::Arc<super::control_socket::Stats>,
 }
 
 impl SideState {
@@ -41,6 +43,7 @@ impl SideState {
             last_reload: None,
             log_files: Vec::new(),
             log_error: None,
+            control_socket: std::sync::Arc::default(),
         };
         s.set_gains(config);
         s
@@ -166,6 +169,8 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         "last_reload": side.last_reload,
         "log_files": side.log_files,
         "log_error": side.log_error,
+        "diagnostics_dropped": diag::dropped(),
+        "control_socket": side.control_socket.to_json(),
     })
 }
 
