@@ -106,8 +106,9 @@ pub(crate) fn run(args: &RunArgs) -> ExitCode {
         tracing::info!("log {}", f.display());
     }
     if let Some(e) = outcome.log_error {
-        // The exit status stays 0: control ended in order, only the log is short.
-        tracing::warn!("{e}");
+        // Warned when it happened; the exit status stays 0: control ended in order, only the
+        // log is short.
+        tracing::info!("the session log is incomplete: {e}");
     }
     tracing::info!("stopped");
     ExitCode::SUCCESS

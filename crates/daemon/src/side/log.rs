@@ -89,7 +89,12 @@ impl Logger {
     }
 
     fn fail(&mut self, e: &telemetry::TelemetryError) {
-        let msg = format!("logging stopped: {e}; control goes on without a log");
+        let text = e.to_string();
+        let msg = if text.contains("logging stopped") {
+            text
+        } else {
+            format!("logging stopped: {text}; control goes on without a log")
+        };
         // Once: the writer is dropped here, later records are not written (nor reported).
         tracing::warn!("{msg}");
         self.error = Some(msg);

@@ -193,9 +193,9 @@ async fn side_main(
             }
             _ = term.recv() => request_stop(&commands, &notifier, "SIGTERM"),
             _ = int.recv() => request_stop(&commands, &notifier, "SIGINT"),
-            accepted = accept(listener.as_ref(), backoff.pause) => match accepted {
+            accepted = accept(listener.as_ref(), backoff.resume_at) => match accepted {
                 Ok(stream) => {
-                    backoff.pause = None;
+                    backoff.succeeded();
                     match control_socket::Place::take(&socket_stats) {
                         Some(place) => {
                             let ctx = control_socket::Context {
@@ -228,16 +228,17 @@ async fn side_main(
     outcome
 }
 
-/// The next connection, after the pause a failed `accept` asked for.
+/// The next connection, not before `resume_at` (a deadline, not a pause: the future is made
+/// anew whenever another branch of the side loop runs).
 async fn accept(
     listener: Option<&tokio::net::UnixListener>,
-    pause: Option<Duration>,
+    resume_at: Option<tokio::time::Instant>,
 ) -> std::io::Result<tokio::net::UnixStream> {
     let Some(l) = listener else {
         return std::future::pending().await;
     };
-    if let Some(p) = pause {
-        tokio::time::sleep(p).await;
+    if let Some(at) = resume_at {
+        tokio::time::sleep_until(at).await;
     }
     l.accept().await.map(|(s, _)| s)
 }
@@ -247,9 +248,15 @@ async fn accept(
 #[derive(Debug, Default)]
 struct AcceptBackoff {
     pause: Option<Duration>,
+    resume_at: Option<tokio::time::Instant>,
 }
 
 impl AcceptBackoff {
+    fn succeeded(&mut self) {
+        self.pause = None;
+        self.resume_at = None;
+    }
+
     fn failed(&mut self, e: &std::io::Error, stats: &control_socket::Stats) {
         let n = stats
             .accept_errors
@@ -263,7 +270,9 @@ impl AcceptBackoff {
         let next = self
             .pause
             .map_or(control_socket::ACCEPT_BACKOFF_MIN, |p| p * 2);
-        self.pause = Some(next.min(control_socket::ACCEPT_BACKOFF_MAX));
+        let pause = next.min(control_socket::ACCEPT_BACKOFF_MAX);
+        self.pause = Some(pause);
+        self.resume_at = Some(tokio::time::Instant::now() + pause);
     }
 }
 
