@@ -262,9 +262,7 @@ fn fd_limit_in_a_connection_flood_does_not_spin() {
     let scenarios = tempfile::tempdir().unwrap();
     let rig = long_push_rig(scenarios.path(), true, &daemon_common::no_change);
     let pid = rig.daemon.id();
-    let t0 = Instant::now();
     rig.wait_for("cycles", LONG, |s| u(&s["cycles"]) > 500);
-    println!("{:?} cycling", t0.elapsed());
     let baseline = cpu_over(pid, Duration::from_secs(2));
     let open = std::fs::read_dir(format!("/proc/{pid}/fd"))
         .unwrap()
@@ -284,13 +282,14 @@ fn fd_limit_in_a_connection_flood_does_not_spin() {
         .collect();
     let flooded = cpu_over(pid, Duration::from_secs(3));
     drop(flood);
-    println!("{:?} flood closed", t0.elapsed());
     // The status request itself holds one place.
     let after = rig.wait_for("status after the flood", LONG, |s| {
         status_field(s, "open") == 1
     });
-    println!("{:?} status answers", t0.elapsed());
-    println!("daemon CPU: {baseline:.3} before the flood, {flooded:.3} during it; {after}");
+    println!(
+        "daemon CPU: {baseline:.3} before the flood, {flooded:.3} during it; control socket {}",
+        after["control_socket"]
+    );
     assert!(
         flooded < baseline + 0.2,
         "CPU {flooded:.3} during the flood, {baseline:.3} before"
@@ -351,6 +350,7 @@ fn ten_megabyte_line_is_refused_without_buffering_it() {
     let s = rig.status();
     assert_eq!(status_field(&s, "oversized"), 1, "{s}");
     let growth_kb = peak_rss_kb(pid).saturating_sub(peak_before);
+    println!("peak RSS grew {growth_kb} kB over a {sent}-byte line");
     assert!(
         growth_kb < 4096,
         "peak RSS grew {growth_kb} kB for a {sent}-byte line"
@@ -414,5 +414,92 @@ fn socket_path_on_a_regular_file_or_directory_refuses_to_start() {
         } else {
             assert_eq!(std::fs::read_to_string(&path).unwrap(), "precious");
         }
+    }
+}
+
+/// Issue 11, seen 5: no connection cap and no idle timeout. Now 16 connections are served at
+/// once, one more is answered with an error and closed, and a connection that sends nothing
+/// is closed after 10 s (docs/operations.md).
+#[test]
+fn connections_are_capped_and_idle_ones_closed() {
+    let scenarios = tempfile::tempdir().unwrap();
+    let rig = long_push_rig(scenarios.path(), false, &daemon_common::no_change);
+    let read_line = |stream: &UnixStream| -> Value {
+        stream
+            .set_read_timeout(Some(Duration::from_secs(30)))
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(stream).read_line(&mut line).unwrap();
+        serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line:?}"))
+    };
+    // One more than the cap, all silent: at most 16 are served (and closed after 10 s of
+    // silence), the others are refused at once. (A place may still be held by the rig's last
+    // status request, whose end the daemon has not read yet: so "at least one" refused.)
+    let conns: Vec<UnixStream> = (0..17)
+        .map(|_| UnixStream::connect(&rig.socket).unwrap())
+        .collect();
+    let t0 = Instant::now();
+    let replies: Vec<(Value, Duration)> = std::thread::scope(|scope| {
+        let readers: Vec<_> = conns
+            .iter()
+            .map(|c| scope.spawn(move || (read_line(c), t0.elapsed())))
+            .collect();
+        readers.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let says = |r: &Value, what: &str| r["error"].as_str().is_some_and(|e| e.contains(what));
+    let refused = replies
+        .iter()
+        .filter(|(r, _)| says(r, "too many connections (at most 16)"))
+        .count();
+    let idle: Vec<Duration> = replies
+        .iter()
+        .filter(|(r, _)| says(r, "no complete request for 10 s"))
+        .map(|(_, at)| *at)
+        .collect();
+    assert!(refused >= 1, "{replies:?}");
+    assert!(idle.len() <= 16, "{replies:?}");
+    assert_eq!(refused + idle.len(), 17, "{replies:?}");
+    for at in &idle {
+        assert!(
+            *at >= Duration::from_millis(9500) && *at < Duration::from_secs(30),
+            "closed after {at:?}"
+        );
+    }
+    drop(conns);
+    let s = rig.status();
+    assert!(status_field(&s, "refused") >= refused as u64, "{s}");
+    assert!(status_field(&s, "idle_closed") >= idle.len() as u64, "{s}");
+}
+
+/// Under systemd (`$JOURNAL_STREAM` naming stderr) each diagnostic line starts with its syslog
+/// priority; otherwise it is a plain line naming the program and the level.
+#[test]
+fn journal_stream_gets_priority_prefixes() {
+    use std::os::unix::fs::MetadataExt as _;
+    let dir = tempfile::tempdir().unwrap();
+    for journal in [true, false] {
+        let path = dir.path().join(format!("stderr-{journal}"));
+        let file = std::fs::File::create(&path).unwrap();
+        let meta = file.metadata().unwrap();
+        let ino = if journal { meta.ino() } else { meta.ino() + 1 };
+        let status = Command::new(EXE)
+            .args(["run", "--config"])
+            .arg(dir.path().join("missing.toml"))
+            .env("JOURNAL_STREAM", format!("{}:{ino}", meta.dev()))
+            .stderr(file)
+            .status()
+            .unwrap();
+        assert_eq!(status.code(), Some(2));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let expected = if journal {
+            "<3>"
+        } else {
+            "dq-admittance: error: "
+        };
+        assert!(text.starts_with(expected), "{text:?}");
+        assert!(
+            text.contains("missing.toml: cannot read the file"),
+            "{text:?}"
+        );
     }
 }
