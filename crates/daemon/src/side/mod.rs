@@ -1,4 +1,4 @@
-//! The side thread (design.md §5): a tokio current-thread runtime on its own std thread.
+//! The side thread: a tokio current-thread runtime on its own std thread.
 //! It drains the RT thread's records into the MCAP log, handles SIGHUP (reload), SIGTERM and
 //! SIGINT (orderly stop), serves the control socket and talks to systemd.
 
