@@ -25,7 +25,8 @@ pub mod wire;
 pub use error::{DatagramKind, FriError};
 pub use session::{
     CycleStatus, HandshakeEvent, HandshakePhase, HandshakeRequest, KrcSequencer, KrlConvention,
-    Mode, ModeExit, RemoteSession, SessionConfig, StanfordConfig,
+    MAX_COUNTED_GAP, Mode, ModeExit, RemoteSession, SequenceCounters, SessionConfig,
+    StanfordConfig,
 };
 pub use types::{CmdFlags, ControlStrategy, FriControl, FriQuality, FriState};
 pub use wire::{

@@ -188,11 +188,56 @@ fn gaps_duplicates_reordering_and_restart() {
     // Late arrival of an older one (65535) is stale too.
     let st = s.on_measurement(&msr(65535, 0, S::Monitor, Q::Perfect, POWER));
     assert!(st.stale);
-    // A jump far backwards is a KRC restart: accepted.
+    // A jump far backwards is held back (a stray or a KRC restart?) ...
     let st = s.on_measurement(&msr(60000, 0, S::Monitor, Q::Perfect, POWER));
-    assert!(!st.stale);
+    assert!(st.stale && !st.resynced);
+    // ... until the next continues from it: a restart, accepted.
+    let st = s.on_measurement(&msr(60001, 0, S::Monitor, Q::Perfect, POWER));
+    assert!(!st.stale && st.resynced);
+    assert_eq!(st.lost_measurements, 0);
     // Our answer to 1 was never reflected (KRC restarted): reported.
     assert!(st.previous_answer_unseen);
+    let c = s.sequence_counters();
+    assert_eq!((c.lost, c.stale, c.strays, c.resyncs), (2, 2, 0, 1));
+}
+
+#[test]
+fn a_late_copy_and_a_jump_of_1000_are_counted_once_each() {
+    let mut s = session();
+    let mut buf = [0u8; 376];
+    let mut krc = KrcSequencer::default();
+    let mut lost = 0u64;
+    let mut cycle = |s: &mut RemoteSession, seq: u16, lost: &mut u64| {
+        let st = s.on_measurement(&msr(seq, s.send_seq_count(), S::Command, Q::Perfect, POWER));
+        *lost += u64::from(st.lost_measurements);
+        if !st.stale {
+            s.answer(None, &mut buf).expect("answer");
+        }
+        st
+    };
+    for _ in 0..300 {
+        let seq = krc.next_header().send_seq_count;
+        cycle(&mut s, seq, &mut lost);
+    }
+    // A copy of a measurement from 1 s ago (200 cycles at 5 ms), then the stream goes on.
+    let late = krc.send_seq_count() - 200;
+    assert!(cycle(&mut s, late, &mut lost).stale);
+    for _ in 0..10 {
+        let seq = krc.next_header().send_seq_count;
+        assert!(!cycle(&mut s, seq, &mut lost).stale);
+    }
+    // The counter jumps by 1000 and goes on from there.
+    krc.skip(999);
+    let jumped = krc.next_header().send_seq_count;
+    assert!(cycle(&mut s, jumped, &mut lost).stale, "held back");
+    let seq = krc.next_header().send_seq_count;
+    let st = cycle(&mut s, seq, &mut lost);
+    assert!(st.resynced && !st.stale);
+    assert_eq!(st.mode, Mode::Command);
+    assert!(!st.entered_command_mode, "a resync is not a new entry");
+    let c = s.sequence_counters();
+    assert_eq!((c.lost, c.strays, c.resyncs, c.stale), (0, 1, 1, 0));
+    assert_eq!(lost, 0);
 }
 
 #[test]

@@ -30,6 +30,11 @@ impl KrcSequencer {
         self.send_seq_count.wrapping_sub(cmd.head.refl_seq_count)
     }
 
+    /// Advances the own counter by `n` without sending (an emulated KRC whose counter jumps).
+    pub fn skip(&mut self, n: u16) {
+        self.send_seq_count = self.send_seq_count.wrapping_add(n);
+    }
+
     /// `sendSeqCount` of the last measurement sent.
     pub fn send_seq_count(&self) -> u16 {
         self.send_seq_count

@@ -14,6 +14,7 @@
 
 mod handshake;
 mod krc;
+mod sequence;
 
 pub use handshake::{
     HandshakeEvent, HandshakePhase, HandshakeRequest, KrlConvention, STANFORD_CLOSE_CODE_SLOT,
@@ -22,14 +23,18 @@ pub use handshake::{
     StanfordConfig,
 };
 pub use krc::{KrcSequencer, mirroring_error};
+pub use sequence::{MAX_COUNTED_GAP, SequenceCounters};
 
 use handshake::Handshake;
+use sequence::{SeqTracker, SeqVerdict};
 
 use crate::wire::{Command, Header, Measurement, RobotCommand};
 use crate::{CmdFlags, FriControl, FriError, FriQuality, FriState, KrlData};
 
 /// Measurements at most this many counts behind the newest one are treated as reordered or
-/// duplicated and not answered; a larger backward jump is taken as a KRC counter restart.
+/// duplicated and not answered; a larger jump either way is held back until the next
+/// measurement shows whether it was a stray datagram or a resync of the KRC's counter
+/// ([`SequenceCounters`]).
 pub const REORDER_WINDOW: u16 = 16;
 
 /// cmdFlags the session can fill: joint position plus the joint-impedance extras.
@@ -95,11 +100,16 @@ pub struct CycleStatus {
     pub left_command_mode: Option<ModeExit>,
     /// Consecutive command-mode cycles including this one (1 on entry), 0 in monitor mode.
     pub command_cycles: u64,
-    /// Measurements lost between the previous one and this one (gap in `sendSeqCount`).
+    /// Measurements lost between the previous one and this one (a gap in `sendSeqCount` of
+    /// at most [`MAX_COUNTED_GAP`]; a longer one is a resync, not a loss).
     pub lost_measurements: u16,
-    /// This measurement is a duplicate or arrived out of order; it changed nothing and must
-    /// not be answered (`answer` returns `NoPendingMeasurement`).
+    /// This measurement is a duplicate, arrived out of order, or jumped far from the stream
+    /// (held back until the next one shows whether it was a stray); it changed nothing and
+    /// must not be answered (`answer` returns `NoPendingMeasurement`).
     pub stale: bool,
+    /// This measurement continued from a far jump held back before it: the KRC's counter
+    /// resynced (after a silence or a KRC restart).
+    pub resynced: bool,
     /// The KRC had not received our previous answer when it sent this measurement
     /// (`reflSeqCount` differs from our last `sendSeqCount`).
     pub previous_answer_unseen: bool,
@@ -129,7 +139,7 @@ pub struct RemoteSession {
     /// `sendSeqCount` of the last command sent (0 before the first, so the first is 1).
     send_seq_count: u16,
     answers_sent: u64,
-    last_msr_seq: Option<u16>,
+    sequence: SeqTracker,
     mode: Mode,
     command_cycles: u64,
     cycle: u64,
@@ -153,7 +163,7 @@ impl RemoteSession {
             handshake: Handshake::new(config.convention),
             send_seq_count: 0,
             answers_sent: 0,
-            last_msr_seq: None,
+            sequence: SeqTracker::default(),
             mode: Mode::Monitor,
             command_cycles: 0,
             cycle: 0,
@@ -174,15 +184,16 @@ impl RemoteSession {
     #[must_use]
     pub fn on_measurement(&mut self, msr: &Measurement) -> CycleStatus {
         let seq = msr.head.send_seq_count;
-        let mut lost = 0;
-        if let Some(last) = self.last_msr_seq {
-            let ahead = seq.wrapping_sub(last);
-            let behind = last.wrapping_sub(seq);
-            if ahead == 0 || behind <= REORDER_WINDOW {
-                // Duplicate or reordered: report, change nothing, do not answer.
+        let (lost, resynced) = match self.sequence.observe(seq) {
+            SeqVerdict::First => (0, false),
+            SeqVerdict::InOrder { lost } => (lost, false),
+            SeqVerdict::Resynced { lost } => (lost, true),
+            SeqVerdict::Stale | SeqVerdict::HeldBack => {
+                // Report, change nothing, do not answer.
                 self.pending = None;
                 return CycleStatus {
                     stale: true,
+                    resynced: false,
                     handshake_event: None,
                     entered_command_mode: false,
                     left_command_mode: None,
@@ -190,11 +201,7 @@ impl RemoteSession {
                     ..self.status
                 };
             }
-            if ahead < 0x8000 {
-                lost = ahead - 1;
-            }
-        }
-        self.last_msr_seq = Some(seq);
+        };
         self.cycle += 1;
 
         let new_mode = if msr.is_commanding() {
@@ -242,6 +249,7 @@ impl RemoteSession {
             command_cycles: self.command_cycles,
             lost_measurements: lost,
             stale: false,
+            resynced,
             previous_answer_unseen: self.answers_sent > 0
                 && msr.head.refl_seq_count != self.send_seq_count,
             handshake: self.handshake.phase(),
@@ -357,6 +365,11 @@ impl RemoteSession {
     /// Mode decided by the last fresh measurement.
     pub fn mode(&self) -> Mode {
         self.mode
+    }
+
+    /// Counters of the KRC's `sendSeqCount`: lost, stale, strays, resyncs.
+    pub fn sequence_counters(&self) -> SequenceCounters {
+        self.sequence.counters()
     }
 
     /// Status of the last fresh measurement.
