@@ -4,6 +4,8 @@
 //!   big-endian, with typed errors for any malformed input.
 //! * [`Status`] — the status word and its classification (saturation, errors, monitor latch).
 //! * [`SequenceTracker`] / [`RdtClient`] — loss, duplicates, reordering; newest sample per cycle.
+//! * [`SensorLink`] / [`RdtPlausibility`] — when to re-send the start request (box booting
+//!   late, rebooting, a lost datagram), and which far sequence jumps to screen.
 //! * [`NetFtConfig`] — `netftapi2.xml` parsing (automatic calibration) and generation (emulator).
 //! * [`Calibration`] — counts ↔ N, N·m.
 //! * [`WrenchConditioner`] — tare, tool gravity, frame change, low-pass, deadband, saturation
@@ -20,6 +22,7 @@ pub mod conditioner;
 pub mod config;
 pub mod emulator;
 mod error;
+pub mod link;
 pub mod sequence;
 pub mod status;
 pub mod units;
@@ -35,6 +38,7 @@ pub use conditioner::{
 };
 pub use config::{NetFtConfig, ToolTransform};
 pub use error::{Error, Result};
+pub use link::{LinkState, LinkStats, RdtPlausibility, SensorLink};
 pub use sequence::{SequenceStats, SequenceTracker, SequenceVerdict};
 pub use status::{Status, StatusClass};
 pub use units::{AngleUnit, ForceUnit, LengthUnit, TorqueUnit};
