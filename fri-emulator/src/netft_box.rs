@@ -33,6 +33,10 @@ pub struct NetftCounters {
     pub dropout_records: u64,
     /// Records with the saturation bit.
     pub saturated_records: u64,
+    /// Requests ignored because the box was booting or rebooting.
+    pub ignored_requests: u64,
+    /// Reboots (streaming stopped, a new start needed).
+    pub reboots: u64,
 }
 
 /// A datagram ready to go.
@@ -58,6 +62,9 @@ pub struct NetFtBox {
     pending: [RdtSample; MAX_RECORDS_PER_DATAGRAM],
     n_pending: usize,
     dropout: Option<[f64; 2]>,
+    boot_s: f64,
+    reboot: Option<[f64; 2]>,
+    rebooted: bool,
     calibration: Calibration,
     last_sample: SensorSample,
     counters: NetftCounters,
@@ -88,6 +95,9 @@ impl NetFtBox {
             pending: [RdtSample::default(); MAX_RECORDS_PER_DATAGRAM],
             n_pending: 0,
             dropout,
+            boot_s: 0.0,
+            reboot: None,
+            rebooted: false,
             calibration,
             last_sample: SensorSample {
                 counts: [0; 6],
@@ -96,6 +106,27 @@ impl NetFtBox {
             },
             counters: NetftCounters::default(),
         })
+    }
+
+    /// A box that boots until `boot_s` (ignoring start requests before it) and reboots in
+    /// the `reboot` window (see `faults.sensor_reboot`).
+    #[must_use]
+    pub fn with_boot_faults(mut self, boot_s: Option<f64>, reboot: Option<[f64; 2]>) -> Self {
+        self.boot_s = boot_s.unwrap_or(0.0);
+        self.reboot = reboot;
+        self
+    }
+
+    /// True while the box cannot take requests (booting, rebooting) at `t` s.
+    fn down(&self, t: f64) -> bool {
+        t < self.boot_s || crate::scenario::in_window(self.reboot, t)
+    }
+
+    /// True while a scripted boot or reboot keeps the box from streaming at `t` s: down, or
+    /// up again but not yet restarted by a start request (lockstep runs this in wall time,
+    /// the remote's start-request backoff runs on its own clock).
+    pub fn recovering(&self, t: f64) -> bool {
+        self.down(t) || ((self.boot_s > 0.0 || self.rebooted) && !self.streamer.is_streaming())
     }
 
     /// Internal sample index at time `t` s (the small slack keeps grid times exact).
@@ -112,6 +143,10 @@ impl NetFtBox {
         bytes: &[u8],
         current: &SensorSample,
     ) {
+        if self.down(now) {
+            self.counters.ignored_requests += 1;
+            return;
+        }
         self.streamer
             .observe(&to_rdt(current, Self::sample_index(now)));
         match self.streamer.handle_request(bytes) {
@@ -145,6 +180,20 @@ impl NetFtBox {
     /// `comrdtbsiz` records in buffered mode).
     pub fn on_record_due(&mut self, sample: &SensorSample, out: &mut [u8]) -> Option<Outgoing> {
         let t = self.next_due()?;
+        if let Some([t0, _]) = self.reboot
+            && !self.rebooted
+            && t >= t0
+        {
+            // Power cycle: the stream and its destination are gone; sequences start over.
+            self.rebooted = true;
+            self.counters.reboots += 1;
+            if let Ok(fresh) = RdtStreamer::new(self.buffer_size as usize) {
+                self.streamer = fresh;
+            }
+            self.dest = None;
+            self.n_pending = 0;
+            return None;
+        }
         let index = self.next_due_index();
         self.next_record += 1;
         let rdt = to_rdt(sample, index);

@@ -118,6 +118,8 @@ pub struct FaultSummary {
     pub fri_foreign_sent: u64,
     /// Garbage datagrams sent to the remote.
     pub fri_garbage_sent: u64,
+    /// Stray measurement copies re-sent late (`faults.fri_resend`).
+    pub fri_resent: u64,
     /// RDT link.
     pub netft: FaultCounters,
     /// Foreign RDT datagrams sent.

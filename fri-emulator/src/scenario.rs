@@ -141,6 +141,21 @@ pub struct Faults {
     pub sensor_dropout: Option<[f64; 2]>,
     /// The transducer reads saturated in this window (status 0x80020000, values railed).
     pub saturation: Option<[f64; 2]>,
+    /// The box is still booting until this time, s: start requests before it are ignored.
+    pub sensor_boot_s: Option<f64>,
+    /// The box reboots: at `t0` it stops streaming and ignores requests until `t1`; after
+    /// that it streams again only on a new start request, with `rdt_sequence` from 1.
+    pub sensor_reboot: Option<[f64; 2]>,
+    /// The KRC sends nothing in this window; with nobody answering it falls back to monitor
+    /// mode, as a real KRC does, and resumes there. In lockstep the window passes in wall
+    /// time, so the remote sees a silence as long as the window.
+    pub robot_silence: Option<[f64; 2]>,
+    /// `[t, delay_s]`: the measurement of the first cycle at or after `t` s is sent again,
+    /// `delay_s` later, from the KRC's address (a stray copy).
+    pub fri_resend: Option<[f64; 2]>,
+    /// `[t, n]`: at the first cycle at or after `t` s the KRC's `sendSeqCount` jumps by `n`
+    /// (1..=65535) and goes on from there.
+    pub fri_sequence_jump: Option<[f64; 2]>,
 }
 
 fn probability(key: &'static str, p: f64) -> Result<(), ConfigError> {
@@ -296,6 +311,29 @@ impl Scenario {
         window("faults.fri_blackout", f.fri_blackout)?;
         window("faults.sensor_dropout", f.sensor_dropout)?;
         window("faults.saturation", f.saturation)?;
+        window("faults.sensor_reboot", f.sensor_reboot)?;
+        window("faults.robot_silence", f.robot_silence)?;
+        if let Some(t) = f.sensor_boot_s {
+            nonneg("faults.sensor_boot_s", t)?;
+        }
+        if let Some([t, delay]) = f.fri_resend {
+            nonneg("faults.fri_resend", t)?;
+            if !(delay.is_finite() && delay > 0.0 && delay <= 60.0) {
+                return Err(invalid(
+                    "faults.fri_resend",
+                    "the delay must be in (0, 60] s",
+                ));
+            }
+        }
+        if let Some([t, n]) = f.fri_sequence_jump {
+            nonneg("faults.fri_sequence_jump", t)?;
+            if !(n.fract() == 0.0 && (1.0..=65535.0).contains(&n)) {
+                return Err(invalid(
+                    "faults.fri_sequence_jump",
+                    "the jump must be an integer in 1..=65535",
+                ));
+            }
+        }
         Ok(())
     }
 }

@@ -15,7 +15,7 @@ use crate::rt::{KrlChoice, MonitorSnapshot};
 use crate::side::launch::{LaunchOptions, Overrides, launch};
 
 /// Scenarios shipped in `config/scenarios/`.
-pub const SCENARIOS: [(&str, &str); 9] = [
+pub const SCENARIOS: [(&str, &str); 12] = [
     (
         "push-release",
         include_str!("../../../config/scenarios/push-release.toml"),
@@ -49,7 +49,53 @@ pub const SCENARIOS: [(&str, &str); 9] = [
         "wrench-beyond-limit",
         include_str!("../../../config/scenarios/wrench-beyond-limit.toml"),
     ),
+    (
+        "sensor-late-start",
+        include_str!("../../../config/scenarios/sensor-late-start.toml"),
+    ),
+    (
+        "sensor-reboot",
+        include_str!("../../../config/scenarios/sensor-reboot.toml"),
+    ),
+    (
+        "robot-silence",
+        include_str!("../../../config/scenarios/robot-silence.toml"),
+    ),
 ];
+
+/// Largest scenario file `demo` reads from a path, bytes.
+const MAX_SCENARIO_FILE: u64 = 1 << 20;
+
+/// The scenario text for `name`: a shipped scenario's name, or a path to a `.toml` file
+/// (e.g. `config/scenarios/sensor-reboot.toml`).
+fn scenario_text(name: &str) -> anyhow::Result<String> {
+    if let Some((_, text)) = SCENARIOS.iter().find(|(n, _)| *n == name) {
+        return Ok((*text).to_owned());
+    }
+    let names: Vec<&str> = SCENARIOS.iter().map(|(n, _)| *n).collect();
+    if !(name.contains('/') || name.ends_with(".toml")) {
+        anyhow::bail!(
+            "unknown scenario {name:?} (one of {}, or a path to a scenario file)",
+            names.join(", ")
+        );
+    }
+    use std::io::Read as _;
+    let path = std::path::Path::new(name);
+    let meta = std::fs::metadata(path).with_context(|| format!("scenario file {name}"))?;
+    if !meta.is_file() {
+        anyhow::bail!("scenario file {name}: not a regular file");
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .with_context(|| format!("scenario file {name}"))?
+        .take(MAX_SCENARIO_FILE + 1)
+        .read_to_string(&mut text)
+        .with_context(|| format!("scenario file {name}"))?;
+    if text.len() as u64 > MAX_SCENARIO_FILE {
+        anyhow::bail!("scenario file {name}: larger than 1 MiB");
+    }
+    Ok(text)
+}
 
 /// Demo settings.
 #[derive(Debug, Clone)]
@@ -117,6 +163,20 @@ impl DemoSummary {
                 crate::side::status::fault_name(s.fault_bits).to_owned()
             }
         ));
+        out.push_str(&format!(
+            "sensor:            {} stream restarts, {} start requests{}\n",
+            s.sensor_stream_restarts,
+            s.sensor_start_requests,
+            if s.sensor_streaming == 0 {
+                ", not streaming at the end"
+            } else {
+                ""
+            }
+        ));
+        out.push_str(&format!(
+            "robot:             {} silences, {} FRI resyncs, {} stray measurements\n",
+            s.robot_silences, s.fri_resyncs, s.stray_measurements
+        ));
         out.push_str(&format!("log drops:         {}\n", s.log_drops));
         if self.log_files.is_empty() {
             out.push_str(&format!(
@@ -178,22 +238,11 @@ impl Drop for KillOnDrop {
 /// # Errors
 /// Unknown scenario, the emulator failing to start, or the daemon failing to start.
 pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
-    let scenario = SCENARIOS
-        .iter()
-        .find(|(n, _)| *n == options.scenario)
-        .map(|(_, t)| *t)
-        .with_context(|| {
-            let names: Vec<&str> = SCENARIOS.iter().map(|(n, _)| *n).collect();
-            format!(
-                "unknown scenario {:?} (one of {})",
-                options.scenario,
-                names.join(", ")
-            )
-        })?;
+    let scenario = scenario_text(&options.scenario)?;
     let work = std::env::temp_dir().join(format!("dq-admittance-demo-{}", std::process::id()));
     std::fs::create_dir_all(&work)?;
     let scenario_path = work.join("scenario.toml");
-    std::fs::write(&scenario_path, scenario)?;
+    std::fs::write(&scenario_path, &scenario)?;
     let log_dir = options
         .log_dir
         .clone()

@@ -133,7 +133,12 @@ impl Decoder {
         let topic = match expected {
             Some((topic, name, definition)) => {
                 let (found, text) = self.schemas.get(&ch.schema_id).cloned().unwrap_or_default();
-                if found == name && ch.message_encoding == "cdr" && text != definition.as_bytes() {
+                let known = text == definition.as_bytes()
+                    || (topic == Topic::Events
+                        && schemas::event_definitions_compatible()
+                            .iter()
+                            .any(|d| text == d.as_bytes()));
+                if found == name && ch.message_encoding == "cdr" && !known {
                     self.pending.push_back(Err(TelemetryError::SchemaVersion {
                         topic: ch.topic.clone(),
                         name,

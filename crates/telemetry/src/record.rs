@@ -252,6 +252,29 @@ pub enum EventKind {
         /// Cycles processed before.
         after_cycles: u64,
     },
+    /// No measurement from the robot for `after_ms` (the KRC went quiet, or the link did).
+    RobotSilent {
+        /// Time since the last measurement when the silence was noticed, ms.
+        after_ms: u32,
+    },
+    /// Measurements from the robot again.
+    RobotBack {
+        /// How long none came, ms.
+        silent_ms: u64,
+    },
+    /// No valid RDT record (at startup, or the stream stopped): the start request is being
+    /// re-sent.
+    SensorWaiting {
+        /// Time since the last record when this was noticed, ms (0 at startup).
+        after_ms: u32,
+    },
+    /// Valid RDT records again.
+    SensorStreaming {
+        /// How long none came, ms.
+        waited_ms: u64,
+        /// Start requests sent since the daemon started.
+        start_requests: u64,
+    },
 }
 
 impl EventKind {
@@ -270,6 +293,10 @@ impl EventKind {
             Self::TareRequested { .. } => 10,
             Self::ClearFaultRequested { .. } => 11,
             Self::ShutdownRequested { .. } => 12,
+            Self::RobotSilent { .. } => 13,
+            Self::RobotBack { .. } => 14,
+            Self::SensorWaiting { .. } => 15,
+            Self::SensorStreaming { .. } => 16,
         }
     }
 
@@ -279,6 +306,7 @@ impl EventKind {
             Self::Fault { .. } => crate::schemas::LOG_ERROR,
             Self::RecordsLost { .. } => crate::schemas::LOG_WARN,
             Self::Reload { accepted: false } => crate::schemas::LOG_WARN,
+            Self::RobotSilent { .. } | Self::SensorWaiting { .. } => crate::schemas::LOG_WARN,
             Self::FriQualityChanged { from, to } if to < from => crate::schemas::LOG_WARN,
             _ => crate::schemas::LOG_INFO,
         }
@@ -324,6 +352,23 @@ impl core::fmt::Display for EventKind {
             Self::ShutdownRequested { after_cycles } => {
                 write!(f, "shutdown requested after cycle {after_cycles}")
             }
+            Self::RobotSilent { after_ms } => {
+                write!(f, "robot silent: no measurement for {after_ms} ms")
+            }
+            Self::RobotBack { silent_ms } => {
+                write!(f, "robot back after {silent_ms} ms of silence")
+            }
+            Self::SensorWaiting { after_ms } => write!(
+                f,
+                "sensor waiting: no RDT record for {after_ms} ms, re-sending the start request"
+            ),
+            Self::SensorStreaming {
+                waited_ms,
+                start_requests,
+            } => write!(
+                f,
+                "sensor streaming after {waited_ms} ms ({start_requests} start requests so far)"
+            ),
         }
     }
 }

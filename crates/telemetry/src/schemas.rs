@@ -154,27 +154,43 @@ pub fn log_definition() -> String {
     ])
 }
 
-/// Schema text of `dq_admittance_msgs/msg/Event`.
+/// Event kinds of the first layout, the fields and the comments common to every layout.
+const EVENT_KINDS_V1: &str = "# One event of a dq-admittance session. Which fields are meaningful depends on kind.\n\
+     uint8 FRI_STATE_CHANGED=1\nuint8 FRI_QUALITY_CHANGED=2\nuint8 CONTROLLER_STATE_CHANGED=3\n\
+     uint8 FAULT=4\nuint8 FAULT_CLEARED=5\nuint8 RELOAD=6\nuint8 TARE=7\nuint8 RECORDS_LOST=8\n\
+     uint8 GAINS_APPLIED=9\nuint8 TARE_REQUESTED=10\nuint8 CLEAR_FAULT_REQUESTED=11\n\
+     uint8 SHUTDOWN_REQUESTED=12\n";
+const EVENT_KINDS_V2: &str = "uint8 ROBOT_SILENT=13\nuint8 ROBOT_BACK=14\nuint8 SENSOR_WAITING=15\nuint8 SENSOR_STREAMING=16\n";
+const EVENT_FIELDS_V1: &str = "builtin_interfaces/Time stamp\n\
+     uint64 cycle\n\
+     uint8 kind\n\
+     uint32 from   # previous state or quality code\n\
+     uint32 to     # new state or quality code; RELOAD: 1 accepted, 0 refused;\n\
+     # GAINS_APPLIED: ramp cycles; TARE_REQUESTED: samples\n\
+     uint32 flags  # FAULT, FAULT_CLEARED: fault bits\n\
+     uint64 lost   # RECORDS_LOST: records lost in this gap\n\
+     uint64 total  # RECORDS_LOST: records lost since the session started;\n\
+     # *_REQUESTED, GAINS_APPLIED: cycles processed before the command took effect\n\
+     float64[6] values  # TARE: bias [Fx Fy Fz Tx Ty Tz], N and Nm, sensor frame\n";
+const EVENT_FIELDS_V2: &str = "# ROBOT_SILENT, SENSOR_WAITING: to = ms since the last measurement or record;\n\
+     # ROBOT_BACK: total = ms of silence; SENSOR_STREAMING: total = ms waited,\n\
+     # lost = start requests sent so far\n";
+
+/// Schema text of `dq_admittance_msgs/msg/Event` (this version writes it).
 pub fn event_definition() -> String {
     join(&[
-        "# One event of a dq-admittance session. Which fields are meaningful depends on kind.\n\
-         uint8 FRI_STATE_CHANGED=1\nuint8 FRI_QUALITY_CHANGED=2\nuint8 CONTROLLER_STATE_CHANGED=3\n\
-         uint8 FAULT=4\nuint8 FAULT_CLEARED=5\nuint8 RELOAD=6\nuint8 TARE=7\nuint8 RECORDS_LOST=8\n\
-         uint8 GAINS_APPLIED=9\nuint8 TARE_REQUESTED=10\nuint8 CLEAR_FAULT_REQUESTED=11\n\
-         uint8 SHUTDOWN_REQUESTED=12\n\
-         builtin_interfaces/Time stamp\n\
-         uint64 cycle\n\
-         uint8 kind\n\
-         uint32 from   # previous state or quality code\n\
-         uint32 to     # new state or quality code; RELOAD: 1 accepted, 0 refused;\n\
-         # GAINS_APPLIED: ramp cycles; TARE_REQUESTED: samples\n\
-         uint32 flags  # FAULT, FAULT_CLEARED: fault bits\n\
-         uint64 lost   # RECORDS_LOST: records lost in this gap\n\
-         uint64 total  # RECORDS_LOST: records lost since the session started;\n\
-         # *_REQUESTED, GAINS_APPLIED: cycles processed before the command took effect\n\
-         float64[6] values  # TARE: bias [Fx Fy Fz Tx Ty Tz], N and Nm, sensor frame\n",
+        &format!("{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}"),
         TIME_DEF,
     ])
+}
+
+/// Schema texts of `dq_admittance_msgs/msg/Event` written by earlier versions whose CDR layout
+/// is the same (only kinds were added since), so their logs are read as they are.
+pub fn event_definitions_compatible() -> [String; 1] {
+    [join(&[
+        &format!("{EVENT_KINDS_V1}{EVENT_FIELDS_V1}"),
+        TIME_DEF,
+    ])]
 }
 
 /// Schema text of `dq_admittance_msgs/msg/ControllerState`.

@@ -225,6 +225,21 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
             while let Ok(incoming) = rx.try_recv() {
                 model.handle_incoming(incoming, sim_now, start, &out);
             }
+            if model.wall_paced(sim_now) {
+                // The remote's liveness checks run on its own clock: a silence or a reboot
+                // takes as long in wall time as in simulated time.
+                let deadline = Instant::now() + Duration::from_secs_f64((next - sim_now).max(0.0));
+                loop {
+                    let left = deadline.saturating_duration_since(Instant::now());
+                    if left.is_zero() || stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    match rx.recv_timeout(left) {
+                        Ok(incoming) => model.handle_incoming(incoming, sim_now, start, &out),
+                        Err(_) => break,
+                    }
+                }
+            }
             sim_now = sim_now.max(next);
         } else {
             // Absolute deadline: sleep on the channel until the next event, waking early for

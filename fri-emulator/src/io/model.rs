@@ -46,6 +46,7 @@ struct Extra {
     netft_foreign: u64,
     netft_garbage: u64,
     foreign_datagrams: u64,
+    fri_resent: u64,
 }
 
 /// Everything the cycle thread owns.
@@ -88,6 +89,10 @@ pub struct Model {
     rtt_pending: Option<(u16, Instant)>,
     /// Real time: send of a measurement to the receive of its answer.
     round_trip: latency::Histogram,
+    /// `faults.fri_resend`: the copy and when it goes out (armed once).
+    resend: Option<(f64, [u8; 916], usize)>,
+    resend_done: bool,
+    sequence_jumped: bool,
 }
 
 fn link_faults(f: &Faults, fri: bool) -> LinkFaults {
@@ -133,7 +138,8 @@ impl Model {
             s.rdt_rate_hz,
             s.rdt_buffer_size,
             scenario.faults.sensor_dropout,
-        )?;
+        )?
+        .with_boot_faults(scenario.faults.sensor_boot_s, scenario.faults.sensor_reboot);
         let seed = config.timing.seed;
         let initial_tcp = world.state().tcp.translation().into();
         Ok(Self {
@@ -181,6 +187,9 @@ impl Model {
             warned_foreign: false,
             rtt_pending: None,
             round_trip: latency::Histogram::new(),
+            resend: None,
+            resend_done: false,
+            sequence_jumped: false,
         })
     }
 
@@ -195,10 +204,23 @@ impl Model {
             self.netft.next_due(),
             self.fri_link.next_release(),
             self.netft_link.next_release(),
+            self.resend.as_ref().map(|r| r.0),
         ]
         .into_iter()
         .flatten()
         .fold(self.next_cycle, f64::min)
+    }
+
+    /// True inside `faults.robot_silence` at `t` s.
+    pub(crate) fn robot_silent(&self, t: f64) -> bool {
+        crate::scenario::in_window(self.faults.robot_silence, t)
+    }
+
+    /// True while lockstep must run at wall-clock pace at `t` s: a robot silence, or a
+    /// scripted boot or reboot of the box until a start request restarts it (the remote
+    /// measures those on its own clock).
+    pub(crate) fn wall_paced(&self, t: f64) -> bool {
+        self.robot_silent(t) || self.netft.recovering(t)
     }
 
     /// The latest measurement has its answer.
@@ -225,6 +247,13 @@ impl Model {
                 (_, Some(c)) => self.run_cycle(now, c, out),
                 (None, None) => break,
             }
+        }
+        if let Some((at, copy, len)) = self.resend
+            && at <= now
+        {
+            let _ = out.fri.send_to(&copy[..len], self.remote);
+            self.extra.fri_resent += 1;
+            self.resend = None;
         }
         let mut awaiting = false;
         while let Some(n) = self.fri_link.poll(now, &mut self.tx_buf) {
@@ -258,13 +287,29 @@ impl Model {
         self.state_time.add(self.krc.state(), self.sample_time);
         self.quality_time.add(self.krc.quality(), self.sample_time);
         self.last_cycle_time = t;
+        if let Some([at, n]) = self.faults.fri_sequence_jump
+            && !self.sequence_jumped
+            && t >= at
+        {
+            self.sequence_jumped = true;
+            self.krc.skip_sequence(n as u16);
+        }
         if let Some(len) = self
             .krc
             .build_measurement(t, self.world.state(), &mut self.msr_buf)
         {
             self.msr_len = len;
-            self.fri_link.offer(t, self.cycle, &self.msr_buf[..len]);
-            self.inject_fri_extras(out);
+            if !self.robot_silent(t) {
+                self.fri_link.offer(t, self.cycle, &self.msr_buf[..len]);
+                self.inject_fri_extras(out);
+            }
+            if let Some([at, delay]) = self.faults.fri_resend
+                && !self.resend_done
+                && t >= at
+            {
+                self.resend_done = true;
+                self.resend = Some((t + delay, self.msr_buf, len));
+            }
         }
         self.cycle += 1;
         self.next_cycle = due + self.sample_time;
@@ -525,6 +570,7 @@ impl Model {
                 fri_answers_dropped: self.extra.answers_dropped,
                 fri_foreign_sent: self.extra.fri_foreign,
                 fri_garbage_sent: self.extra.fri_garbage,
+                fri_resent: self.extra.fri_resent,
                 netft: self.netft_link.counters(),
                 netft_foreign_sent: self.extra.netft_foreign,
                 netft_garbage_sent: self.extra.netft_garbage,

@@ -525,6 +525,11 @@ impl Krc {
         &self.msr
     }
 
+    /// Makes the own `sendSeqCount` jump by `n` (a scenario fault).
+    pub fn skip_sequence(&mut self, n: u16) {
+        self.seq.skip(n);
+    }
+
     /// `sendSeqCount` of the last measurement.
     pub fn last_seq(&self) -> u16 {
         self.seq.send_seq_count()

@@ -8,7 +8,7 @@ use dq_admittance::demo::{DemoOptions, run as run_demo};
 /// `demo` arguments.
 #[derive(Debug, clap::Args)]
 pub(crate) struct DemoArgs {
-    /// Emulator scenario (config/scenarios/NAME.toml).
+    /// Emulator scenario: a shipped name (config/scenarios/NAME.toml) or a scenario file's path.
     #[arg(long, default_value = "push-release")]
     scenario: String,
     /// Emulated time, s (default: the scenario's).

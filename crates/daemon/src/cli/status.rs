@@ -66,10 +66,48 @@ fn print_status(s: &Value) {
     let g = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
     let lat = g("latency_us");
     println!("state:            {}", g("state"));
+    let robot = g("robot");
+    if robot["silent"] == Value::Bool(true) {
+        println!(
+            "robot:            silent for {:.1} s (was {}; {} silences so far)",
+            robot["silent_for_s"].as_f64().unwrap_or(0.0),
+            g("state_before_silence"),
+            robot["silences"]
+        );
+        println!(
+            "FRI:              {} quality {} (last known, {:.1} s ago)",
+            g("fri_state"),
+            g("fri_quality"),
+            robot["last_measurement_age_ms"].as_f64().unwrap_or(0.0) / 1e3
+        );
+    } else {
+        println!(
+            "FRI:              {} quality {}",
+            g("fri_state"),
+            g("fri_quality")
+        );
+    }
+    let sensor = g("sensor");
+    let record_age = match sensor["last_record_age_ms"].as_f64() {
+        Some(ms) => format!("last record {ms:.1} ms ago"),
+        None => "no record yet".to_owned(),
+    };
+    if sensor["state"] == "waiting" {
+        println!(
+            "sensor:           waiting for {:.1} s, {} start requests sent, {record_age}",
+            sensor["waiting_for_s"].as_f64().unwrap_or(0.0),
+            sensor["start_requests"]
+        );
+    } else {
+        println!(
+            "sensor:           streaming, {record_age}, {} start requests, {} stream restarts",
+            sensor["start_requests"], sensor["stream_restarts"]
+        );
+    }
     println!(
-        "FRI:              {} quality {}",
-        g("fri_state"),
-        g("fri_quality")
+        "FRI sequence:     {} resyncs, {} stray measurements",
+        g("fri_resyncs"),
+        g("stray_measurements")
     );
     match s.get("fault") {
         Some(Value::Null) | None => println!("fault:            none"),

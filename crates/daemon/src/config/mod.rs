@@ -153,9 +153,17 @@ pub struct SensorConfig {
     pub conditioning: Conditioning,
     /// No new sample for this long is a stale-sensor fault (s).
     pub stale_after_s: f64,
+    /// No valid record for this long: re-send the RDT start request, with a backoff doubling
+    /// up to 2 s (s; optional, [`DEFAULT_RESTART_AFTER_S`]).
+    pub restart_after_s: f64,
     /// Fault when a raw axis exceeds this multiple of its rated range.
     pub over_range_ratio: f64,
 }
+
+/// `sensor.restart_after_s` when the file does not set it, s.
+pub const DEFAULT_RESTART_AFTER_S: f64 = 0.1;
+/// Largest `sensor.restart_after_s` accepted, s.
+pub const MAX_RESTART_AFTER_S: f64 = 10.0;
 
 impl SensorConfig {
     /// `stale_after_s` in whole control cycles (at least 1).

@@ -151,6 +151,7 @@ pub fn key_values(c: &Config) -> Vec<(&'static str, String)> {
         ("sensor.deadband_torque_nm", d(&k.deadband_torque_nm)),
         ("sensor.deadband_mode", d(&k.deadband_mode)),
         ("sensor.stale_after_s", d(&s.stale_after_s)),
+        ("sensor.restart_after_s", d(&s.restart_after_s)),
         ("sensor.over_range_ratio", d(&s.over_range_ratio)),
         ("admittance.law", d(&o.law)),
         ("admittance.switching", d(&o.outer_switching)),

@@ -102,6 +102,7 @@ pub const KEYS: &[KeySpec] = &[
     live("sensor.deadband_torque_nm"),
     live("sensor.deadband_mode"),
     restart("sensor.stale_after_s"),
+    restart_optional("sensor.restart_after_s"),
     restart("sensor.over_range_ratio"),
     restart("admittance.law"),
     restart("admittance.switching"),

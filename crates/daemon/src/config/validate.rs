@@ -204,6 +204,11 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
         ],
     );
     let stale_after_s = s.positive("stale_after_s");
+    let restart_after_s = if s.has("restart_after_s") {
+        s.positive("restart_after_s")
+    } else {
+        Some(super::DEFAULT_RESTART_AFTER_S)
+    };
     let over_range_ratio = s.positive("over_range_ratio");
     let t = sample_time?;
     let mut consistent = true;
@@ -230,6 +235,18 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
         );
         consistent = false;
     }
+    if let Some(r) = restart_after_s
+        && !(t..=super::MAX_RESTART_AFTER_S).contains(&r)
+    {
+        s.error(
+            "restart_after_s",
+            format!(
+                "must be at least one sample time ({t} s) and at most {} s, found {r}",
+                super::MAX_RESTART_AFTER_S
+            ),
+        );
+        consistent = false;
+    }
     let conditioning = Conditioning {
         low_pass_cutoff_hz: cutoff.map(|c| (c > 0.0).then_some(c))?,
         deadband_force_n: deadband_force_n?,
@@ -248,6 +265,7 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
         tool_com_m: tool_com_m?,
         conditioning,
         stale_after_s: stale_after_s?,
+        restart_after_s: restart_after_s?,
         over_range_ratio: over_range_ratio?,
     })
 }

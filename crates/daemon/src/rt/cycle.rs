@@ -9,8 +9,8 @@ use std::sync::atomic::Ordering::Relaxed;
 use control::Gains;
 use crossbeam_channel::{Receiver, Sender, TrySendError};
 use fri::Measurement;
-use netft::{RdtClient, RdtRequest};
-use telemetry::{CycleRecord, Event};
+use netft::{LinkState, RdtClient, RdtPlausibility, RdtRequest, SensorLink};
+use telemetry::{CycleRecord, Event, EventKind};
 
 use super::arrival::ArrivalPhase;
 use super::core::{CycleCore, CycleInput};
@@ -39,8 +39,11 @@ const SHUTDOWN_TIMEOUTS: u32 = 50;
 const REHEARSAL_LEAD_NS: u64 = 250_000;
 /// RDT datagrams taken per system call (a cycle of 5 ms at 1 kHz RDT brings 5).
 const RDT_BATCH: usize = 16;
-/// Implausible RDT datagrams in a row after which the stream is taken as restarted.
-const IMPLAUSIBLE_RESYNC: u32 = 50;
+/// No measurement for more than this many sample times is robot silence (a state of its own
+/// in status and the log). The receive times out after 4 sample times, so silence is noticed
+/// at the second timeout in a row, 8 sample times after the last measurement (40 ms at 5 ms):
+/// longer than any burst of loss a working link shows, well before the KRC's own fallback.
+pub(crate) const ROBOT_SILENT_PERIODS: u64 = 5;
 
 /// State of the RT loop.
 #[derive(Debug)]
@@ -57,10 +60,16 @@ pub(crate) struct RtLoop {
     tx: Box<[u8; 512]>,
     netft_rx: sys::RecvBatch<RDT_BATCH, 2048>,
     rdt: RdtClient,
+    /// When to (re)send the RDT start request.
+    link: SensorLink,
+    /// The link state last published (events on a change).
+    link_published: Option<LinkState>,
+    plausibility: RdtPlausibility,
     histogram: Histogram,
     timeouts_in_row: u32,
-    last_rdt_sequence: Option<u32>,
-    implausible_in_row: u32,
+    /// Kernel receive time of the last measurement from the robot, ns (0: none yet).
+    last_measurement_ns: u64,
+    robot_silent: bool,
     log_drops: u64,
     deadline_misses: u64,
     /// The last measurement from the robot (for the rehearsal).
@@ -77,6 +86,9 @@ impl RtLoop {
         monitor: Arc<Monitor>,
     ) -> Result<Self, RtStartError> {
         let period_ns = (settings.config.robot.sample_time_s * 1e9) as u64;
+        let link = SensorLink::new(settings.config.sensor.restart_after_s)
+            .map_err(|e| RtStartError::Setup(format!("sensor.{e}")))?;
+        let window = 2 * settings.config.sensor.rdt_rate_hz.max(1);
         let core = CycleCore::new(settings, monitor.clone(), channels.events, sys::realtime_ns)?;
         let mut rt_loop = Self {
             core,
@@ -90,17 +102,20 @@ impl RtLoop {
             tx: Box::new([0; 512]),
             netft_rx: sys::RecvBatch::new(),
             rdt: RdtClient::new(),
+            link,
+            link_published: None,
+            plausibility: RdtPlausibility::new(window),
             histogram: Histogram::new(),
             timeouts_in_row: 0,
-            last_rdt_sequence: None,
-            implausible_in_row: 0,
+            last_measurement_ns: 0,
+            robot_silent: false,
             log_drops: 0,
             deadline_misses: 0,
             last_msr: None,
             arrival: ArrivalPhase::new(period_ns),
         };
         rt_loop.prefault();
-        rt_loop.start_sensor();
+        rt_loop.sensor_link(sys::realtime_ns());
         Ok(rt_loop)
     }
 
@@ -121,9 +136,78 @@ impl RtLoop {
         self.core.settings().config.network.sensor_address
     }
 
-    fn start_sensor(&mut self) {
-        let request = self.rdt.start(RdtRequest::start_realtime(0));
-        let _ = self.sockets.netft.send_to(&request, self.sensor_address());
+    /// Drives the sensor link at `now_ns`: one non-blocking start request when it is time,
+    /// the link's state to the monitor, an event when it changes.
+    fn sensor_link(&mut self, now_ns: u64) {
+        if self.link.poll(now_ns) {
+            let request = self.rdt.start(RdtRequest::start_realtime(0));
+            // The box restarts rdt_sequence on a start: take the new stream at once.
+            self.plausibility.reset();
+            let _ = self.sockets.netft.send_to(&request, self.sensor_address());
+        }
+        let state = self.link.state();
+        let stats = self.link.stats();
+        let m = &self.monitor;
+        m.sensor_start_requests.store(stats.start_requests, Relaxed);
+        m.sensor_stream_restarts
+            .store(stats.stream_restarts, Relaxed);
+        m.sensor_last_record_ns
+            .store(self.link.last_record_ns().unwrap_or(0), Relaxed);
+        if self.link_published == Some(state) {
+            return;
+        }
+        let kind = match state {
+            LinkState::Streaming => {
+                let since = match self.link_published {
+                    Some(LinkState::Waiting { since_ns }) => since_ns,
+                    _ => now_ns,
+                };
+                m.sensor_streaming.store(1, Relaxed);
+                EventKind::SensorStreaming {
+                    waited_ms: now_ns.saturating_sub(since) / 1_000_000,
+                    start_requests: stats.start_requests,
+                }
+            }
+            LinkState::Waiting { since_ns } => {
+                m.sensor_waiting_since_ns.store(since_ns, Relaxed);
+                m.sensor_streaming.store(0, Relaxed);
+                EventKind::SensorWaiting {
+                    after_ms: u32::try_from(now_ns.saturating_sub(since_ns) / 1_000_000)
+                        .unwrap_or(u32::MAX),
+                }
+            }
+        };
+        self.link_published = Some(state);
+        self.core.raise(now_ns, kind);
+    }
+
+    /// Robot liveness at `now_ns`, on every wake-up without a measurement.
+    fn robot_liveness(&mut self, now_ns: u64) {
+        if self.robot_silent || self.last_measurement_ns == 0 {
+            return;
+        }
+        let period = (self.core.settings().config.robot.sample_time_s * 1e9) as u64;
+        let since = now_ns.saturating_sub(self.last_measurement_ns);
+        if since <= ROBOT_SILENT_PERIODS * period {
+            return;
+        }
+        self.robot_silent = true;
+        self.monitor.robot_silent.store(1, Relaxed);
+        self.monitor.robot_silences.fetch_add(1, Relaxed);
+        let after_ms = u32::try_from(since / 1_000_000).unwrap_or(u32::MAX);
+        self.core.raise(now_ns, EventKind::RobotSilent { after_ms });
+    }
+
+    /// A measurement from the robot arrived (received at `rx_ns`).
+    fn robot_heard(&mut self, rx_ns: u64) {
+        if self.robot_silent {
+            self.robot_silent = false;
+            self.monitor.robot_silent.store(0, Relaxed);
+            let silent_ms = rx_ns.saturating_sub(self.last_measurement_ns) / 1_000_000;
+            self.core.raise(rx_ns, EventKind::RobotBack { silent_ms });
+        }
+        self.last_measurement_ns = rx_ns;
+        self.monitor.last_measurement_ns.store(rx_ns, Relaxed);
     }
 
     /// Runs until a shutdown completes.
@@ -138,7 +222,10 @@ impl RtLoop {
                         self.monitor.foreign_fri.fetch_add(1, Relaxed);
                     } else {
                         match Measurement::parse(&self.rx[..n]) {
-                            Ok(msr) => self.cycle(&msr, source, rx_ns),
+                            Ok(msr) => {
+                                self.robot_heard(rx_ns);
+                                self.cycle(&msr, source, rx_ns);
+                            }
                             Err(_) => {
                                 self.monitor.malformed_fri.fetch_add(1, Relaxed);
                             }
@@ -151,6 +238,11 @@ impl RtLoop {
                     if self.timeouts_in_row >= SHUTDOWN_TIMEOUTS {
                         self.core.give_up_waiting();
                     }
+                    // The robot is silent, the sensor link still runs on this clock.
+                    let now = sys::realtime_ns();
+                    self.robot_liveness(now);
+                    self.drain_sensor(now);
+                    self.sensor_link(now);
                 }
                 Err(_) => {
                     self.monitor.malformed_fri.fetch_add(1, Relaxed);
@@ -222,15 +314,15 @@ impl RtLoop {
         if sys::wait_readable(&self.sockets.fri, wake - now) {
             return;
         }
-        self.drain_sensor();
+        self.drain_sensor(sys::realtime_ns());
         self.core.rehearse(&msr, &mut self.tx[..]);
         self.monitor.rehearsals.fetch_add(1, Relaxed);
     }
 
-    /// Takes every RDT datagram waiting, in as few `recvmmsg` calls as it takes.
-    fn drain_sensor(&mut self) {
+    /// Takes every RDT datagram waiting, in as few `recvmmsg` calls as it takes; a valid
+    /// record tells the sensor link the stream is up (`now_ns`).
+    fn drain_sensor(&mut self, now_ns: u64) {
         let sensor = self.sensor_address();
-        let window = 2 * self.core.settings().config.sensor.rdt_rate_hz.max(1);
         loop {
             let received = self.netft_rx.recv(&self.sockets.netft).unwrap_or(0);
             for i in 0..received {
@@ -239,14 +331,18 @@ impl RtLoop {
                 };
                 if source != Some(sensor) {
                     self.monitor.foreign_netft.fetch_add(1, Relaxed);
-                } else if !plausible_rdt(
-                    bytes,
-                    self.last_rdt_sequence,
-                    window,
-                    &mut self.implausible_in_row,
-                ) || self.rdt.handle_datagram(bytes).is_err()
-                {
+                    continue;
+                }
+                if !self.plausibility.check(bytes) {
                     self.monitor.malformed_netft.fetch_add(1, Relaxed);
+                    continue;
+                }
+                match self.rdt.handle_datagram(bytes) {
+                    Ok(summary) if summary.accepted > 0 => self.link.on_record(now_ns),
+                    Ok(_) => {}
+                    Err(_) => {
+                        self.monitor.malformed_netft.fetch_add(1, Relaxed);
+                    }
                 }
             }
             if received < self.netft_rx.capacity() {
@@ -256,11 +352,9 @@ impl RtLoop {
     }
 
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
-        self.drain_sensor();
+        let now = sys::realtime_ns();
+        self.drain_sensor(now);
         let sample = self.rdt.take_newest();
-        if let Some(r) = &sample {
-            self.last_rdt_sequence = Some(r.rdt_sequence);
-        }
         let sensor_lost_total = self.rdt.stats().sequence.lost;
         self.monitor.sensor_losses.store(sensor_lost_total, Relaxed);
         let input = CycleInput {
@@ -275,6 +369,7 @@ impl RtLoop {
         }
         let sent_ns = sys::realtime_ns();
         // Off the answer's path from here on.
+        self.sensor_link(sent_ns);
         self.core.finish_cycle(msr);
         self.last_msr = Some(*msr);
         self.arrival.observe(rx_ns);
@@ -320,30 +415,4 @@ impl RtLoop {
         }
         m.latency_max_ns.store(self.histogram.max_ns(), Relaxed);
     }
-}
-
-/// Well-formed datagrams whose `rdt_sequence` jumps further than `window` records (two
-/// seconds) from the last one used are taken as garbage that happens to have the right length
-/// (random bytes from the box's address), unless they keep coming (a box restart).
-fn plausible_rdt(
-    bytes: &[u8],
-    last: Option<u32>,
-    window: u32,
-    implausible_in_row: &mut u32,
-) -> bool {
-    let Ok(datagram) = netft::RdtDatagram::new_checked(bytes) else {
-        return true; // the client rejects and counts it
-    };
-    let Some(last) = last else {
-        return true;
-    };
-    let plausible = datagram
-        .records()
-        .all(|r| r.rdt_sequence.wrapping_sub(last).wrapping_add(window / 4) <= window + window / 4);
-    if plausible {
-        *implausible_in_row = 0;
-        return true;
-    }
-    *implausible_in_row += 1;
-    *implausible_in_row > IMPLAUSIBLE_RESYNC
 }

@@ -144,6 +144,31 @@ monitor! {
     force_at_max_n,
     /// Largest joint command step between two cycles (f64 bits), rad.
     max_command_step_rad,
+    /// Sensor link: 1 while valid RDT records arrive, 0 while waiting for them.
+    sensor_streaming,
+    /// While waiting: since when (the last record, or the first start request), ns since the
+    /// epoch ([`super::sys::realtime_ns`]'s clock).
+    sensor_waiting_since_ns,
+    /// RDT start requests sent (the first at startup, then while no record arrives).
+    sensor_start_requests,
+    /// When the last valid RDT record arrived, ns since the epoch (0: none yet).
+    sensor_last_record_ns,
+    /// Times the RDT stream came back after it had stopped.
+    sensor_stream_restarts,
+    /// 1 while no measurement has come from the robot for more than
+    /// `ROBOT_SILENT_PERIODS` sample times.
+    robot_silent,
+    /// Kernel receive time of the last measurement from the robot, ns since the epoch (0:
+    /// none yet).
+    last_measurement_ns,
+    /// Robot silences since start.
+    robot_silences,
+    /// Far `sendSeqCount` jumps the KRC's stream continued from (after a silence, a KRC
+    /// restart), each counted once.
+    fri_resyncs,
+    /// Single measurements far off the KRC's stream (a copy re-sent late, a lone jump), each
+    /// counted once and not answered.
+    stray_measurements,
 }
 
 /// Stores an f64.

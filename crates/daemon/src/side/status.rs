@@ -114,6 +114,39 @@ fn finite_or_null(v: f64) -> Value {
     if v.is_finite() { json!(v) } else { Value::Null }
 }
 
+/// Seconds from `stamp_ns` (epoch ns, 0: never) to `now_ns`, `None` for never.
+fn age_s(now_ns: u64, stamp_ns: u64) -> Option<f64> {
+    (stamp_ns != 0).then(|| now_ns.saturating_sub(stamp_ns) as f64 * 1e-9)
+}
+
+/// Rounded to 0.1 ms / 1 ms for display.
+fn round_to(v: f64, step: f64) -> f64 {
+    (v / step).round() * step
+}
+
+/// The sensor link and the robot's liveness, at `now_ns` (epoch ns, the RT clock).
+fn liveness_json(s: &MonitorSnapshot, now_ns: u64) -> (Value, Value) {
+    let streaming = s.sensor_streaming != 0;
+    let record_age = age_s(now_ns, s.sensor_last_record_ns);
+    let waiting = (!streaming).then(|| age_s(now_ns, s.sensor_waiting_since_ns));
+    let sensor = json!({
+        "state": if streaming { "streaming" } else { "waiting" },
+        "waiting_for_s": waiting.flatten().map(|v| round_to(v, 1e-3)),
+        "start_requests": s.sensor_start_requests,
+        "last_record_age_ms": record_age.map(|v| round_to(v * 1e3, 0.1)),
+        "stream_restarts": s.sensor_stream_restarts,
+    });
+    let silent = s.robot_silent != 0;
+    let msr_age = age_s(now_ns, s.last_measurement_ns);
+    let robot = json!({
+        "silent": silent,
+        "silent_for_s": if silent { msr_age.map(|v| round_to(v, 1e-3)) } else { None },
+        "last_measurement_age_ms": msr_age.map(|v| round_to(v * 1e3, 0.1)),
+        "silences": s.robot_silences,
+    });
+    (sensor, robot)
+}
+
 /// The full status as JSON.
 pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
     let fault = (s.fault_bits != 0).then(|| {
@@ -125,7 +158,8 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
             "limit": finite_or_null(f64_of(s.fault_limit)),
         })
     });
-    json!({
+    let (sensor, robot) = liveness_json(s, crate::rt::sys::realtime_ns());
+    let mut value = json!({
         "state": RtState::from_code(s.state),
         "fri_state": fri_state_name(s.fri_state),
         "fri_quality": quality_name(s.fri_quality),
@@ -166,7 +200,25 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         "last_reload": side.last_reload,
         "log_files": side.log_files,
         "log_error": side.log_error,
-    })
+    });
+    // While the robot is silent, the RT state and the FRI state and quality are the last
+    // known ones, not current: the state says so and the rest is marked as last known.
+    let silent = s.robot_silent != 0;
+    if let Some(map) = value.as_object_mut() {
+        if silent {
+            map.insert("state".into(), json!("robot_silent"));
+            map.insert(
+                "state_before_silence".into(),
+                json!(RtState::from_code(s.state)),
+            );
+        }
+        map.insert("fri_last_known".into(), json!(silent));
+        map.insert("fri_resyncs".into(), json!(s.fri_resyncs));
+        map.insert("stray_measurements".into(), json!(s.stray_measurements));
+        map.insert("sensor".into(), sensor);
+        map.insert("robot".into(), robot);
+    }
+    value
 }
 
 /// One line for `STATUS=` and progress output.
@@ -176,9 +228,14 @@ pub fn one_line(s: &MonitorSnapshot) -> String {
     } else {
         fault_name(s.fault_bits)
     };
+    let state = if s.robot_silent != 0 {
+        let since = age_s(crate::rt::sys::realtime_ns(), s.last_measurement_ns).unwrap_or(0.0);
+        format!("robot silent for {since:.1} s")
+    } else {
+        format!("{:?}", RtState::from_code(s.state))
+    };
     format!(
-        "{:?}, quality {}, fault {fault}, {} cycles, latency p50 {} us p99 {} us, {} misses",
-        RtState::from_code(s.state),
+        "{state}, quality {}, fault {fault}, {} cycles, latency p50 {} us p99 {} us, {} misses",
         quality_name(s.fri_quality),
         s.cycles,
         s.latency_p50_us,

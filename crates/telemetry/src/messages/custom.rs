@@ -257,6 +257,14 @@ pub fn event(buf: &mut Vec<u8>, ev: &Event) {
         } => (total, to) = (after_cycles, samples),
         EventKind::ClearFaultRequested { after_cycles }
         | EventKind::ShutdownRequested { after_cycles } => total = after_cycles,
+        EventKind::RobotSilent { after_ms } | EventKind::SensorWaiting { after_ms } => {
+            to = after_ms;
+        }
+        EventKind::RobotBack { silent_ms } => total = silent_ms,
+        EventKind::SensorStreaming {
+            waited_ms,
+            start_requests,
+        } => (total, lost) = (waited_ms, start_requests),
     }
     let mut w = CdrWriter::new(buf);
     w.stamp(ev.stamp_ns);
@@ -323,6 +331,13 @@ pub fn decode_event(bytes: &[u8]) -> Result<Event, CdrError> {
         },
         12 => EventKind::ShutdownRequested {
             after_cycles: total,
+        },
+        13 => EventKind::RobotSilent { after_ms: to },
+        14 => EventKind::RobotBack { silent_ms: total },
+        15 => EventKind::SensorWaiting { after_ms: to },
+        16 => EventKind::SensorStreaming {
+            waited_ms: total,
+            start_requests: lost,
         },
         _ => return Err(bad("kind")),
     };

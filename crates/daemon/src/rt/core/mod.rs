@@ -275,6 +275,15 @@ impl CycleCore {
         self.set_state(RtState::Stopped);
     }
 
+    /// Logs an event the I/O shell observed (sensor link, robot liveness) at `stamp_ns`.
+    pub fn raise(&mut self, stamp_ns: u64, kind: EventKind) {
+        let _ = self.events.try_send(Event {
+            stamp_ns,
+            cycle: self.monitor.cycles.load(Relaxed),
+            kind,
+        });
+    }
+
     fn event(&mut self, kind: EventKind) {
         let _ = self.events.try_send(Event {
             stamp_ns: self.last_rx_ns,
@@ -289,8 +298,15 @@ impl CycleCore {
     pub fn step_answer(&mut self, input: &CycleInput<'_>, tx: &mut [u8]) -> CycleOutcome {
         let msr = input.msr;
         let status = self.session.on_measurement(msr);
+        let counters = self.session.sequence_counters();
+        self.monitor
+            .stale_measurements
+            .store(counters.stale, Relaxed);
+        self.monitor
+            .stray_measurements
+            .store(counters.strays, Relaxed);
+        self.monitor.fri_resyncs.store(counters.resyncs, Relaxed);
         if status.stale {
-            self.monitor.stale_measurements.fetch_add(1, Relaxed);
             return CycleOutcome::default();
         }
         self.cycles_processed += 1;
