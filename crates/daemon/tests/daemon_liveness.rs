@@ -140,12 +140,16 @@ fn a_robot_silent_for_3_s_is_reported_logged_and_followed_back_in_monitor_mode()
     let silent = rig.wait_for("robot silence", LONG, |s| {
         s["robot"]["silent"] == true && f(&s["robot"]["silent_for_s"]) > 0.5
     });
-    assert_eq!(silent["state"], "robot_silent", "{silent}");
-    assert_eq!(silent["state_before_silence"], "commanding", "{silent}");
+    // `state` and the FRI fields are the last known ones, and marked so.
+    assert_eq!(silent["state"], "commanding", "{silent}");
     assert_eq!(silent["fri_last_known"], true, "{silent}");
     assert_eq!(silent["fri_state"], "command", "last known: {silent}");
     let human = human_status(&rig);
-    assert!(human.contains("robot:            silent for"), "{human}");
+    assert!(
+        human.contains("state:            robot silent for"),
+        "{human}"
+    );
+    assert!(human.contains("(last state \"commanding\")"), "{human}");
     assert!(human.contains("(last known,"), "{human}");
     // After the silence lockstep races on to the end of the run (then the emulator exits and
     // the daemon reports silence again), so the return is read from the counters.
@@ -198,4 +202,28 @@ fn a_late_copy_and_a_sequence_jump_of_1000_are_counted_once_each() {
     assert!(u(&s["command_cycles"]) > 1000, "{s}");
     let human = human_status(&rig);
     assert!(human.contains("1 resyncs, 1 stray measurements"), "{human}");
+}
+
+#[test]
+fn sensor_restart_after_s_is_optional_and_range_checked() {
+    use dq_admittance::config::Config;
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = daemon_common::config_text(dir.path());
+    let c = Config::from_toml_str(&shipped, "shipped").unwrap();
+    assert_eq!(c.sensor.restart_after_s, 0.1);
+    let without = shipped.replace("restart_after_s = 0.1\n", "");
+    assert_ne!(without, shipped);
+    let c = Config::from_toml_str(&without, "without").unwrap();
+    assert_eq!(
+        c.sensor.restart_after_s,
+        dq_admittance::config::DEFAULT_RESTART_AFTER_S
+    );
+    for bad in ["0.001", "11.0", "-1.0", "nan", "1e300"] {
+        let text = shipped.replace("restart_after_s = 0.1", &format!("restart_after_s = {bad}"));
+        let e = Config::from_toml_str(&text, "bad").unwrap_err().to_string();
+        assert!(e.contains("sensor.restart_after_s"), "{bad}: {e}");
+    }
+    let text = shipped.replace("restart_after_s = 0.1", "restart_after_s = 2.5");
+    let c = Config::from_toml_str(&text, "ok").unwrap();
+    assert_eq!(c.sensor.restart_after_s, 2.5);
 }

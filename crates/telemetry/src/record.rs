@@ -268,6 +268,15 @@ pub enum EventKind {
         /// Time since the last record when this was noticed, ms (0 at startup).
         after_ms: u32,
     },
+    /// The sensor came back with another calibration than the one in use (a fault latches).
+    CalibrationMismatch {
+        /// Cycles processed before (replay applies it at the same boundary).
+        after_cycles: u64,
+        /// Counts per force and per torque in use.
+        running: [f64; 2],
+        /// Counts per force and per torque the box reported.
+        found: [f64; 2],
+    },
     /// Valid RDT records again.
     SensorStreaming {
         /// How long none came, ms.
@@ -297,6 +306,7 @@ impl EventKind {
             Self::RobotBack { .. } => 14,
             Self::SensorWaiting { .. } => 15,
             Self::SensorStreaming { .. } => 16,
+            Self::CalibrationMismatch { .. } => 17,
         }
     }
 
@@ -307,6 +317,7 @@ impl EventKind {
             Self::RecordsLost { .. } => crate::schemas::LOG_WARN,
             Self::Reload { accepted: false } => crate::schemas::LOG_WARN,
             Self::RobotSilent { .. } | Self::SensorWaiting { .. } => crate::schemas::LOG_WARN,
+            Self::CalibrationMismatch { .. } => crate::schemas::LOG_ERROR,
             Self::FriQualityChanged { from, to } if to < from => crate::schemas::LOG_WARN,
             _ => crate::schemas::LOG_INFO,
         }
@@ -361,6 +372,15 @@ impl core::fmt::Display for EventKind {
             Self::SensorWaiting { after_ms } => write!(
                 f,
                 "sensor waiting: no RDT record for {after_ms} ms, re-sending the start request"
+            ),
+            Self::CalibrationMismatch {
+                after_cycles,
+                running,
+                found,
+            } => write!(
+                f,
+                "sensor calibration changed after cycle {after_cycles}: counts per force {} -> {}, per torque {} -> {} (in use -> reported)",
+                running[0], found[0], running[1], found[1]
             ),
             Self::SensorStreaming {
                 waited_ms,

@@ -160,7 +160,9 @@ const EVENT_KINDS_V1: &str = "# One event of a dq-admittance session. Which fiel
      uint8 FAULT=4\nuint8 FAULT_CLEARED=5\nuint8 RELOAD=6\nuint8 TARE=7\nuint8 RECORDS_LOST=8\n\
      uint8 GAINS_APPLIED=9\nuint8 TARE_REQUESTED=10\nuint8 CLEAR_FAULT_REQUESTED=11\n\
      uint8 SHUTDOWN_REQUESTED=12\n";
-const EVENT_KINDS_V2: &str = "uint8 ROBOT_SILENT=13\nuint8 ROBOT_BACK=14\nuint8 SENSOR_WAITING=15\nuint8 SENSOR_STREAMING=16\n";
+/// Kinds added by the second layout (same fields).
+const EVENT_KINDS_V2: &str = "uint8 ROBOT_SILENT=13\nuint8 ROBOT_BACK=14\nuint8 SENSOR_WAITING=15\n\
+     uint8 SENSOR_STREAMING=16\nuint8 CALIBRATION_MISMATCH=17\n";
 const EVENT_FIELDS_V1: &str = "builtin_interfaces/Time stamp\n\
      uint64 cycle\n\
      uint8 kind\n\
@@ -174,7 +176,8 @@ const EVENT_FIELDS_V1: &str = "builtin_interfaces/Time stamp\n\
      float64[6] values  # TARE: bias [Fx Fy Fz Tx Ty Tz], N and Nm, sensor frame\n";
 const EVENT_FIELDS_V2: &str = "# ROBOT_SILENT, SENSOR_WAITING: to = ms since the last measurement or record;\n\
      # ROBOT_BACK: total = ms of silence; SENSOR_STREAMING: total = ms waited,\n\
-     # lost = start requests sent so far\n";
+     # lost = start requests sent so far; CALIBRATION_MISMATCH: total = cycles processed\n\
+     # before, values = [cpf, cpt in use, cpf, cpt reported, 0, 0]\n";
 
 /// Schema text of `dq_admittance_msgs/msg/Event` (this version writes it).
 pub fn event_definition() -> String {

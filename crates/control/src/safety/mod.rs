@@ -45,6 +45,9 @@ pub enum FaultKind {
     /// The KRC's measurement sample time (`intf.desiredMsrSampleTime`, s) differs from the
     /// configured `robot.sample_time_s`: the controller's dt would be wrong.
     SampleTime,
+    /// The force/torque sensor came back with another calibration than the one in use (its
+    /// counts per unit would scale the wrench wrongly).
+    Calibration,
 }
 
 impl FaultKind {
@@ -65,6 +68,7 @@ impl FaultKind {
             Self::FriQuality => 1 << 11,
             Self::Fallback => 1 << 12,
             Self::SampleTime => 1 << 13,
+            Self::Calibration => 1 << 14,
         }
     }
 
@@ -85,6 +89,7 @@ impl FaultKind {
             Self::FriQuality => "fri_quality",
             Self::Fallback => "fallback",
             Self::SampleTime => "sample_time",
+            Self::Calibration => "calibration",
         }
     }
 }

@@ -65,13 +65,16 @@ pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
 fn print_status(s: &Value) {
     let g = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
     let lat = g("latency_us");
-    println!("state:            {}", g("state"));
     let robot = g("robot");
     if robot["silent"] == Value::Bool(true) {
         println!(
-            "robot:            silent for {:.1} s (was {}; {} silences so far)",
+            "state:            robot silent for {:.1} s (last state {})",
             robot["silent_for_s"].as_f64().unwrap_or(0.0),
-            g("state_before_silence"),
+            g("state")
+        );
+        println!(
+            "robot:            silent for {:.1} s ({} silences so far)",
+            robot["silent_for_s"].as_f64().unwrap_or(0.0),
             robot["silences"]
         );
         println!(
@@ -81,6 +84,7 @@ fn print_status(s: &Value) {
             robot["last_measurement_age_ms"].as_f64().unwrap_or(0.0) / 1e3
         );
     } else {
+        println!("state:            {}", g("state"));
         println!(
             "FRI:              {} quality {}",
             g("fri_state"),

@@ -197,6 +197,8 @@ impl Scan {
             EventKind::TareRequested { after_cycles, .. } => s.tares.0.push(after_cycles),
             EventKind::ClearFaultRequested { after_cycles } => s.clear_faults.push(after_cycles),
             EventKind::ShutdownRequested { after_cycles } => s.shutdowns.push(after_cycles),
+            // A command for replay; the fault it latched is in the records.
+            EventKind::CalibrationMismatch { .. } => {}
             _ => return,
         }
         if command_boundary(&ev.kind).is_some() {
@@ -211,7 +213,8 @@ pub(super) fn command_boundary(kind: &EventKind) -> Option<u64> {
         EventKind::GainsApplied { after_cycles, .. }
         | EventKind::TareRequested { after_cycles, .. }
         | EventKind::ClearFaultRequested { after_cycles }
-        | EventKind::ShutdownRequested { after_cycles } => Some(after_cycles),
+        | EventKind::ShutdownRequested { after_cycles }
+        | EventKind::CalibrationMismatch { after_cycles, .. } => Some(after_cycles),
         _ => None,
     }
 }

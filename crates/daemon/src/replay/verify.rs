@@ -152,6 +152,9 @@ impl Verifier {
             EventKind::TareRequested { samples, .. } => RtCommand::Tare { samples },
             EventKind::ClearFaultRequested { .. } => RtCommand::ClearFault,
             EventKind::ShutdownRequested { .. } => RtCommand::Shutdown,
+            EventKind::CalibrationMismatch { running, found, .. } => {
+                RtCommand::CalibrationMismatch { running, found }
+            }
             other => return Err(format!("not a command event: {other}")),
         })
     }

@@ -97,6 +97,14 @@ pub enum RtCommand {
     ClearFault,
     /// Decelerate to a hold, leave command mode, end the loop.
     Shutdown,
+    /// The sensor came back with another calibration than the running one: latch a
+    /// `calibration` fault (counts per force as the fault's value and limit).
+    CalibrationMismatch {
+        /// Counts per force and per torque in use.
+        running: [f64; 2],
+        /// Counts per force and per torque the box reports now.
+        found: [f64; 2],
+    },
 }
 
 /// Channels and shared state of a running RT thread.

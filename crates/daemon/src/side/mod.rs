@@ -4,6 +4,7 @@
 
 pub mod control_socket;
 pub mod launch;
+mod liveness;
 mod log;
 pub mod notify;
 pub mod status;
@@ -136,12 +137,14 @@ async fn side_main(
     let mut last_heartbeat = 0u64;
     let mut last_status = Instant::now();
     let mut tick = tokio::time::interval(DRAIN_EVERY);
+    let mut liveness = liveness::Liveness::new(&settings.config, &settings.session_info);
     loop {
         tokio::select! {
             _ = tick.tick() => {
                 logger.drain(&records, &events);
                 while gains_back.try_recv().is_ok() {}
                 let snap = monitor.snapshot();
+                liveness.tick(&snap, &commands);
                 let heartbeat = snap.cycles + snap.receive_timeouts;
                 if let Some(period) = watchdog
                     && last_watchdog.elapsed() >= period

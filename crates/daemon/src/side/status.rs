@@ -66,7 +66,7 @@ impl SideState {
     }
 }
 
-const KINDS: [FaultKind; 14] = [
+const KINDS: [FaultKind; 15] = [
     FaultKind::JointPosition(0),
     FaultKind::JointVelocity(0),
     FaultKind::JointAcceleration(0),
@@ -81,6 +81,7 @@ const KINDS: [FaultKind; 14] = [
     FaultKind::FriQuality,
     FaultKind::Fallback,
     FaultKind::SampleTime,
+    FaultKind::Calibration,
 ];
 
 /// Name of a fault bit.
@@ -201,17 +202,10 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         "log_files": side.log_files,
         "log_error": side.log_error,
     });
-    // While the robot is silent, the RT state and the FRI state and quality are the last
-    // known ones, not current: the state says so and the rest is marked as last known.
+    // While the robot is silent, `state` and the FRI state and quality are those of the last
+    // measurement, not current: marked as last known (`robot.silent` says why).
     let silent = s.robot_silent != 0;
     if let Some(map) = value.as_object_mut() {
-        if silent {
-            map.insert("state".into(), json!("robot_silent"));
-            map.insert(
-                "state_before_silence".into(),
-                json!(RtState::from_code(s.state)),
-            );
-        }
         map.insert("fri_last_known".into(), json!(silent));
         map.insert("fri_resyncs".into(), json!(s.fri_resyncs));
         map.insert("stray_measurements".into(), json!(s.stray_measurements));

@@ -261,6 +261,14 @@ pub fn event(buf: &mut Vec<u8>, ev: &Event) {
             to = after_ms;
         }
         EventKind::RobotBack { silent_ms } => total = silent_ms,
+        EventKind::CalibrationMismatch {
+            after_cycles,
+            running,
+            found,
+        } => {
+            total = after_cycles;
+            values = [running[0], running[1], found[0], found[1], 0.0, 0.0];
+        }
         EventKind::SensorStreaming {
             waited_ms,
             start_requests,
@@ -338,6 +346,11 @@ pub fn decode_event(bytes: &[u8]) -> Result<Event, CdrError> {
         16 => EventKind::SensorStreaming {
             waited_ms: total,
             start_requests: lost,
+        },
+        17 => EventKind::CalibrationMismatch {
+            after_cycles: total,
+            running: [values[0], values[1]],
+            found: [values[2], values[3]],
         },
         _ => return Err(bad("kind")),
     };

@@ -86,6 +86,21 @@ impl CycleCore {
                 });
                 self.clear_fault();
             }
+            RtCommand::CalibrationMismatch { running, found } => {
+                self.event(EventKind::CalibrationMismatch {
+                    after_cycles: after,
+                    running,
+                    found,
+                });
+                // The first number that differs is the fault's value (found) and limit (in use).
+                let i = usize::from(running[0] == found[0]);
+                self.latch(control::safety::Fault {
+                    kind: control::safety::FaultKind::Calibration,
+                    cycle: self.monitor.cycles.load(Relaxed),
+                    value: found[i],
+                    limit: running[i],
+                });
+            }
             RtCommand::Shutdown => {
                 self.event(EventKind::ShutdownRequested {
                     after_cycles: after,

@@ -1,0 +1,148 @@
+//! The peers' liveness as the side thread sees it in the RT monitor: robot silence and the
+//! sensor link's state go to the journal when they change, and when the sensor stream comes
+//! back after a stop the calibration is read again from the box (on a thread of its own: the
+//! HTTP read blocks for up to seconds) and compared with the one in use.
+
+use std::net::SocketAddr;
+use std::sync::mpsc::{Receiver, TryRecvError, channel};
+
+use crossbeam_channel::Sender;
+
+use crate::config::{Calibration as CalibrationSource, Config};
+use crate::rt::{MonitorSnapshot, RtCommand};
+
+/// What the side thread remembers between ticks.
+#[derive(Debug)]
+pub(crate) struct Liveness {
+    robot_silent: bool,
+    sensor_streaming: Option<bool>,
+    stream_restarts: u64,
+    /// Where to re-read the calibration (`None`: explicit calibration, nothing to re-read).
+    http: Option<SocketAddr>,
+    running: Option<netft::Calibration>,
+    pending: Option<Receiver<anyhow::Result<netft::Calibration>>>,
+    /// A re-check is due once the pending one has answered.
+    recheck_due: bool,
+}
+
+impl Liveness {
+    /// From the running configuration and the session facts (the calibration in use).
+    pub(crate) fn new(
+        config: &Config,
+        session_info: &std::collections::BTreeMap<String, String>,
+    ) -> Self {
+        let http = matches!(config.sensor.calibration, CalibrationSource::Auto)
+            .then_some(config.network.sensor_http);
+        let running = crate::session_info::from_map(session_info)
+            .ok()
+            .map(|(_, c)| c);
+        Self {
+            robot_silent: false,
+            sensor_streaming: None,
+            stream_restarts: 0,
+            http,
+            running,
+            pending: None,
+            recheck_due: false,
+        }
+    }
+
+    /// One look at the monitor.
+    pub(crate) fn tick(&mut self, s: &MonitorSnapshot, commands: &Sender<RtCommand>) {
+        let silent = s.robot_silent != 0;
+        if silent != self.robot_silent {
+            self.robot_silent = silent;
+            if silent {
+                tracing::warn!(
+                    silences = s.robot_silences,
+                    "robot silent: no FRI measurement for more than 5 sample times; FRI state and quality in status are the last known"
+                );
+            } else {
+                tracing::info!("robot back: FRI measurements arrive again");
+            }
+        }
+        let streaming = s.sensor_streaming != 0;
+        if self.sensor_streaming != Some(streaming) {
+            let before = self.sensor_streaming.replace(streaming);
+            if streaming {
+                tracing::info!(
+                    start_requests = s.sensor_start_requests,
+                    "sensor streaming: RDT records arrive"
+                );
+            } else if before.is_some() {
+                tracing::warn!(
+                    start_requests = s.sensor_start_requests,
+                    "sensor waiting: no RDT record; re-sending the start request with a backoff"
+                );
+            }
+        }
+        if s.sensor_stream_restarts > self.stream_restarts {
+            self.stream_restarts = s.sensor_stream_restarts;
+            self.recheck_due = self.http.is_some() && self.running.is_some();
+        }
+        self.poll_recheck(commands);
+    }
+
+    fn poll_recheck(&mut self, commands: &Sender<RtCommand>) {
+        if let Some(rx) = &self.pending {
+            match rx.try_recv() {
+                Err(TryRecvError::Empty) => return,
+                Err(TryRecvError::Disconnected) => self.pending = None,
+                Ok(result) => {
+                    self.pending = None;
+                    self.compare(result, commands);
+                }
+            }
+        }
+        if !self.recheck_due {
+            return;
+        }
+        let Some(http) = self.http else { return };
+        self.recheck_due = false;
+        let (tx, rx) = channel();
+        let spawned = std::thread::Builder::new()
+            .name("dq-calibration".into())
+            .spawn(move || {
+                let _ = tx.send(super::launch::fetch_calibration(http));
+            });
+        match spawned {
+            Ok(_) => self.pending = Some(rx),
+            Err(e) => tracing::warn!("calibration re-check not started: {e}"),
+        }
+    }
+
+    fn compare(
+        &mut self,
+        result: anyhow::Result<netft::Calibration>,
+        commands: &Sender<RtCommand>,
+    ) {
+        let Some(running) = self.running else { return };
+        match result {
+            Err(e) => tracing::warn!(
+                "sensor back, but its calibration could not be read again: {e:#}; the one read at start stays in use"
+            ),
+            Ok(found) if found == running => {
+                tracing::info!("sensor back with the calibration in use");
+            }
+            Ok(found) => {
+                tracing::error!(
+                    "sensor back with another calibration: counts per force {} (in use) vs {} (box), per torque {} vs {}, units {:?}/{:?} vs {:?}/{:?}, rated range {:?} vs {:?}; fault latched, restart the daemon to take the new one",
+                    running.counts_per_force,
+                    found.counts_per_force,
+                    running.counts_per_torque,
+                    found.counts_per_torque,
+                    running.force_unit,
+                    running.torque_unit,
+                    found.force_unit,
+                    found.torque_unit,
+                    running.rated_range,
+                    found.rated_range
+                );
+                let _ = commands.send(RtCommand::CalibrationMismatch {
+                    running: [running.counts_per_force, running.counts_per_torque],
+                    found: [found.counts_per_force, found.counts_per_torque],
+                });
+            }
+        }
+    }
+}

@@ -1,0 +1,70 @@
+//! The event kinds added for peer liveness: they round-trip through CDR, and a log written
+//! before them (the first event layout) is still read.
+
+use telemetry::messages::{decode_event, event};
+use telemetry::{Event, EventKind, schemas};
+
+#[test]
+fn liveness_and_calibration_events_round_trip() {
+    let kinds = [
+        EventKind::RobotSilent { after_ms: 41 },
+        EventKind::RobotBack { silent_ms: 3012 },
+        EventKind::SensorWaiting { after_ms: 100 },
+        EventKind::SensorStreaming {
+            waited_ms: 2100,
+            start_requests: 7,
+        },
+        EventKind::CalibrationMismatch {
+            after_cycles: 1234,
+            running: [1_000_000.0, 1_000_000.0],
+            found: [2_000_000.0, 1_000_000.0],
+        },
+    ];
+    let mut codes = Vec::new();
+    for kind in kinds {
+        let ev = Event {
+            stamp_ns: 1_700_000_000_123_456_789,
+            cycle: 99,
+            kind,
+        };
+        let mut buf = Vec::new();
+        event(&mut buf, &ev);
+        assert_eq!(decode_event(&buf).unwrap(), ev, "{kind}");
+        codes.push(kind.code());
+    }
+    assert_eq!(codes, [13, 14, 15, 16, 17]);
+}
+
+/// The `dq_admittance_msgs/msg/Event` text the first layout wrote (kinds 1..=12).
+const FIRST_LAYOUT: &str = "# One event of a dq-admittance session. Which fields are meaningful depends on kind.\n\
+uint8 FRI_STATE_CHANGED=1\nuint8 FRI_QUALITY_CHANGED=2\nuint8 CONTROLLER_STATE_CHANGED=3\n\
+uint8 FAULT=4\nuint8 FAULT_CLEARED=5\nuint8 RELOAD=6\nuint8 TARE=7\nuint8 RECORDS_LOST=8\n\
+uint8 GAINS_APPLIED=9\nuint8 TARE_REQUESTED=10\nuint8 CLEAR_FAULT_REQUESTED=11\n\
+uint8 SHUTDOWN_REQUESTED=12\n\
+builtin_interfaces/Time stamp\n\
+uint64 cycle\n\
+uint8 kind\n\
+uint32 from   # previous state or quality code\n\
+uint32 to     # new state or quality code; RELOAD: 1 accepted, 0 refused;\n\
+# GAINS_APPLIED: ramp cycles; TARE_REQUESTED: samples\n\
+uint32 flags  # FAULT, FAULT_CLEARED: fault bits\n\
+uint64 lost   # RECORDS_LOST: records lost in this gap\n\
+uint64 total  # RECORDS_LOST: records lost since the session started;\n\
+# *_REQUESTED, GAINS_APPLIED: cycles processed before the command took effect\n\
+float64[6] values  # TARE: bias [Fx Fy Fz Tx Ty Tz], N and Nm, sensor frame\n";
+
+#[test]
+fn the_first_event_layout_is_still_accepted_and_the_new_one_differs() {
+    let old = format!(
+        "{FIRST_LAYOUT}{}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n",
+        schemas::SEPARATOR
+    );
+    assert!(
+        schemas::event_definitions_compatible().contains(&old),
+        "old logs' events would be refused"
+    );
+    let new = schemas::event_definition();
+    assert_ne!(new, old);
+    assert!(new.contains("uint8 ROBOT_SILENT=13"), "{new}");
+    assert!(new.contains("uint8 CALIBRATION_MISMATCH=17"), "{new}");
+}
