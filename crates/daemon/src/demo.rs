@@ -174,8 +174,15 @@ impl DemoSummary {
             }
         ));
         out.push_str(&format!(
-            "robot:             {} silences, {} FRI resyncs, {} stray measurements\n",
-            s.robot_silences, s.fri_resyncs, s.stray_measurements
+            "robot:             {} silences{}, {} FRI resyncs, {} stray measurements\n",
+            s.robot_silences,
+            if s.robot_silent != 0 {
+                " (the last one since the emulator ended)"
+            } else {
+                ""
+            },
+            s.fri_resyncs,
+            s.stray_measurements
         ));
         out.push_str(&format!("log drops:         {}\n", s.log_drops));
         if self.log_files.is_empty() {
