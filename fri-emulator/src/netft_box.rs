@@ -64,6 +64,7 @@ pub struct NetFtBox {
     dropout: Option<[f64; 2]>,
     boot_s: f64,
     reboot: Option<[f64; 2]>,
+    reboot_counts_per_force: Option<f64>,
     rebooted: bool,
     calibration: Calibration,
     last_sample: SensorSample,
@@ -97,6 +98,7 @@ impl NetFtBox {
             dropout,
             boot_s: 0.0,
             reboot: None,
+            reboot_counts_per_force: None,
             rebooted: false,
             calibration,
             last_sample: SensorSample {
@@ -111,9 +113,15 @@ impl NetFtBox {
     /// A box that boots until `boot_s` (ignoring start requests before it) and reboots in
     /// the `reboot` window (see `faults.sensor_reboot`).
     #[must_use]
-    pub fn with_boot_faults(mut self, boot_s: Option<f64>, reboot: Option<[f64; 2]>) -> Self {
+    pub fn with_boot_faults(
+        mut self,
+        boot_s: Option<f64>,
+        reboot: Option<[f64; 2]>,
+        reboot_counts_per_force: Option<f64>,
+    ) -> Self {
         self.boot_s = boot_s.unwrap_or(0.0);
         self.reboot = reboot;
+        self.reboot_counts_per_force = reboot_counts_per_force;
         self
     }
 
@@ -187,6 +195,9 @@ impl NetFtBox {
             // Power cycle: the stream and its destination are gone; sequences start over.
             self.rebooted = true;
             self.counters.reboots += 1;
+            if let Some(cpf) = self.reboot_counts_per_force {
+                self.calibration.counts_per_force = cpf;
+            }
             if let Ok(fresh) = RdtStreamer::new(self.buffer_size as usize) {
                 self.streamer = fresh;
             }

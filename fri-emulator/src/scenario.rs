@@ -146,6 +146,9 @@ pub struct Faults {
     /// The box reboots: at `t0` it stops streaming and ignores requests until `t1`; after
     /// that it streams again only on a new start request, with `rdt_sequence` from 1.
     pub sensor_reboot: Option<[f64; 2]>,
+    /// After the reboot the box reports this counts per force (`cfgcpf`, e.g. another
+    /// calibration selected on its web page); the records keep the old scaling.
+    pub sensor_reboot_counts_per_force: Option<f64>,
     /// The KRC sends nothing in this window; with nobody answering it falls back to monitor
     /// mode, as a real KRC does, and resumes there. In lockstep the window passes in wall
     /// time, so the remote sees a silence as long as the window.
@@ -313,6 +316,14 @@ impl Scenario {
         window("faults.saturation", f.saturation)?;
         window("faults.sensor_reboot", f.sensor_reboot)?;
         window("faults.robot_silence", f.robot_silence)?;
+        if let Some(c) = f.sensor_reboot_counts_per_force
+            && !(c.is_finite() && c > 0.0)
+        {
+            return Err(invalid(
+                "faults.sensor_reboot_counts_per_force",
+                "must be finite and > 0",
+            ));
+        }
         if let Some(t) = f.sensor_boot_s {
             nonneg("faults.sensor_boot_s", t)?;
         }

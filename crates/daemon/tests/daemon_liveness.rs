@@ -227,3 +227,31 @@ fn sensor_restart_after_s_is_optional_and_range_checked() {
     let c = Config::from_toml_str(&text, "ok").unwrap();
     assert_eq!(c.sensor.restart_after_s, 2.5);
 }
+
+#[test]
+fn a_box_that_comes_back_with_another_calibration_latches_a_fault_naming_both() {
+    let text = format!(
+        "{LONG_PUSH}[faults]\nsensor_reboot = [3.0, 4.0]\nsensor_reboot_counts_per_force = 2500000.0\n"
+    );
+    let (rig, _dir) = rig("recalibrated", &text, 2000.0, false);
+    let running = rig.wait_for("the stale fault of the reboot", LONG, |s| {
+        fault_kind(s) == "sensor_stale"
+    });
+    assert!(running["sensor"].is_object(), "{running}");
+    let s = rig.wait_for("the calibration fault", LONG, |s| {
+        fault_kind(s) == "calibration"
+    });
+    assert_eq!(u(&s["sensor"]["stream_restarts"]), 1, "{s}");
+    assert_eq!(f(&s["fault"]["value"]), 2_500_000.0, "{s}");
+    let in_use = f(&s["fault"]["limit"]);
+    assert!(in_use > 0.0 && in_use != 2_500_000.0, "{s}");
+    // clear-fault cannot end it: only a restart takes the new calibration.
+    let before = u(&rig.status()["faults_total"]);
+    let reply = rig.request("clear-fault").unwrap();
+    assert_eq!(reply["ok"], true, "{reply}");
+    let after = rig.wait_for("the fault latched again", LONG, |s| {
+        u(&s["faults_total"]) > before
+    });
+    assert_eq!(fault_kind(&after), "calibration", "{after}");
+    assert_eq!(after["state"], "fault", "{after}");
+}

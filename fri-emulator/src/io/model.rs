@@ -139,7 +139,11 @@ impl Model {
             s.rdt_buffer_size,
             scenario.faults.sensor_dropout,
         )?
-        .with_boot_faults(scenario.faults.sensor_boot_s, scenario.faults.sensor_reboot);
+        .with_boot_faults(
+            scenario.faults.sensor_boot_s,
+            scenario.faults.sensor_reboot,
+            scenario.faults.sensor_reboot_counts_per_force,
+        );
         let seed = config.timing.seed;
         let initial_tcp = world.state().tcp.translation().into();
         Ok(Self {

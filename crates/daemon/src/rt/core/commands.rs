@@ -94,12 +94,19 @@ impl CycleCore {
                 });
                 // The first number that differs is the fault's value (found) and limit (in use).
                 let i = usize::from(running[0] == found[0]);
-                self.latch(control::safety::Fault {
+                let fault = control::safety::Fault {
                     kind: control::safety::FaultKind::Calibration,
                     cycle: self.monitor.cycles.load(Relaxed),
                     value: found[i],
                     limit: running[i],
-                });
+                };
+                self.calibration_fault = Some(fault);
+                // It replaces a latched fault (the stale sensor of the reboot, typically):
+                // it is the one the operator must see, and clear-fault cannot end it.
+                if self.supervisor.clear().is_some() {
+                    self.monitor.fault_bits.store(0, Relaxed);
+                }
+                self.latch(fault);
             }
             RtCommand::Shutdown => {
                 self.event(EventKind::ShutdownRequested {
@@ -124,6 +131,10 @@ impl CycleCore {
         self.event(EventKind::FaultCleared {
             flags: fault.kind.bit(),
         });
+        if let Some(calibration) = self.calibration_fault {
+            self.latch(calibration);
+            return;
+        }
         if self.shutting_down {
             return;
         }

@@ -115,6 +115,9 @@ pub struct CycleCore {
     still_cycles: u32,
     start_requested: bool,
     tare_at_start_done: bool,
+    /// The sensor came back with another calibration: latched again after every clear-fault
+    /// (only a restart takes the new calibration).
+    calibration_fault: Option<Fault>,
     last_rx_ns: u64,
     cycles_processed: u64,
     record: CycleRecord,
@@ -177,6 +180,7 @@ impl CycleCore {
             still_cycles: 0,
             start_requested: false,
             tare_at_start_done: false,
+            calibration_fault: None,
             last_rx_ns: 0,
             cycles_processed: 0,
             record: CycleRecord::default(),
