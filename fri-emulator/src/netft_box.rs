@@ -400,4 +400,47 @@ mod tests {
                 .contains("<comrdtrate>1000</comrdtrate>")
         );
     }
+
+    #[test]
+    fn a_late_box_ignores_starts_and_a_rebooted_box_needs_a_new_one() {
+        let start = RdtRequest::start_realtime(0).to_bytes();
+        let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 1000, 1, None)
+            .unwrap()
+            .with_boot_faults(Some(1.0), Some([2.0, 3.0]), Some(2.5e6));
+        b.handle_request(0.5, src(), &start, &sample(0));
+        assert!(!b.is_streaming(), "still booting");
+        assert!(b.recovering(0.5));
+        b.handle_request(1.0, src(), &start, &sample(0));
+        assert!(b.is_streaming());
+        assert!(!b.recovering(1.0));
+        let mut out = [0u8; 64];
+        let mut first = None;
+        while let Some(t) = b.next_due().filter(|t| *t < 2.0) {
+            let o = b.on_record_due(&sample(0), &mut out).unwrap();
+            let seq = RdtDatagram::new_checked(&out[..o.len])
+                .unwrap()
+                .records()
+                .next()
+                .unwrap();
+            first.get_or_insert(seq.rdt_sequence);
+            assert!(t < 2.0);
+        }
+        // The record due at 2 s finds the box rebooting: the stream is gone.
+        assert!(b.on_record_due(&sample(0), &mut out).is_none());
+        assert!(!b.is_streaming());
+        assert_eq!(b.config().calibration.counts_per_force, 2.5e6);
+        b.handle_request(2.5, src(), &start, &sample(0));
+        assert!(!b.is_streaming(), "down until 3 s");
+        assert!(b.recovering(3.2), "up, but not started again");
+        b.handle_request(3.2, src(), &start, &sample(0));
+        let o = b.on_record_due(&sample(0), &mut out).unwrap();
+        let seq = RdtDatagram::new_checked(&out[..o.len])
+            .unwrap()
+            .records()
+            .next()
+            .unwrap();
+        assert_eq!(Some(seq.rdt_sequence), first, "rdt_sequence starts over");
+        let c = b.counters();
+        assert_eq!((c.ignored_requests, c.reboots, c.starts), (2, 1, 2));
+    }
 }
