@@ -33,6 +33,10 @@ pub struct NetftCounters {
     pub dropout_records: u64,
     /// Records with the saturation bit.
     pub saturated_records: u64,
+    /// Requests ignored because the box was booting or rebooting.
+    pub ignored_requests: u64,
+    /// Reboots (streaming stopped, a new start needed).
+    pub reboots: u64,
 }
 
 /// A datagram ready to go.
@@ -58,6 +62,10 @@ pub struct NetFtBox {
     pending: [RdtSample; MAX_RECORDS_PER_DATAGRAM],
     n_pending: usize,
     dropout: Option<[f64; 2]>,
+    boot_s: f64,
+    reboot: Option<[f64; 2]>,
+    reboot_counts_per_force: Option<f64>,
+    rebooted: bool,
     calibration: Calibration,
     last_sample: SensorSample,
     counters: NetftCounters,
@@ -88,6 +96,10 @@ impl NetFtBox {
             pending: [RdtSample::default(); MAX_RECORDS_PER_DATAGRAM],
             n_pending: 0,
             dropout,
+            boot_s: 0.0,
+            reboot: None,
+            reboot_counts_per_force: None,
+            rebooted: false,
             calibration,
             last_sample: SensorSample {
                 counts: [0; 6],
@@ -96,6 +108,33 @@ impl NetFtBox {
             },
             counters: NetftCounters::default(),
         })
+    }
+
+    /// A box that boots until `boot_s` (ignoring start requests before it) and reboots in
+    /// the `reboot` window (see `faults.sensor_reboot`).
+    #[must_use]
+    pub fn with_boot_faults(
+        mut self,
+        boot_s: Option<f64>,
+        reboot: Option<[f64; 2]>,
+        reboot_counts_per_force: Option<f64>,
+    ) -> Self {
+        self.boot_s = boot_s.unwrap_or(0.0);
+        self.reboot = reboot;
+        self.reboot_counts_per_force = reboot_counts_per_force;
+        self
+    }
+
+    /// True while the box cannot take requests (booting, rebooting) at `t` s.
+    fn down(&self, t: f64) -> bool {
+        t < self.boot_s || crate::scenario::in_window(self.reboot, t)
+    }
+
+    /// True while a scripted boot or reboot keeps the box from streaming at `t` s: down, or
+    /// up again but not yet restarted by a start request (lockstep runs this in wall time,
+    /// the remote's start-request backoff runs on its own clock).
+    pub fn recovering(&self, t: f64) -> bool {
+        self.down(t) || ((self.boot_s > 0.0 || self.rebooted) && !self.streamer.is_streaming())
     }
 
     /// Internal sample index at time `t` s (the small slack keeps grid times exact).
@@ -112,6 +151,10 @@ impl NetFtBox {
         bytes: &[u8],
         current: &SensorSample,
     ) {
+        if self.down(now) {
+            self.counters.ignored_requests += 1;
+            return;
+        }
         self.streamer
             .observe(&to_rdt(current, Self::sample_index(now)));
         match self.streamer.handle_request(bytes) {
@@ -145,6 +188,23 @@ impl NetFtBox {
     /// `comrdtbsiz` records in buffered mode).
     pub fn on_record_due(&mut self, sample: &SensorSample, out: &mut [u8]) -> Option<Outgoing> {
         let t = self.next_due()?;
+        if let Some([t0, _]) = self.reboot
+            && !self.rebooted
+            && t >= t0
+        {
+            // Power cycle: the stream and its destination are gone; sequences start over.
+            self.rebooted = true;
+            self.counters.reboots += 1;
+            if let Some(cpf) = self.reboot_counts_per_force {
+                self.calibration.counts_per_force = cpf;
+            }
+            if let Ok(fresh) = RdtStreamer::new(self.buffer_size as usize) {
+                self.streamer = fresh;
+            }
+            self.dest = None;
+            self.n_pending = 0;
+            return None;
+        }
         let index = self.next_due_index();
         self.next_record += 1;
         let rdt = to_rdt(sample, index);
@@ -339,5 +399,48 @@ mod tests {
                 .to_xml("test")
                 .contains("<comrdtrate>1000</comrdtrate>")
         );
+    }
+
+    #[test]
+    fn a_late_box_ignores_starts_and_a_rebooted_box_needs_a_new_one() {
+        let start = RdtRequest::start_realtime(0).to_bytes();
+        let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 1000, 1, None)
+            .unwrap()
+            .with_boot_faults(Some(1.0), Some([2.0, 3.0]), Some(2.5e6));
+        b.handle_request(0.5, src(), &start, &sample(0));
+        assert!(!b.is_streaming(), "still booting");
+        assert!(b.recovering(0.5));
+        b.handle_request(1.0, src(), &start, &sample(0));
+        assert!(b.is_streaming());
+        assert!(!b.recovering(1.0));
+        let mut out = [0u8; 64];
+        let mut first = None;
+        while let Some(t) = b.next_due().filter(|t| *t < 2.0) {
+            let o = b.on_record_due(&sample(0), &mut out).unwrap();
+            let seq = RdtDatagram::new_checked(&out[..o.len])
+                .unwrap()
+                .records()
+                .next()
+                .unwrap();
+            first.get_or_insert(seq.rdt_sequence);
+            assert!(t < 2.0);
+        }
+        // The record due at 2 s finds the box rebooting: the stream is gone.
+        assert!(b.on_record_due(&sample(0), &mut out).is_none());
+        assert!(!b.is_streaming());
+        assert_eq!(b.config().calibration.counts_per_force, 2.5e6);
+        b.handle_request(2.5, src(), &start, &sample(0));
+        assert!(!b.is_streaming(), "down until 3 s");
+        assert!(b.recovering(3.2), "up, but not started again");
+        b.handle_request(3.2, src(), &start, &sample(0));
+        let o = b.on_record_due(&sample(0), &mut out).unwrap();
+        let seq = RdtDatagram::new_checked(&out[..o.len])
+            .unwrap()
+            .records()
+            .next()
+            .unwrap();
+        assert_eq!(Some(seq.rdt_sequence), first, "rdt_sequence starts over");
+        let c = b.counters();
+        assert_eq!((c.ignored_requests, c.reboots, c.starts), (2, 1, 2));
     }
 }

@@ -73,11 +73,53 @@ pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
 fn print_status(s: &Value) -> std::io::Result<()> {
     let g = |k: &str| s.get(k).cloned().unwrap_or(Value::Null);
     let lat = g("latency_us");
-    outln!("state:            {}", g("state"))?;
+    let robot = g("robot");
+    if robot["silent"] == Value::Bool(true) {
+        outln!(
+            "state:            robot silent for {:.1} s (last state {})",
+            robot["silent_for_s"].as_f64().unwrap_or(0.0),
+            g("state")
+        )?;
+        outln!(
+            "robot:            silent for {:.1} s ({} silences so far)",
+            robot["silent_for_s"].as_f64().unwrap_or(0.0),
+            robot["silences"]
+        )?;
+        outln!(
+            "FRI:              {} quality {} (last known, {:.1} s ago)",
+            g("fri_state"),
+            g("fri_quality"),
+            robot["last_measurement_age_ms"].as_f64().unwrap_or(0.0) / 1e3
+        )?;
+    } else {
+        outln!("state:            {}", g("state"))?;
+        outln!(
+            "FRI:              {} quality {}",
+            g("fri_state"),
+            g("fri_quality")
+        )?;
+    }
+    let sensor = g("sensor");
+    let record_age = match sensor["last_record_age_ms"].as_f64() {
+        Some(ms) => format!("last record {ms:.1} ms ago"),
+        None => "no record yet".to_owned(),
+    };
+    if sensor["state"] == "waiting" {
+        outln!(
+            "sensor:           waiting for {:.1} s, {} start requests sent, {record_age}",
+            sensor["waiting_for_s"].as_f64().unwrap_or(0.0),
+            sensor["start_requests"]
+        )?;
+    } else {
+        outln!(
+            "sensor:           streaming, {record_age}, {} start requests, {} stream restarts",
+            sensor["start_requests"], sensor["stream_restarts"]
+        )?;
+    }
     outln!(
-        "FRI:              {} quality {}",
-        g("fri_state"),
-        g("fri_quality")
+        "FRI sequence:     {} resyncs, {} stray measurements",
+        g("fri_resyncs"),
+        g("stray_measurements")
     )?;
     match s.get("fault") {
         Some(Value::Null) | None => outln!("fault:            none")?,

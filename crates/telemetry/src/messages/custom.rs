@@ -257,6 +257,22 @@ pub fn event(buf: &mut Vec<u8>, ev: &Event) {
         } => (total, to) = (after_cycles, samples),
         EventKind::ClearFaultRequested { after_cycles }
         | EventKind::ShutdownRequested { after_cycles } => total = after_cycles,
+        EventKind::RobotSilent { after_ms } | EventKind::SensorWaiting { after_ms } => {
+            to = after_ms;
+        }
+        EventKind::RobotBack { silent_ms } => total = silent_ms,
+        EventKind::CalibrationMismatch {
+            after_cycles,
+            running,
+            found,
+        } => {
+            total = after_cycles;
+            values = [running[0], running[1], found[0], found[1], 0.0, 0.0];
+        }
+        EventKind::SensorStreaming {
+            waited_ms,
+            start_requests,
+        } => (total, lost) = (waited_ms, start_requests),
     }
     let mut w = CdrWriter::new(buf);
     w.stamp(ev.stamp_ns);
@@ -323,6 +339,18 @@ pub fn decode_event(bytes: &[u8]) -> Result<Event, CdrError> {
         },
         12 => EventKind::ShutdownRequested {
             after_cycles: total,
+        },
+        13 => EventKind::RobotSilent { after_ms: to },
+        14 => EventKind::RobotBack { silent_ms: total },
+        15 => EventKind::SensorWaiting { after_ms: to },
+        16 => EventKind::SensorStreaming {
+            waited_ms: total,
+            start_requests: lost,
+        },
+        17 => EventKind::CalibrationMismatch {
+            after_cycles: total,
+            running: [values[0], values[1]],
+            found: [values[2], values[3]],
         },
         _ => return Err(bad("kind")),
     };
