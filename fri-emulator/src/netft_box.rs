@@ -50,6 +50,40 @@ pub struct Outgoing {
     pub index: u64,
 }
 
+/// When the box reboots: `[t0, t1]` (down from t0, taking requests again from t1), again
+/// every `every_s` s after that when set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RebootPlan {
+    /// The first window, s.
+    pub first: [f64; 2],
+    /// The period of the windows, s (`None`: once).
+    pub every_s: Option<f64>,
+}
+
+impl RebootPlan {
+    /// The index of the window that has begun by `t` s (`None` before the first).
+    fn window(&self, t: f64) -> Option<u64> {
+        let [t0, _] = self.first;
+        if t < t0 {
+            return None;
+        }
+        // Float to integer saturates; a scenario's duration bounds it far below that.
+        Some(
+            self.every_s
+                .map_or(0, |every| ((t - t0) / every).floor() as u64),
+        )
+    }
+
+    /// True while the box is down at `t` s.
+    fn down(&self, t: f64) -> bool {
+        let [t0, t1] = self.first;
+        self.window(t).is_some_and(|k| {
+            let start = t0 + k as f64 * self.every_s.unwrap_or(0.0);
+            t < start + (t1 - t0)
+        })
+    }
+}
+
 /// The emulated box.
 #[derive(Debug, Clone)]
 pub struct NetFtBox {
@@ -63,9 +97,11 @@ pub struct NetFtBox {
     n_pending: usize,
     dropout: Option<[f64; 2]>,
     boot_s: f64,
-    reboot: Option<[f64; 2]>,
+    reboot: Option<RebootPlan>,
     reboot_counts_per_force: Option<f64>,
     rebooted: bool,
+    /// Index of the last reboot window acted on.
+    last_reboot_window: Option<u64>,
     calibration: Calibration,
     last_sample: SensorSample,
     counters: NetftCounters,
@@ -100,6 +136,7 @@ impl NetFtBox {
             reboot: None,
             reboot_counts_per_force: None,
             rebooted: false,
+            last_reboot_window: None,
             calibration,
             last_sample: SensorSample {
                 counts: [0; 6],
@@ -111,12 +148,12 @@ impl NetFtBox {
     }
 
     /// A box that boots until `boot_s` (ignoring start requests before it) and reboots in
-    /// the `reboot` window (see `faults.sensor_reboot`).
+    /// the `reboot` window (see `faults.sensor_reboot` and `faults.sensor_reboot_every_s`).
     #[must_use]
     pub fn with_boot_faults(
         mut self,
         boot_s: Option<f64>,
-        reboot: Option<[f64; 2]>,
+        reboot: Option<RebootPlan>,
         reboot_counts_per_force: Option<f64>,
     ) -> Self {
         self.boot_s = boot_s.unwrap_or(0.0);
@@ -127,7 +164,7 @@ impl NetFtBox {
 
     /// True while the box cannot take requests (booting, rebooting) at `t` s.
     fn down(&self, t: f64) -> bool {
-        t < self.boot_s || crate::scenario::in_window(self.reboot, t)
+        t < self.boot_s || self.reboot.is_some_and(|r| r.down(t))
     }
 
     /// True while a scripted boot or reboot keeps the box from streaming at `t` s: down, or
@@ -188,12 +225,12 @@ impl NetFtBox {
     /// `comrdtbsiz` records in buffered mode).
     pub fn on_record_due(&mut self, sample: &SensorSample, out: &mut [u8]) -> Option<Outgoing> {
         let t = self.next_due()?;
-        if let Some([t0, _]) = self.reboot
-            && !self.rebooted
-            && t >= t0
+        if let Some(window) = self.reboot.and_then(|r| r.window(t))
+            && self.last_reboot_window.is_none_or(|done| done < window)
         {
             // Power cycle: the stream and its destination are gone; sequences start over.
             self.rebooted = true;
+            self.last_reboot_window = Some(window);
             self.counters.reboots += 1;
             if let Some(cpf) = self.reboot_counts_per_force {
                 self.calibration.counts_per_force = cpf;
@@ -406,7 +443,14 @@ mod tests {
         let start = RdtRequest::start_realtime(0).to_bytes();
         let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 1000, 1, None)
             .unwrap()
-            .with_boot_faults(Some(1.0), Some([2.0, 3.0]), Some(2.5e6));
+            .with_boot_faults(
+                Some(1.0),
+                Some(RebootPlan {
+                    first: [2.0, 3.0],
+                    every_s: None,
+                }),
+                Some(2.5e6),
+            );
         b.handle_request(0.5, src(), &start, &sample(0));
         assert!(!b.is_streaming(), "still booting");
         assert!(b.recovering(0.5));
@@ -442,5 +486,42 @@ mod tests {
         assert_eq!(Some(seq.rdt_sequence), first, "rdt_sequence starts over");
         let c = b.counters();
         assert_eq!((c.ignored_requests, c.reboots, c.starts), (2, 1, 2));
+    }
+
+    #[test]
+    fn a_recurring_reboot_stops_the_stream_in_every_window() {
+        let start = RdtRequest::start_realtime(0).to_bytes();
+        let plan = RebootPlan {
+            first: [1.0, 1.5],
+            every_s: Some(2.0),
+        };
+        let mut b = NetFtBox::new(Calibration::mini45_si_145_5(), 100, 1, None)
+            .unwrap()
+            .with_boot_faults(None, Some(plan), None);
+        let mut out = [0u8; 64];
+        b.handle_request(0.0, src(), &start, &sample(0));
+        // Windows [1, 1.5), [3, 3.5), [5, 5.5): each stops the stream once; a start request
+        // 0.1 s after each window brings it back.
+        for k in 0..3u64 {
+            let down_at = 1.0 + 2.0 * k as f64;
+            let mut sent = 0;
+            for _ in 0..1000 {
+                let Some(t) = b.next_due() else { break };
+                if t >= down_at {
+                    break;
+                }
+                b.on_record_due(&sample(0), &mut out).unwrap();
+                sent += 1;
+            }
+            assert!(sent > 0, "window {k}: records before it");
+            assert!(b.on_record_due(&sample(0), &mut out).is_none());
+            assert!(!b.is_streaming(), "window {k}: the stream stopped");
+            assert!(b.recovering(down_at + 0.25));
+            b.handle_request(down_at + 0.25, src(), &start, &sample(0));
+            assert!(!b.is_streaming(), "window {k}: down, requests ignored");
+            b.handle_request(down_at + 0.6, src(), &start, &sample(0));
+            assert!(b.is_streaming(), "window {k}: started again");
+        }
+        assert_eq!(b.counters().reboots, 3);
     }
 }

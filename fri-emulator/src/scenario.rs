@@ -146,6 +146,8 @@ pub struct Faults {
     /// The box reboots: at `t0` it stops streaming and ignores requests until `t1`; after
     /// that it streams again only on a new start request, with `rdt_sequence` from 1.
     pub sensor_reboot: Option<[f64; 2]>,
+    /// The `sensor_reboot` window recurs this often, s (a soak's reboot every 10 minutes).
+    pub sensor_reboot_every_s: Option<f64>,
     /// After the reboot the box reports this counts per force (`cfgcpf`, e.g. another
     /// calibration selected on its web page); the records keep the old scaling.
     pub sensor_reboot_counts_per_force: Option<f64>,
@@ -315,6 +317,20 @@ impl Scenario {
         window("faults.sensor_dropout", f.sensor_dropout)?;
         window("faults.saturation", f.saturation)?;
         window("faults.sensor_reboot", f.sensor_reboot)?;
+        if let Some(every) = f.sensor_reboot_every_s {
+            let Some([t0, t1]) = f.sensor_reboot else {
+                return Err(invalid(
+                    "faults.sensor_reboot_every_s",
+                    "needs faults.sensor_reboot (the first window)",
+                ));
+            };
+            if !(every.is_finite() && every > t1 - t0) {
+                return Err(invalid(
+                    "faults.sensor_reboot_every_s",
+                    "must be finite and longer than the sensor_reboot window",
+                ));
+            }
+        }
         window("faults.robot_silence", f.robot_silence)?;
         if let Some(c) = f.sensor_reboot_counts_per_force
             && !(c.is_finite() && c > 0.0)

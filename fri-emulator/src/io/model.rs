@@ -14,7 +14,7 @@ use super::net::{Datagram, Incoming, Port, RX_MAX};
 use crate::config::EmulatorConfig;
 use crate::faults::{FaultyLink, LinkFaults, MAX_DATAGRAM, Protocol, garbage};
 use crate::krc::{Krc, KrcEvent, Receipt};
-use crate::netft_box::NetFtBox;
+use crate::netft_box::{NetFtBox, RebootPlan};
 use crate::random::{Draw, Stream};
 use crate::report::{
     ArmSummary, FaultSummary, FriSummary, MAX_REPORT_EVENTS, QualityTime, Report, ReportEvent,
@@ -141,7 +141,10 @@ impl Model {
         )?
         .with_boot_faults(
             scenario.faults.sensor_boot_s,
-            scenario.faults.sensor_reboot,
+            scenario.faults.sensor_reboot.map(|first| RebootPlan {
+                first,
+                every_s: scenario.faults.sensor_reboot_every_s,
+            }),
             scenario.faults.sensor_reboot_counts_per_force,
         );
         let seed = config.timing.seed;
