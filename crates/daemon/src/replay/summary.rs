@@ -36,7 +36,9 @@ pub struct Summary {
     pub krc_time_s: (f64, f64),
     /// Sample time of the first record, s.
     pub sample_time_s: f64,
-    /// `(cycle, fault bits)` where a fault latched (from the records).
+    /// `(cycle, fault bits)` of every fault that latched, from the `Fault` events (every
+    /// occurrence, also one that re-latches in the cycle after a clear); from the records'
+    /// fault flags when the log holds no `Fault` event.
     pub faults: Vec<(u64, u32)>,
     /// `(cycle, fault bits)` where a fault was cleared.
     pub faults_cleared: Vec<(u64, u32)>,
@@ -85,6 +87,22 @@ pub(super) struct Scan {
     pub(super) commands: Vec<Event>,
     /// The first cycle record.
     pub(super) first: Option<CycleRecord>,
+    /// `(cycle, fault bits)` where the records' fault flags turn to a new non-zero value (a
+    /// fault re-latched within a cycle of its clear does not show here).
+    record_faults: Vec<(u64, u32)>,
+}
+
+/// Occurrences of one fault kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FaultTally {
+    /// The fault bits.
+    pub flags: u32,
+    /// How many times it latched.
+    pub count: u64,
+    /// Cycle of the first occurrence.
+    pub first_cycle: u64,
+    /// Cycle of the last occurrence.
+    pub last_cycle: u64,
 }
 
 /// Reads the session once.
@@ -129,6 +147,7 @@ pub(super) fn scan(session: &Session, bar: &mut Progress) -> Result<Scan, Replay
             ),
         });
     }
+    scan.settle_faults();
     let s = &mut scan.summary;
     s.files = files;
     s.config_snapshots = scan.configs.len();
@@ -143,6 +162,13 @@ pub(super) fn scan(session: &Session, bar: &mut Progress) -> Result<Scan, Replay
 }
 
 impl Scan {
+    /// The records' fault transitions stand in when the log has no `Fault` event.
+    fn settle_faults(&mut self) {
+        if self.summary.faults.is_empty() {
+            self.summary.faults = std::mem::take(&mut self.record_faults);
+        }
+    }
+
     fn cycle(&mut self, rec: &CycleRecord, last: Option<&CycleRecord>) {
         let s = &mut self.summary;
         s.cycles += 1;
@@ -157,7 +183,7 @@ impl Scan {
             s.krc_time_s = (f64::from(rec.fri.timestamp), f64::from(rec.fri.timestamp));
             self.first = Some(*rec);
             if rec.output.fault_flags != 0 {
-                s.faults.push((rec.cycle, rec.output.fault_flags));
+                self.record_faults.push((rec.cycle, rec.output.fault_flags));
             }
             return;
         };
@@ -168,7 +194,7 @@ impl Scan {
         let (from, to) = (last.output.fault_flags, rec.output.fault_flags);
         if from != to {
             if to != 0 {
-                s.faults.push((rec.cycle, to));
+                self.record_faults.push((rec.cycle, to));
             } else {
                 s.faults_cleared.push((rec.cycle, from));
             }
@@ -189,6 +215,7 @@ impl Scan {
             EventKind::Reload { accepted: true } => s.reloads.0 += 1,
             EventKind::Reload { accepted: false } => s.reloads.1 += 1,
             EventKind::Tare { .. } => s.tares.1 += 1,
+            EventKind::Fault { flags } => s.faults.push((ev.cycle, flags)),
             EventKind::RecordsLost { lost, .. } => s.records_lost += lost,
             EventKind::GainsApplied {
                 after_cycles,
@@ -255,6 +282,28 @@ fn name(path: &std::path::Path) -> String {
 }
 
 impl Summary {
+    /// Every fault kind with its count and first and last cycle, in order of first
+    /// occurrence.
+    pub fn fault_tallies(&self) -> Vec<FaultTally> {
+        let mut tallies: Vec<FaultTally> = Vec::new();
+        for &(cycle, flags) in &self.faults {
+            match tallies.iter_mut().find(|t| t.flags == flags) {
+                Some(t) => {
+                    t.count += 1;
+                    t.first_cycle = t.first_cycle.min(cycle);
+                    t.last_cycle = t.last_cycle.max(cycle);
+                }
+                None => tallies.push(FaultTally {
+                    flags,
+                    count: 1,
+                    first_cycle: cycle,
+                    last_cycle: cycle,
+                }),
+            }
+        }
+        tallies
+    }
+
     /// True when every file ended with its footer.
     pub fn complete(&self) -> bool {
         self.files
@@ -322,10 +371,18 @@ impl Summary {
             self.cycles, self.command_cycles, self.missing_cycles
         );
         let _ = writeln!(o, "sample time:      {} s", self.sample_time_s);
-        let faults = self
-            .faults
-            .iter()
-            .map(|(c, f)| format!("{} at cycle {c}", fault_name(u64::from(*f))));
+        let tallies = self.fault_tallies();
+        let faults = tallies.iter().map(|t| {
+            let kind = fault_name(u64::from(t.flags));
+            if t.count == 1 {
+                format!("{kind} at cycle {}", t.first_cycle)
+            } else {
+                format!(
+                    "{kind} {} times (first at cycle {}, last at cycle {})",
+                    t.count, t.first_cycle, t.last_cycle
+                )
+            }
+        });
         let _ = writeln!(o, "faults:           {}", list(faults));
         if !self.faults_cleared.is_empty() {
             let cleared = self
@@ -416,6 +473,92 @@ impl Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn event(cycle: u64, kind: EventKind) -> Event {
+        Event {
+            stamp_ns: cycle * 5_000_000,
+            cycle,
+            kind,
+        }
+    }
+
+    /// 101 stale-sensor faults, each re-latched in the cycle after its clear: the records'
+    /// fault flags never drop to 0, so only the events tell them apart.
+    #[test]
+    fn every_fault_occurrence_is_counted_with_its_first_and_last_cycle() {
+        let stale = control::safety::FaultKind::SensorStale.bit();
+        let force = control::safety::FaultKind::Force.bit();
+        let mut scan = Scan::default();
+        let mut last: Option<CycleRecord> = None;
+        for cycle in 1..=300u64 {
+            let mut rec = CycleRecord {
+                cycle,
+                ..CycleRecord::default()
+            };
+            rec.output.fault_flags = if cycle >= 10 { stale } else { 0 };
+            scan.cycle(&rec, last.as_ref());
+            last = Some(rec);
+            if (10..=210).contains(&cycle) && cycle % 2 == 0 {
+                scan.event(event(cycle, EventKind::Fault { flags: stale }));
+                scan.event(event(cycle, EventKind::FaultCleared { flags: stale }));
+            }
+        }
+        scan.event(event(250, EventKind::Fault { flags: force }));
+        scan.settle_faults();
+        let tallies = scan.summary.fault_tallies();
+        assert_eq!(
+            tallies,
+            [
+                FaultTally {
+                    flags: stale,
+                    count: 101,
+                    first_cycle: 10,
+                    last_cycle: 210
+                },
+                FaultTally {
+                    flags: force,
+                    count: 1,
+                    first_cycle: 250,
+                    last_cycle: 250
+                }
+            ]
+        );
+        let session = Session {
+            files: Vec::new(),
+            sizes: Vec::new(),
+            part: None,
+        };
+        let text = scan.summary.render(&session);
+        assert!(
+            text.contains(
+                "faults:           sensor_stale 101 times (first at cycle 10, last at cycle 210); force at cycle 250"
+            ),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn without_fault_events_the_records_transitions_are_counted() {
+        let stale = control::safety::FaultKind::SensorStale.bit();
+        let mut scan = Scan::default();
+        let mut last: Option<CycleRecord> = None;
+        for cycle in 1..=40u64 {
+            let mut rec = CycleRecord {
+                cycle,
+                ..CycleRecord::default()
+            };
+            // Latched at 5, cleared at 15, latched again at 25.
+            rec.output.fault_flags = if (5..15).contains(&cycle) || cycle >= 25 {
+                stale
+            } else {
+                0
+            };
+            scan.cycle(&rec, last.as_ref());
+            last = Some(rec);
+        }
+        scan.settle_faults();
+        assert_eq!(scan.summary.faults, [(5, stale), (25, stale)]);
+    }
 
     #[test]
     fn percentiles_by_nearest_rank() {

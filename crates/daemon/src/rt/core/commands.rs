@@ -13,6 +13,9 @@ use crate::rt::derive::blend;
 use crate::rt::monitor::RtState;
 
 impl CycleCore {
+    /// One cycle of a gain ramp. Called once per command-mode cycle whether the controller
+    /// runs or a fault hold does, so a ramp always ends `ramp_s` after the reload (a latched
+    /// fault does not freeze it half-way).
     pub(super) fn advance_ramp(&mut self) {
         let Some(mut ramp) = self.ramp else { return };
         ramp.done += 1;
@@ -100,6 +103,14 @@ impl CycleCore {
         old_gains
     }
 
+    /// Ends a ramp at once with its target gains (no controller is running to blend for).
+    pub(super) fn finish_ramp(&mut self) {
+        if let Some(ramp) = self.ramp.take() {
+            self.gains = ramp.to;
+            self.monitor.ramping.store(0, Relaxed);
+        }
+    }
+
     pub(super) fn clear_fault(&mut self) {
         let Some(fault) = self.supervisor.clear() else {
             return;
@@ -124,3 +135,7 @@ impl CycleCore {
         }
     }
 }
+
+#[cfg(test)]
+#[path = "ramp_tests.rs"]
+mod ramp_tests;

@@ -49,6 +49,9 @@ impl CycleCore {
     ) -> [f64; 7] {
         let dt = self.dt();
         self.monitor.command_cycles.fetch_add(1, Relaxed);
+        // Before the fault check: a ramp advances in a hold too, so it never waits on
+        // `clear-fault`s (the supervisor's checks do not use the gains).
+        self.advance_ramp();
         if self.hold.is_none() && !self.shutting_down {
             let pre = PreCheck {
                 q_measured: q,
@@ -60,7 +63,6 @@ impl CycleCore {
             if let Some(f) = self.supervisor.check_inputs(cycle, &pre) {
                 self.on_fault(f);
             } else if self.controller.is_some() {
-                self.advance_ramp();
                 let gains = self.gains;
                 let input = ControlInput {
                     q_measured: q,
@@ -133,6 +135,8 @@ impl CycleCore {
         if self.supervisor.fault().is_none() {
             self.set_state(RtState::Monitor);
         }
+        // Out of command mode no controller runs: a ramp in progress ends with its target.
+        self.finish_ramp();
         self.hold = None;
         if self.settings.krl == KrlChoice::Stanford
             && !self.start_requested
