@@ -24,6 +24,72 @@ const READ_BLOCK: usize = 1 << 20;
 const MAGIC_LEN: u64 = 8;
 /// Opcode and length prefix of every record, bytes.
 const RECORD_PREFIX: u64 = 9;
+/// Largest uncompressed size a chunk may claim per compressed byte. The writer's chunks
+/// compress about 5:1; the bound keeps a corrupt size field from allocating more than this
+/// multiple of the file (the decompressor reserves the claimed size up front).
+const MAX_CHUNK_RATIO: u64 = 256;
+/// Largest uncompressed chunk, bytes: the writer's largest `chunk_bytes` (1 GiB) and room for
+/// the message that crosses it.
+const MAX_CHUNK_BYTES: u64 = 2 << 30;
+
+/// Why reading a file stopped before its end.
+#[derive(Debug)]
+enum Stop {
+    /// The MCAP reader's error.
+    Mcap(mcap::McapError),
+    /// A chunk header whose sizes cannot be those of a chunk in this file.
+    ChunkSize {
+        compression: String,
+        compressed: u64,
+        uncompressed: u64,
+        available: usize,
+    },
+}
+
+impl From<mcap::McapError> for Stop {
+    fn from(e: mcap::McapError) -> Self {
+        Self::Mcap(e)
+    }
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Mcap(e) => write!(f, "{e}"),
+            Self::ChunkSize {
+                compression,
+                compressed,
+                uncompressed,
+                available,
+            } => write!(
+                f,
+                "corrupt chunk header: {compressed} compressed bytes ({available} in the record) \
+                 claiming {uncompressed} bytes uncompressed (compression {compression:?})"
+            ),
+        }
+    }
+}
+
+/// Refuses chunk sizes that no chunk of this file can have, before anything is allocated
+/// from them.
+fn check_chunk(header: &mcap::records::ChunkHeader, available: usize) -> Result<(), Stop> {
+    let compressed = header.compressed_size;
+    let uncompressed = header.uncompressed_size;
+    let plausible = if header.compression.is_empty() {
+        uncompressed == compressed
+    } else {
+        uncompressed <= compressed.saturating_mul(MAX_CHUNK_RATIO).max(4096)
+    };
+    if compressed == available as u64 && uncompressed <= MAX_CHUNK_BYTES && plausible {
+        return Ok(());
+    }
+    Err(Stop::ChunkSize {
+        compression: header.compression.clone(),
+        compressed,
+        uncompressed,
+        available,
+    })
+}
 
 /// A config as logged on `/lwr/config`: at session start, at each reload, and at the start of
 /// each rotated file (the same text again, so each file stands alone).
@@ -96,6 +162,56 @@ enum Topic {
     Config,
     FlightRecorder,
     Other,
+}
+
+/// The records of one chunk, all decoded (and its CRC checked) before any is used.
+///
+/// The chunk's own record bytes are handed to a second byte reader whose record length
+/// limit is the chunk's (checked) uncompressed size, so neither the decompressed buffer nor
+/// any record length claimed inside the chunk can allocate beyond that.
+fn chunk_records(
+    header: &mcap::records::ChunkHeader,
+    compressed: usize,
+    raw: &[u8],
+) -> Result<Vec<Record<'static>>, Stop> {
+    check_chunk(header, compressed)?;
+    let limit = usize::try_from(header.uncompressed_size)
+        .unwrap_or(usize::MAX)
+        .max(raw.len());
+    let options = LinearReaderOptions::default()
+        .with_skip_start_magic(true)
+        .with_skip_end_magic(true)
+        .with_emit_chunks(false)
+        .with_validate_chunk_crcs(true)
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(limit);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut prefix = [0u8; RECORD_PREFIX as usize];
+    prefix[0] = mcap::records::op::CHUNK;
+    prefix[1..].copy_from_slice(&(raw.len() as u64).to_le_bytes());
+    let mut sources: [&[u8]; 2] = [&prefix, raw];
+    let mut records = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event? {
+            LinearReadEvent::ReadRequest(need) => {
+                let source = sources.iter_mut().find(|s| !s.is_empty());
+                let n = match source {
+                    Some(source) => {
+                        let n = need.min(source.len());
+                        reader.insert(n).copy_from_slice(&source[..n]);
+                        *source = &source[n..];
+                        n
+                    }
+                    None => 0,
+                };
+                reader.notify_read(n);
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                records.push(mcap::parse_record(opcode, data)?.into_owned());
+            }
+        }
+    }
+    Ok(records)
 }
 
 /// Decoding state separate from the byte reader, so records borrowed from the reader can be
@@ -186,8 +302,9 @@ impl Decoder {
         self.pending.push_back(item.map_err(TelemetryError::from));
     }
 
-    /// Handles one record; `Err` stops reading (reported, not returned).
-    fn record(&mut self, record: Record<'_>) -> Result<(), mcap::McapError> {
+    /// Handles one record (`raw`: its bytes after the length prefix); `Err` stops reading
+    /// (reported, not returned).
+    fn record(&mut self, record: Record<'_>, raw: &[u8]) -> Result<(), Stop> {
         match record {
             Record::Schema { header, data } => {
                 self.schemas
@@ -202,12 +319,8 @@ impl Decoder {
             Record::Chunk { header, data } => {
                 // Decode the whole chunk before taking any of it, so a corrupt chunk is
                 // dropped whole and `readable_bytes` stays a clean record boundary.
-                let mut inner = Vec::new();
-                for rec in mcap::read::ChunkReader::new(header, &data)? {
-                    inner.push(rec?);
-                }
-                for rec in inner {
-                    self.record(rec)?;
+                for rec in chunk_records(&header, data.len(), raw)? {
+                    self.record(rec, &[])?;
                 }
                 self.report.chunks += 1;
             }
@@ -314,8 +427,9 @@ impl LogReader {
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let len = RECORD_PREFIX + data.len() as u64;
-                    let outcome =
-                        mcap::parse_record(opcode, data).and_then(|r| self.decoder.record(r));
+                    let outcome = mcap::parse_record(opcode, data)
+                        .map_err(Stop::from)
+                        .and_then(|r| self.decoder.record(r, data));
                     match outcome {
                         Ok(()) => {
                             let report = &mut self.decoder.report;
