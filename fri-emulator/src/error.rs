@@ -31,11 +31,11 @@ pub(crate) fn invalid(key: &'static str, reason: &'static str) -> ConfigError {
     ConfigError::Invalid { key, reason }
 }
 
-/// Reads a config or scenario file.
+/// Reads a config or scenario file (a regular file of at most 1 MiB; see `config_file`).
 pub(crate) fn read_text(path: &std::path::Path) -> Result<String, ConfigError> {
-    std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
+    config_file::read(path).map_err(|e| ConfigError::Io {
+        path: e.path,
+        message: e.problem.to_string(),
     })
 }
 

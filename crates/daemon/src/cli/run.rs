@@ -53,13 +53,10 @@ pub(crate) fn parse_robot(text: &str) -> Result<(std::net::IpAddr, Option<u16>),
 }
 
 pub(crate) fn run(args: &RunArgs) -> ExitCode {
-    let text = match std::fs::read_to_string(&args.config) {
+    let text = match Config::read_text(&args.config) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!(
-                "dq-admittance: {}: cannot read the file: {e}",
-                args.config.display()
-            );
+            eprintln!("{e}");
             return ExitCode::from(super::EXIT_BAD_INPUT);
         }
     };

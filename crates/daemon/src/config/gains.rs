@@ -6,6 +6,7 @@ use control::{GainError, GainSpec, Gains, Options};
 use dq::{Matrix3, Matrix6, Vector7};
 use nalgebra::SMatrix;
 
+use super::physical::MAX_GAIN;
 use super::reader::Sink;
 
 /// The configuration key holding the controller's matrix or field `name`.
@@ -51,7 +52,7 @@ pub(crate) fn validate(inputs: &GainInputs, sink: &mut Sink) -> Option<Gains> {
     let base = GainSpec::paper();
     let mut spec = base;
     let mut complete = true;
-    let mut ok = true;
+    let mut ok = magnitudes(inputs, sink);
     macro_rules! field {
         ($input:expr, $($path:ident).+, $describe:expr) => {
             match $input {
@@ -102,6 +103,45 @@ pub(crate) fn validate(inputs: &GainInputs, sink: &mut Sink) -> Option<Gains> {
             None
         }
     }
+}
+
+/// Every gain entry at most [`MAX_GAIN`] in magnitude (so the derived figures stay finite);
+/// false after reporting the ones that are not.
+fn magnitudes(inputs: &GainInputs, sink: &mut Sink) -> bool {
+    let largest = [
+        ("admittance.inertia", inputs.inertia.map(|m| m.amax())),
+        ("admittance.mass_kg", inputs.mass.map(f64::abs)),
+        ("admittance.damping", inputs.damping.map(|m| m.amax())),
+        (
+            "admittance.stiffness_translation",
+            inputs.k_p.map(|m| m.amax()),
+        ),
+        (
+            "admittance.stiffness_rotation",
+            inputs.k_phi.map(|m| m.amax()),
+        ),
+        ("inner_loop.k_p", inputs.inner_k_p.map(|m| m.amax())),
+        ("inner_loop.k_d", inputs.inner_k_d.map(|m| m.amax())),
+        ("inner_loop.k_dis", inputs.k_dis.map(f64::abs)),
+        (
+            "inner_loop.singular_threshold",
+            inputs.singular_threshold.map(f64::abs),
+        ),
+        ("inner_loop.max_damping", inputs.max_damping.map(f64::abs)),
+    ];
+    let mut ok = true;
+    for (key, value) in largest {
+        if let Some(x) = value
+            && x > MAX_GAIN
+        {
+            sink.error(
+                key,
+                format!("every entry must be at most {MAX_GAIN:e} in magnitude, found {x:e}"),
+            );
+            ok = false;
+        }
+    }
+    ok
 }
 
 /// Extra facts for the message (computed from the value the controller refused).

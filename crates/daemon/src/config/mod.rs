@@ -12,6 +12,7 @@ mod reader;
 mod validate;
 
 pub mod derived;
+pub mod physical;
 pub mod reload;
 pub mod schema;
 
@@ -263,14 +264,20 @@ impl Config {
     /// # Errors
     /// As [`from_toml_str`](Self::from_toml_str), or one issue if the file cannot be read.
     pub fn load(path: &Path) -> Result<Self, ConfigErrors> {
-        let source = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            ConfigErrors::single(
-                &source,
-                ConfigIssue::new("", None, format!("cannot read the file: {e}")),
-            )
-        })?;
-        Self::from_toml_str(&text, &source)
+        let text = Self::read_text(path)?;
+        Self::from_toml_str(&text, &path.display().to_string())
+    }
+
+    /// The text of a configuration file: a regular file of at most
+    /// [`config_file::MAX_BYTES`] (1 MiB), never blocking on a FIFO. Every reader of a
+    /// configuration file goes through this (start, reload, `check-config`, `replay --config`).
+    ///
+    /// # Errors
+    /// One issue naming the file and what is wrong with it.
+    pub fn read_text(path: &Path) -> Result<String, ConfigErrors> {
+        config_file::read(path).map_err(|e| {
+            ConfigErrors::single(&e.path, ConfigIssue::new("", None, e.problem.to_string()))
+        })
     }
 
     /// The shipped configuration (the paper's gains), validated.

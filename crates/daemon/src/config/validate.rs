@@ -7,6 +7,11 @@ use kinematics::{JointLimits, Lwr4, flange_effector};
 
 use super::error::ConfigErrors;
 use super::gains::{self, GainInputs};
+use super::physical::{
+    self, COUNTS_PER_UNIT_RANGE, MAX_FORCE_N, MAX_JOINT_ACCELERATION, MAX_JOINT_VELOCITY,
+    MAX_OFFSET_M, MAX_OVER_RANGE_RATIO, MAX_STALE_S, MAX_TOOL_MASS_KG, MAX_TORQUE_NM,
+    MAX_TRANSLATION_M, ROTATE_DURATION_RANGE_S,
+};
 use super::reader::{Document, Section, Sink};
 use super::{
     Calibration, Conditioning, Config, ControlSocketConfig, DeadbandMode, DesiredPose,
@@ -27,6 +32,12 @@ pub(super) fn from_toml_str(text: &str, source: &str) -> Result<Config, ConfigEr
     let mut sink = Sink::default();
     doc.check_sections(&mut sink);
     let built = build(&doc, &mut sink, source);
+    // The derived behaviour only of a file whose every key passed (it needs them all).
+    if let Some(config) = built.as_ref()
+        && sink.issues.is_empty()
+    {
+        physical::check(config, &mut sink);
+    }
     let mut issues = sink.issues;
     // File order; problems without a line (missing sections) first.
     issues.sort_by_key(|i| i.line);
@@ -127,7 +138,7 @@ fn robot(s: &mut Section<'_, '_>) -> Option<RobotConfig> {
         |t| (lo..=hi).contains(&t),
         &format!("must be within {lo}..={hi} s (the KRC's FRI cycle range)"),
     );
-    let translation = s.vector::<3>("tool_translation_m");
+    let translation = s.offset::<3>("tool_translation_m", MAX_OFFSET_M, " m");
     let rotation = s.unit_quaternion("tool_rotation");
     let tool = DualQuaternion::from_rotation_translation(rotation?, &translation?);
     let effector = flange_effector() * tool;
@@ -152,13 +163,14 @@ fn robot(s: &mut Section<'_, '_>) -> Option<RobotConfig> {
 fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorConfig> {
     let mode = s.choice("calibration", &[("auto", false), ("explicit", true)]);
     // Counts are checked whenever present; needed only for "explicit".
+    let (lo, hi) = COUNTS_PER_UNIT_RANGE;
     let counts_per_force = s
         .has("counts_per_force")
-        .then(|| s.positive("counts_per_force"))
+        .then(|| s.number_in("counts_per_force", lo, hi, " counts/N"))
         .flatten();
     let counts_per_torque = s
         .has("counts_per_torque")
-        .then(|| s.positive("counts_per_torque"))
+        .then(|| s.number_in("counts_per_torque", lo, hi, " counts/Nm"))
         .flatten();
     let calibration = match mode {
         Some(false) => Some(Calibration::Auto),
@@ -182,9 +194,9 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
     let (lo, hi) = RDT_RATE_RANGE_HZ;
     let rdt_rate_hz = s.integer("rdt_rate_hz", lo, hi).map(|r| r as u32);
     let mount_rotation = s.unit_quaternion("mount_rotation");
-    let mount_translation_m = s.vector::<3>("mount_translation_m");
-    let tool_mass_kg = s.non_negative("tool_mass_kg");
-    let tool_com_m = s.vector::<3>("tool_com_m");
+    let mount_translation_m = s.offset::<3>("mount_translation_m", MAX_OFFSET_M, " m");
+    let tool_mass_kg = s.number_in("tool_mass_kg", 0.0, MAX_TOOL_MASS_KG, " kg");
+    let tool_com_m = s.offset::<3>("tool_com_m", MAX_OFFSET_M, " m");
     let tare = s.choice(
         "tare",
         &[
@@ -194,8 +206,8 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
     );
     let tare_samples = s.integer("tare_samples", 1, 100_000).map(|n| n as u32);
     let cutoff = s.non_negative("filter_cutoff_hz");
-    let deadband_force_n = s.non_negative("deadband_force_n");
-    let deadband_torque_nm = s.non_negative("deadband_torque_nm");
+    let deadband_force_n = s.number_in("deadband_force_n", 0.0, MAX_FORCE_N, " N");
+    let deadband_torque_nm = s.number_in("deadband_torque_nm", 0.0, MAX_TORQUE_NM, " Nm");
     let deadband_mode = s.choice(
         "deadband_mode",
         &[
@@ -203,8 +215,9 @@ fn sensor(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<SensorCon
             ("zero", DeadbandMode::Zero),
         ],
     );
-    let stale_after_s = s.positive("stale_after_s");
-    let over_range_ratio = s.positive("over_range_ratio");
+    // Longer would in effect turn the stale-sensor fault off.
+    let stale_after_s = s.positive_at_most("stale_after_s", MAX_STALE_S, " s");
+    let over_range_ratio = s.positive_at_most("over_range_ratio", MAX_OVER_RANGE_RATIO, "");
     let t = sample_time?;
     let mut consistent = true;
     // The conditioner filters once per control cycle, so its Nyquist is 1/(2T).
@@ -290,6 +303,34 @@ fn limits(s: &mut Section<'_, '_>, g: &mut GainInputs) -> Option<SafetyLimits> {
     // Signs are left to the controller's checks (reported under these keys).
     g.joint_velocity = s.vector_or_scalar::<7>("joint_velocity");
     g.joint_acceleration = s.vector_or_scalar::<7>("joint_acceleration");
+    for (name, value, max, unit) in [
+        (
+            "joint_velocity",
+            &mut g.joint_velocity,
+            MAX_JOINT_VELOCITY,
+            "rad/s",
+        ),
+        (
+            "joint_acceleration",
+            &mut g.joint_acceleration,
+            MAX_JOINT_ACCELERATION,
+            "rad/s^2",
+        ),
+    ] {
+        if let Some(v) = value
+            && let Some((i, x)) = v.iter().enumerate().find(|(_, x)| **x > max)
+        {
+            s.error(
+                name,
+                format!(
+                    "must be at most {max} {unit} for every joint: joint {} ({}) is {x}",
+                    i + 1,
+                    kinematics::JOINT_NAMES[i]
+                ),
+            );
+            *value = None;
+        }
+    }
     let limits = JointLimits::lwr4();
     let half_range = (0..7)
         .map(|i| 0.5 * (limits.position_upper[i] - limits.position_lower[i]))
@@ -299,15 +340,16 @@ fn limits(s: &mut Section<'_, '_>, g: &mut GainInputs) -> Option<SafetyLimits> {
         |m| (0.0..half_range).contains(&m),
         &format!("must be >= 0 and below half the smallest joint range ({half_range:.3} rad)"),
     );
-    let max_translation_m = s.positive("max_translation_m");
+    let max_translation_m = s.positive_at_most("max_translation_m", MAX_TRANSLATION_M, " m");
     let max_rotation_rad = s.number_where(
         "max_rotation_rad",
         |r| r > 0.0 && r <= std::f64::consts::PI,
         "must be within (0, pi] rad",
     );
-    let max_force_n = s.positive("max_force_n");
-    let max_torque_nm = s.positive("max_torque_nm");
-    let hold_deceleration = s.positive("hold_deceleration");
+    let max_force_n = s.positive_at_most("max_force_n", MAX_FORCE_N, " N");
+    let max_torque_nm = s.positive_at_most("max_torque_nm", MAX_TORQUE_NM, " Nm");
+    let hold_deceleration =
+        s.positive_at_most("hold_deceleration", MAX_JOINT_ACCELERATION, " rad/s^2");
     Some(SafetyLimits {
         joint_velocity: g.joint_velocity?,
         joint_acceleration: g.joint_acceleration?,
@@ -340,7 +382,7 @@ fn desired_pose(s: &mut Section<'_, '_>, robot: Option<&RobotConfig>) -> Option<
     let joints = s.has("joints").then(|| s.vector::<7>("joints")).flatten();
     let translation = s
         .has("translation_m")
-        .then(|| s.vector::<3>("translation_m"))
+        .then(|| s.offset::<3>("translation_m", MAX_OFFSET_M, " m"))
         .flatten();
     let rotation = s
         .has("rotation")
@@ -439,7 +481,8 @@ fn logging(s: &mut Section<'_, '_>, sample_time: Option<f64>) -> Option<LoggingC
     let dir = s.path("dir");
     let enabled = s.boolean("enabled");
     let rotate_size_mb = s.integer("rotate_size_mb", 1, 1 << 20).map(|n| n as u64);
-    let rotate_duration_s = s.positive("rotate_duration_s");
+    let (lo, hi) = ROTATE_DURATION_RANGE_S;
+    let rotate_duration_s = s.number_in("rotate_duration_s", lo, hi, " s");
     let tf_rate_hz = s.positive("tf_rate_hz");
     if let (Some(rate), Some(t)) = (tf_rate_hz, sample_time)
         && rate > 1.0 / t + 1e-9

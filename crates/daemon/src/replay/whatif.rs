@@ -184,9 +184,7 @@ impl WhatIf {
         scan: &Scan,
         runs_dir: Option<&Path>,
     ) -> Result<Self, ReplayError> {
-        let text = std::fs::read_to_string(other).map_err(|e| {
-            ReplayError::Config(format!("{}: cannot read the file: {e}", other.display()))
-        })?;
+        let text = Config::read_text(other).map_err(|e| ReplayError::Config(e.to_string()))?;
         let other_config = Config::from_toml_str(&text, &other.display().to_string())
             .map_err(|e| ReplayError::Config(e.to_string()))?;
         let first = scan.configs.first().ok_or_else(|| {

@@ -230,14 +230,9 @@ fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> R
     let Some(path) = settings.config_path.clone() else {
         return refused("no configuration file to re-read (started without --config)".into());
     };
-    let text = match std::fs::read_to_string(&path) {
+    let text = match Config::read_text(&path) {
         Ok(t) => t,
-        Err(e) => {
-            return refused(format!(
-                "{}: cannot read the file: {e}; old gains kept",
-                path.display()
-            ));
-        }
+        Err(e) => return refused(format!("{e}\nold gains kept")),
     };
     let new = match Config::from_toml_str(&text, &path.display().to_string()) {
         Ok(c) => settings.overrides.apply(c),
