@@ -35,13 +35,13 @@ struct Cli {
     #[arg(long, value_name = "ADDR")]
     http_bind: Option<SocketAddr>,
     /// FRI sample time, s (0.001..=0.1).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", value_parser = sample_time)]
     sample_time: Option<f64>,
     /// Lockstep: next measurement right after each answer, simulated time.
     #[arg(long)]
     lockstep: bool,
-    /// Stop after this long (simulated in lockstep), then exit.
-    #[arg(long, value_name = "SECONDS")]
+    /// Stop after this long (simulated in lockstep), then exit (at most a week).
+    #[arg(long, value_name = "SECONDS", value_parser = duration)]
     duration: Option<f64>,
     /// Seed of all noise and faults.
     #[arg(long, value_name = "N")]
@@ -52,6 +52,32 @@ struct Cli {
     /// No status or event lines on stderr.
     #[arg(long)]
     quiet: bool,
+}
+
+/// A number in `lo..=hi` s (`lo` excluded when `open_lo`), for clap.
+fn seconds_in(text: &str, lo: f64, hi: f64, open_lo: bool) -> Result<f64, String> {
+    let x: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number, found {text:?}"))?;
+    let above = if open_lo { x > lo } else { x >= lo };
+    if x.is_finite() && above && x <= hi {
+        Ok(x)
+    } else {
+        let open = if open_lo { "(" } else { "[" };
+        Err(format!(
+            "must be within {open}{lo}, {hi}] s, found {}",
+            text.trim()
+        ))
+    }
+}
+
+fn sample_time(text: &str) -> Result<f64, String> {
+    seconds_in(text, 0.001, 0.1, false)
+}
+
+fn duration(text: &str) -> Result<f64, String> {
+    seconds_in(text, 0.0, crate::config::MAX_DURATION_S, true)
 }
 
 fn settings(cli: Cli) -> anyhow::Result<RunSettings> {

@@ -402,6 +402,13 @@ fn unit_quaternion(key: &'static str, q: &[f64; 4]) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// Longest run or scenario time, s (a week): longer values would overflow the timers.
+pub const MAX_DURATION_S: f64 = 604_800.0;
+/// Longest lockstep answer timeout, s.
+pub const MAX_ANSWER_TIMEOUT_S: f64 = 60.0;
+/// Highest servo bandwidth, Hz (the servo substeps in proportion to it).
+pub const MAX_SERVO_BANDWIDTH_HZ: f64 = 1000.0;
+
 impl EmulatorConfig {
     /// Reads and validates a file.
     ///
@@ -434,13 +441,24 @@ impl EmulatorConfig {
                 "must be within 0.001..=0.1 s",
             ));
         }
-        if !(t.lockstep_answer_timeout_s.is_finite() && t.lockstep_answer_timeout_s > 0.0) {
-            return Err(invalid("timing.lockstep_answer_timeout_s", "must be > 0"));
+        if !(t.lockstep_answer_timeout_s > 0.0
+            && t.lockstep_answer_timeout_s <= MAX_ANSWER_TIMEOUT_S)
+        {
+            return Err(invalid(
+                "timing.lockstep_answer_timeout_s",
+                "must be within (0, 60] s",
+            ));
         }
         if t.realtime_priority > 99 {
             return Err(invalid("timing.realtime_priority", "must be 0..=99"));
         }
         finite_nonneg("timing.duration_s", &[t.duration_s])?;
+        if t.duration_s > MAX_DURATION_S {
+            return Err(invalid(
+                "timing.duration_s",
+                "must be at most 604800 s (a week)",
+            ));
+        }
 
         let q = &self.krc.quality;
         let levels = [
@@ -519,8 +537,8 @@ impl EmulatorConfig {
 
         let s = &self.servo;
         if s.model == ServoModelKind::SecondOrder {
-            if !(s.bandwidth_hz.is_finite() && s.bandwidth_hz > 0.0) {
-                return Err(invalid("servo.bandwidth_hz", "must be > 0"));
+            if !(s.bandwidth_hz > 0.0 && s.bandwidth_hz <= MAX_SERVO_BANDWIDTH_HZ) {
+                return Err(invalid("servo.bandwidth_hz", "must be within (0, 1000] Hz"));
             }
             if !(s.damping_ratio.is_finite() && s.damping_ratio > 0.0) {
                 return Err(invalid("servo.damping_ratio", "must be > 0"));

@@ -159,6 +159,15 @@ fn nonneg(key: &'static str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
+/// A time of the scenario, s: within `[0, MAX_DURATION_S]`.
+fn time(key: &'static str, v: f64) -> Result<(), ConfigError> {
+    if (0.0..=crate::config::MAX_DURATION_S).contains(&v) {
+        Ok(())
+    } else {
+        Err(invalid(key, "must be within 0..=604800 s (a week)"))
+    }
+}
+
 fn window(key: &'static str, w: Option<[f64; 2]>) -> Result<(), ConfigError> {
     match w {
         Some([a, b]) if !(a.is_finite() && b.is_finite() && a >= 0.0 && b > a) => {
@@ -206,10 +215,11 @@ impl Scenario {
     /// [`ConfigError::Invalid`] naming the first bad key.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if let Some(d) = self.duration_s {
-            nonneg("duration_s", d)?;
+            time("duration_s", d)?;
         }
         for seg in &self.world.wrench {
-            nonneg("world.wrench.start_s", seg.start_s)?;
+            time("world.wrench.start_s", seg.start_s)?;
+            time("world.wrench.end_s", seg.end_s)?;
             nonneg("world.wrench.ramp_s", seg.ramp_s)?;
             if !(seg.end_s.is_finite() && seg.end_s > seg.start_s) {
                 return Err(invalid(
@@ -229,7 +239,7 @@ impl Scenario {
         if let Some(s) = &self.world.spring {
             nonneg("world.spring.stiffness_n_per_m", s.stiffness_n_per_m)?;
             nonneg("world.spring.damping_n_s_per_m", s.damping_n_s_per_m)?;
-            nonneg("world.spring.start_s", s.start_s)?;
+            time("world.spring.start_s", s.start_s)?;
             if let Some(end) = s.end_s
                 && !(end.is_finite() && end > s.start_s)
             {

@@ -1,4 +1,5 @@
 //! The dq-admittance daemon library (work in progress).
+pub mod args;
 pub mod config;
 pub mod demo;
 pub mod experiment;

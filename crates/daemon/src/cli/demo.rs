@@ -11,8 +11,8 @@ pub(crate) struct DemoArgs {
     /// Emulator scenario (config/scenarios/NAME.toml).
     #[arg(long, default_value = "push-release")]
     scenario: String,
-    /// Emulated time, s (default: the scenario's).
-    #[arg(long, value_name = "N")]
+    /// Emulated time, s (default: the scenario's; at most a day).
+    #[arg(long, value_name = "N", value_parser = dq_admittance::args::run_seconds)]
     seconds: Option<f64>,
     /// Lockstep: simulated time, as fast as the daemon answers.
     #[arg(long)]

@@ -11,6 +11,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use dq_admittance::args;
 use dq_admittance::latency_bench::{FloorOptions, ThreadPlacement, echo_floor, log_timing};
 
 use super::EXIT_IO;
@@ -19,23 +20,23 @@ use super::EXIT_IO;
 #[derive(Debug, clap::Args)]
 pub(crate) struct FloorArgs {
     /// Period of the sender, s (the FRI sample time).
-    #[arg(long, value_name = "SECONDS", default_value_t = 0.001)]
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.001, value_parser = args::sample_time)]
     sample_time: f64,
     /// Run length, s.
-    #[arg(long, value_name = "N", default_value_t = 60.0)]
+    #[arg(long, value_name = "N", default_value_t = 60.0, value_parser = args::run_seconds)]
     seconds: f64,
     /// CPU of the responder (the daemon's `realtime.cpu`), and of the sender unless
     /// `--sender-cpu` is given.
-    #[arg(long, value_name = "C")]
+    #[arg(long, value_name = "C", value_parser = args::cpu)]
     cpu: Option<usize>,
     /// CPU of the sender (where the emulator runs).
-    #[arg(long, value_name = "C")]
+    #[arg(long, value_name = "C", value_parser = args::cpu)]
     sender_cpu: Option<usize>,
     /// SCHED_FIFO priority of the responder (the daemon's `realtime.priority`); 0: none.
-    #[arg(long, value_name = "P", default_value_t = 80)]
+    #[arg(long, value_name = "P", default_value_t = 80, value_parser = args::priority)]
     priority: i32,
     /// SCHED_FIFO priority of the sender (the emulator's `timing.realtime_priority`); 0: none.
-    #[arg(long, value_name = "P", default_value_t = 80)]
+    #[arg(long, value_name = "P", default_value_t = 80, value_parser = args::priority)]
     sender_priority: i32,
     /// Skip `mlockall`.
     #[arg(long)]
@@ -109,7 +110,7 @@ pub(crate) struct LogTimingArgs {
     #[arg(required = true)]
     files: Vec<PathBuf>,
     /// Warm-up left out of the steady-state figures, s of the session.
-    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    #[arg(long, value_name = "S", default_value_t = 0.0, value_parser = args::skip_seconds)]
     skip_s: f64,
 }
 

@@ -99,16 +99,16 @@ pub enum DissipationArg {
 #[derive(Debug, Clone, clap::Args)]
 pub struct ExperimentArgs {
     /// Number of random desired poses for the statistical comparison.
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, value_parser = crate::args::sample_count)]
     pub samples: usize,
     /// Length of every free-motion run (s).
-    #[arg(long, default_value_t = 35.0)]
+    #[arg(long, default_value_t = 35.0, value_parser = crate::args::simulated_seconds)]
     pub duration: f64,
     /// Sample time (s).
-    #[arg(long, default_value_t = 0.005)]
+    #[arg(long, default_value_t = 0.005, value_parser = crate::args::step_seconds)]
     pub dt: f64,
     /// Standard deviation (rad) of each joint of the desired configurations around q0.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = crate::args::sigma_rad)]
     pub sigma: f64,
     /// Seed of the ChaCha20 stream that draws the desired configurations.
     #[arg(long, default_value_t = 1)]
