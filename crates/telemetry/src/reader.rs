@@ -37,6 +37,8 @@ const MAX_CHUNK_BYTES: u64 = 2 << 30;
 enum Stop {
     /// The MCAP reader's error.
     Mcap(mcap::McapError),
+    /// A length inside a record (a string, a map) that runs past the record.
+    Length { opcode: u8, len: usize },
     /// A chunk header whose sizes cannot be those of a chunk in this file.
     ChunkSize {
         compression: String,
@@ -56,6 +58,10 @@ impl std::fmt::Display for Stop {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Mcap(e) => write!(f, "{e}"),
+            Self::Length { opcode, len } => write!(
+                f,
+                "corrupt record (opcode {opcode:#04x}, {len} bytes): a length inside it runs past its end"
+            ),
             Self::ChunkSize {
                 compression,
                 compressed,
@@ -164,6 +170,87 @@ enum Topic {
     Other,
 }
 
+/// Opcodes of the records the reader uses; the others (header, footer, indexes, statistics,
+/// attachments, summary offsets) are skipped unparsed.
+const USED: [u8; 5] = [
+    mcap::records::op::SCHEMA,
+    mcap::records::op::CHANNEL,
+    mcap::records::op::MESSAGE,
+    mcap::records::op::CHUNK,
+    mcap::records::op::METADATA,
+];
+
+/// A cursor over a record's fields that checks every length prefix against what is left.
+struct Fields<'a> {
+    rest: &'a [u8],
+}
+
+impl Fields<'_> {
+    fn skip(&mut self, n: u64) -> Result<(), ()> {
+        let n = usize::try_from(n).map_err(|_| ())?;
+        self.rest = self.rest.get(n..).ok_or(())?;
+        Ok(())
+    }
+
+    fn u32(&mut self) -> Result<u32, ()> {
+        let b = self.rest.get(..4).ok_or(())?;
+        let v = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        self.rest = &self.rest[4..];
+        Ok(v)
+    }
+
+    /// A `u32`-prefixed string or byte array.
+    fn bytes(&mut self) -> Result<(), ()> {
+        let n = self.u32()?;
+        self.skip(u64::from(n))
+    }
+
+    /// A map of strings: a `u32` byte length, then that many bytes of string pairs.
+    fn string_map(&mut self) -> Result<(), ()> {
+        let n = usize::try_from(self.u32()?).map_err(|_| ())?;
+        let body = self.rest.get(..n).ok_or(())?;
+        self.rest = &self.rest[n..];
+        let mut inner = Fields { rest: body };
+        while !inner.rest.is_empty() {
+            inner.bytes()?;
+            inner.bytes()?;
+        }
+        Ok(())
+    }
+}
+
+/// Parses a record the reader uses (`None`: one it skips), after checking that every length
+/// prefix in it fits in the record: the parser reserves a string's claimed length before
+/// reading it, so an unchecked corrupt length would allocate up to 4 GiB.
+fn parse(opcode: u8, data: &[u8]) -> Result<Option<Record<'_>>, Stop> {
+    if !USED.contains(&opcode) {
+        return Ok(None);
+    }
+    let mut f = Fields { rest: data };
+    let fits = match opcode {
+        mcap::records::op::SCHEMA => f
+            .skip(2)
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.bytes()),
+        mcap::records::op::CHANNEL => f
+            .skip(4)
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.string_map()),
+        mcap::records::op::CHUNK => f.skip(28).and_then(|()| f.bytes()),
+        mcap::records::op::METADATA => f.bytes().and_then(|()| f.string_map()),
+        _ => Ok(()),
+    };
+    if fits.is_err() {
+        return Err(Stop::Length {
+            opcode,
+            len: data.len(),
+        });
+    }
+    Ok(Some(mcap::parse_record(opcode, data)?))
+}
+
 /// The records of one chunk, all decoded (and its CRC checked) before any is used.
 ///
 /// The chunk's own record bytes are handed to a second byte reader whose record length
@@ -207,7 +294,9 @@ fn chunk_records(
                 reader.notify_read(n);
             }
             LinearReadEvent::Record { opcode, data } => {
-                records.push(mcap::parse_record(opcode, data)?.into_owned());
+                if let Some(record) = parse(opcode, data)? {
+                    records.push(record.into_owned());
+                }
             }
         }
     }
@@ -427,9 +516,10 @@ impl LogReader {
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let len = RECORD_PREFIX + data.len() as u64;
-                    let outcome = mcap::parse_record(opcode, data)
-                        .map_err(Stop::from)
-                        .and_then(|r| self.decoder.record(r, data));
+                    let outcome = parse(opcode, data).and_then(|r| match r {
+                        Some(r) => self.decoder.record(r, data),
+                        None => Ok(()),
+                    });
                     match outcome {
                         Ok(()) => {
                             let report = &mut self.decoder.report;
