@@ -9,6 +9,11 @@ use serde::Deserialize;
 
 use crate::error::{ConfigError, invalid};
 
+#[path = "config_checks.rs"]
+mod checks;
+pub use checks::{MAX_ANSWER_TIMEOUT_S, MAX_DURATION_S, MAX_SERVO_BANDWIDTH_HZ};
+use checks::{finite, finite_nonneg, unit_quaternion};
+
 /// The whole file.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -376,38 +381,6 @@ impl Default for SensorConfig {
         }
     }
 }
-
-fn finite_nonneg(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
-    if values.iter().all(|v| v.is_finite() && *v >= 0.0) {
-        Ok(())
-    } else {
-        Err(invalid(key, "must be finite and >= 0"))
-    }
-}
-
-fn finite(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(invalid(key, "must be finite"))
-    }
-}
-
-fn unit_quaternion(key: &'static str, q: &[f64; 4]) -> Result<(), ConfigError> {
-    finite(key, q)?;
-    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if (norm - 1.0).abs() > 1e-6 {
-        return Err(invalid(key, "must be a unit quaternion [w, x, y, z]"));
-    }
-    Ok(())
-}
-
-/// Longest run or scenario time, s (a week): longer values would overflow the timers.
-pub const MAX_DURATION_S: f64 = 604_800.0;
-/// Longest lockstep answer timeout, s.
-pub const MAX_ANSWER_TIMEOUT_S: f64 = 60.0;
-/// Highest servo bandwidth, Hz (the servo substeps in proportion to it).
-pub const MAX_SERVO_BANDWIDTH_HZ: f64 = 1000.0;
 
 impl EmulatorConfig {
     /// Reads and validates a file.

@@ -9,6 +9,7 @@
 mod error;
 mod gains;
 mod reader;
+mod reader_ranges;
 mod validate;
 
 pub mod derived;

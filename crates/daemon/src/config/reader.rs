@@ -188,6 +188,15 @@ fn number_of(v: &DeValue<'_>) -> Option<f64> {
     }
 }
 
+/// A number for a message: plain, or in exponent form when plain would be long.
+pub(crate) fn show(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e9).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// One section of the document; getters push issues into the sink.
 #[derive(Debug)]
 pub(crate) struct Section<'r, 'a> {
@@ -308,45 +317,9 @@ impl<'r, 'a> Section<'r, 'a> {
         if ok(x) {
             Some(x)
         } else {
-            self.error(name, format!("{rule}, found {x}"));
+            self.error(name, format!("{rule}, found {}", show(x)));
             None
         }
-    }
-
-    /// A finite number in `lo..=hi`; `unit` (with its leading space) for the message.
-    pub(crate) fn number_in(&mut self, name: &str, lo: f64, hi: f64, unit: &str) -> Option<f64> {
-        self.number_where(
-            name,
-            |x| (lo..=hi).contains(&x),
-            &format!("must be within {lo}..={hi}{unit}"),
-        )
-    }
-
-    /// A finite number in `(0, hi]`.
-    pub(crate) fn positive_at_most(&mut self, name: &str, hi: f64, unit: &str) -> Option<f64> {
-        self.number_where(
-            name,
-            |x| x > 0.0 && x <= hi,
-            &format!("must be > 0 and at most {hi}{unit}"),
-        )
-    }
-
-    /// `N` finite numbers, each at most `max` in magnitude (an offset, a position).
-    pub(crate) fn offset<const N: usize>(
-        &mut self,
-        name: &str,
-        max: f64,
-        unit: &str,
-    ) -> Option<SVector<f64, N>> {
-        let v = self.vector::<N>(name)?;
-        if let Some((i, x)) = v.iter().enumerate().find(|(_, x)| x.abs() > max) {
-            self.error(
-                name,
-                format!("element [{i}] must be within -{max}..={max}{unit}, found {x}"),
-            );
-            return None;
-        }
-        Some(v)
     }
 
     /// An integer in `lo..=hi`.
