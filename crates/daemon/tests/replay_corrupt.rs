@@ -30,7 +30,7 @@ const FIXTURE: &str = concat!(
 const FLIPS: usize = 300;
 /// Copies with other damage (bytes overwritten, a length field set to all ones, cut short).
 const OTHERS: usize = 60;
-/// The whole test must end within this (it takes about 15 s in a debug build).
+/// The whole test must end within this (it takes about 6 s in a debug build: 720 runs).
 const BUDGET: Duration = Duration::from_secs(240);
 
 /// Exit status of `dq-admittance replay --quiet [--verify] PATH`; `None` for a signal.
