@@ -9,6 +9,11 @@ use serde::Deserialize;
 
 use crate::error::{ConfigError, invalid};
 
+#[path = "config_checks.rs"]
+mod checks;
+pub use checks::{MAX_ANSWER_TIMEOUT_S, MAX_DURATION_S, MAX_SERVO_BANDWIDTH_HZ};
+use checks::{finite, finite_nonneg, unit_quaternion};
+
 /// The whole file.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -377,31 +382,6 @@ impl Default for SensorConfig {
     }
 }
 
-fn finite_nonneg(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
-    if values.iter().all(|v| v.is_finite() && *v >= 0.0) {
-        Ok(())
-    } else {
-        Err(invalid(key, "must be finite and >= 0"))
-    }
-}
-
-fn finite(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(invalid(key, "must be finite"))
-    }
-}
-
-fn unit_quaternion(key: &'static str, q: &[f64; 4]) -> Result<(), ConfigError> {
-    finite(key, q)?;
-    let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if (norm - 1.0).abs() > 1e-6 {
-        return Err(invalid(key, "must be a unit quaternion [w, x, y, z]"));
-    }
-    Ok(())
-}
-
 impl EmulatorConfig {
     /// Reads and validates a file.
     ///
@@ -434,13 +414,24 @@ impl EmulatorConfig {
                 "must be within 0.001..=0.1 s",
             ));
         }
-        if !(t.lockstep_answer_timeout_s.is_finite() && t.lockstep_answer_timeout_s > 0.0) {
-            return Err(invalid("timing.lockstep_answer_timeout_s", "must be > 0"));
+        if !(t.lockstep_answer_timeout_s > 0.0
+            && t.lockstep_answer_timeout_s <= MAX_ANSWER_TIMEOUT_S)
+        {
+            return Err(invalid(
+                "timing.lockstep_answer_timeout_s",
+                "must be within (0, 60] s",
+            ));
         }
         if t.realtime_priority > 99 {
             return Err(invalid("timing.realtime_priority", "must be 0..=99"));
         }
         finite_nonneg("timing.duration_s", &[t.duration_s])?;
+        if t.duration_s > MAX_DURATION_S {
+            return Err(invalid(
+                "timing.duration_s",
+                "must be at most 604800 s (a week)",
+            ));
+        }
 
         let q = &self.krc.quality;
         let levels = [
@@ -519,8 +510,8 @@ impl EmulatorConfig {
 
         let s = &self.servo;
         if s.model == ServoModelKind::SecondOrder {
-            if !(s.bandwidth_hz.is_finite() && s.bandwidth_hz > 0.0) {
-                return Err(invalid("servo.bandwidth_hz", "must be > 0"));
+            if !(s.bandwidth_hz > 0.0 && s.bandwidth_hz <= MAX_SERVO_BANDWIDTH_HZ) {
+                return Err(invalid("servo.bandwidth_hz", "must be within (0, 1000] Hz"));
             }
             if !(s.damping_ratio.is_finite() && s.damping_ratio > 0.0) {
                 return Err(invalid("servo.damping_ratio", "must be > 0"));

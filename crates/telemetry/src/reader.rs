@@ -24,6 +24,78 @@ const READ_BLOCK: usize = 1 << 20;
 const MAGIC_LEN: u64 = 8;
 /// Opcode and length prefix of every record, bytes.
 const RECORD_PREFIX: u64 = 9;
+/// Largest uncompressed size a chunk may claim per compressed byte. The writer's chunks
+/// compress about 5:1; the bound keeps a corrupt size field from allocating more than this
+/// multiple of the file (the decompressor reserves the claimed size up front).
+const MAX_CHUNK_RATIO: u64 = 256;
+/// Largest uncompressed chunk, bytes: the writer's largest `chunk_bytes` (1 GiB) and room for
+/// the message that crosses it.
+const MAX_CHUNK_BYTES: u64 = 2 << 30;
+
+/// Why reading a file stopped before its end.
+#[derive(Debug)]
+enum Stop {
+    /// The MCAP reader's error.
+    Mcap(mcap::McapError),
+    /// A length inside a record (a string, a map) that runs past the record.
+    Length { opcode: u8, len: usize },
+    /// A chunk header whose sizes cannot be those of a chunk in this file.
+    ChunkSize {
+        compression: String,
+        compressed: u64,
+        uncompressed: u64,
+        available: usize,
+    },
+}
+
+impl From<mcap::McapError> for Stop {
+    fn from(e: mcap::McapError) -> Self {
+        Self::Mcap(e)
+    }
+}
+
+impl std::fmt::Display for Stop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Mcap(e) => write!(f, "{e}"),
+            Self::Length { opcode, len } => write!(
+                f,
+                "corrupt record (opcode {opcode:#04x}, {len} bytes): a length inside it runs past its end"
+            ),
+            Self::ChunkSize {
+                compression,
+                compressed,
+                uncompressed,
+                available,
+            } => write!(
+                f,
+                "corrupt chunk header: {compressed} compressed bytes ({available} in the record) \
+                 claiming {uncompressed} bytes uncompressed (compression {compression:?})"
+            ),
+        }
+    }
+}
+
+/// Refuses chunk sizes that no chunk of this file can have, before anything is allocated
+/// from them.
+fn check_chunk(header: &mcap::records::ChunkHeader, available: usize) -> Result<(), Stop> {
+    let compressed = header.compressed_size;
+    let uncompressed = header.uncompressed_size;
+    let plausible = if header.compression.is_empty() {
+        uncompressed == compressed
+    } else {
+        uncompressed <= compressed.saturating_mul(MAX_CHUNK_RATIO).max(4096)
+    };
+    if compressed == available as u64 && uncompressed <= MAX_CHUNK_BYTES && plausible {
+        return Ok(());
+    }
+    Err(Stop::ChunkSize {
+        compression: header.compression.clone(),
+        compressed,
+        uncompressed,
+        available,
+    })
+}
 
 /// A config as logged on `/lwr/config`: at session start, at each reload, and at the start of
 /// each rotated file (the same text again, so each file stands alone).
@@ -96,6 +168,139 @@ enum Topic {
     Config,
     FlightRecorder,
     Other,
+}
+
+/// Opcodes of the records the reader uses; the others (header, footer, indexes, statistics,
+/// attachments, summary offsets) are skipped unparsed.
+const USED: [u8; 5] = [
+    mcap::records::op::SCHEMA,
+    mcap::records::op::CHANNEL,
+    mcap::records::op::MESSAGE,
+    mcap::records::op::CHUNK,
+    mcap::records::op::METADATA,
+];
+
+/// A cursor over a record's fields that checks every length prefix against what is left.
+struct Fields<'a> {
+    rest: &'a [u8],
+}
+
+impl Fields<'_> {
+    fn skip(&mut self, n: u64) -> Result<(), ()> {
+        let n = usize::try_from(n).map_err(|_| ())?;
+        self.rest = self.rest.get(n..).ok_or(())?;
+        Ok(())
+    }
+
+    fn u32(&mut self) -> Result<u32, ()> {
+        let b = self.rest.get(..4).ok_or(())?;
+        let v = u32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+        self.rest = &self.rest[4..];
+        Ok(v)
+    }
+
+    /// A `u32`-prefixed string or byte array.
+    fn bytes(&mut self) -> Result<(), ()> {
+        let n = self.u32()?;
+        self.skip(u64::from(n))
+    }
+
+    /// A map of strings: a `u32` byte length, then that many bytes of string pairs.
+    fn string_map(&mut self) -> Result<(), ()> {
+        let n = usize::try_from(self.u32()?).map_err(|_| ())?;
+        let body = self.rest.get(..n).ok_or(())?;
+        self.rest = &self.rest[n..];
+        let mut inner = Fields { rest: body };
+        while !inner.rest.is_empty() {
+            inner.bytes()?;
+            inner.bytes()?;
+        }
+        Ok(())
+    }
+}
+
+/// Parses a record the reader uses (`None`: one it skips), after checking that every length
+/// prefix in it fits in the record: the parser reserves a string's claimed length before
+/// reading it, so an unchecked corrupt length would allocate up to 4 GiB.
+fn parse(opcode: u8, data: &[u8]) -> Result<Option<Record<'_>>, Stop> {
+    if !USED.contains(&opcode) {
+        return Ok(None);
+    }
+    let mut f = Fields { rest: data };
+    let fits = match opcode {
+        mcap::records::op::SCHEMA => f
+            .skip(2)
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.bytes()),
+        mcap::records::op::CHANNEL => f
+            .skip(4)
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.bytes())
+            .and_then(|()| f.string_map()),
+        mcap::records::op::CHUNK => f.skip(28).and_then(|()| f.bytes()),
+        mcap::records::op::METADATA => f.bytes().and_then(|()| f.string_map()),
+        _ => Ok(()),
+    };
+    if fits.is_err() {
+        return Err(Stop::Length {
+            opcode,
+            len: data.len(),
+        });
+    }
+    Ok(Some(mcap::parse_record(opcode, data)?))
+}
+
+/// The records of one chunk, all decoded (and its CRC checked) before any is used.
+///
+/// The chunk's own record bytes are handed to a second byte reader whose record length
+/// limit is the chunk's (checked) uncompressed size, so neither the decompressed buffer nor
+/// any record length claimed inside the chunk can allocate beyond that.
+fn chunk_records(
+    header: &mcap::records::ChunkHeader,
+    compressed: usize,
+    raw: &[u8],
+) -> Result<Vec<Record<'static>>, Stop> {
+    check_chunk(header, compressed)?;
+    let limit = usize::try_from(header.uncompressed_size)
+        .unwrap_or(usize::MAX)
+        .max(raw.len());
+    let options = LinearReaderOptions::default()
+        .with_skip_start_magic(true)
+        .with_skip_end_magic(true)
+        .with_emit_chunks(false)
+        .with_validate_chunk_crcs(true)
+        .with_prevalidate_chunk_crcs(true)
+        .with_record_length_limit(limit);
+    let mut reader = LinearReader::new_with_options(options);
+    let mut prefix = [0u8; RECORD_PREFIX as usize];
+    prefix[0] = mcap::records::op::CHUNK;
+    prefix[1..].copy_from_slice(&(raw.len() as u64).to_le_bytes());
+    let mut sources: [&[u8]; 2] = [&prefix, raw];
+    let mut records = Vec::new();
+    while let Some(event) = reader.next_event() {
+        match event? {
+            LinearReadEvent::ReadRequest(need) => {
+                let source = sources.iter_mut().find(|s| !s.is_empty());
+                let n = match source {
+                    Some(source) => {
+                        let n = need.min(source.len());
+                        reader.insert(n).copy_from_slice(&source[..n]);
+                        *source = &source[n..];
+                        n
+                    }
+                    None => 0,
+                };
+                reader.notify_read(n);
+            }
+            LinearReadEvent::Record { opcode, data } => {
+                if let Some(record) = parse(opcode, data)? {
+                    records.push(record.into_owned());
+                }
+            }
+        }
+    }
+    Ok(records)
 }
 
 /// Decoding state separate from the byte reader, so records borrowed from the reader can be
@@ -191,8 +396,9 @@ impl Decoder {
         self.pending.push_back(item.map_err(TelemetryError::from));
     }
 
-    /// Handles one record; `Err` stops reading (reported, not returned).
-    fn record(&mut self, record: Record<'_>) -> Result<(), mcap::McapError> {
+    /// Handles one record (`raw`: its bytes after the length prefix); `Err` stops reading
+    /// (reported, not returned).
+    fn record(&mut self, record: Record<'_>, raw: &[u8]) -> Result<(), Stop> {
         match record {
             Record::Schema { header, data } => {
                 self.schemas
@@ -207,12 +413,8 @@ impl Decoder {
             Record::Chunk { header, data } => {
                 // Decode the whole chunk before taking any of it, so a corrupt chunk is
                 // dropped whole and `readable_bytes` stays a clean record boundary.
-                let mut inner = Vec::new();
-                for rec in mcap::read::ChunkReader::new(header, &data)? {
-                    inner.push(rec?);
-                }
-                for rec in inner {
-                    self.record(rec)?;
+                for rec in chunk_records(&header, data.len(), raw)? {
+                    self.record(rec, &[])?;
                 }
                 self.report.chunks += 1;
             }
@@ -319,8 +521,10 @@ impl LogReader {
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let len = RECORD_PREFIX + data.len() as u64;
-                    let outcome =
-                        mcap::parse_record(opcode, data).and_then(|r| self.decoder.record(r));
+                    let outcome = parse(opcode, data).and_then(|r| match r {
+                        Some(r) => self.decoder.record(r, data),
+                        None => Ok(()),
+                    });
                     match outcome {
                         Ok(()) => {
                             let report = &mut self.decoder.report;

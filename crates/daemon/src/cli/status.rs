@@ -113,7 +113,8 @@ fn print_status(s: &Value) -> std::io::Result<()> {
     } else {
         outln!(
             "sensor:           streaming, {record_age}, {} start requests, {} stream restarts",
-            sensor["start_requests"], sensor["stream_restarts"]
+            sensor["start_requests"],
+            sensor["stream_restarts"]
         )?;
     }
     outln!(

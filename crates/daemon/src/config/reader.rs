@@ -188,6 +188,15 @@ fn number_of(v: &DeValue<'_>) -> Option<f64> {
     }
 }
 
+/// A number for a message: plain, or in exponent form when plain would be long.
+pub(crate) fn show(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e9).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// One section of the document; getters push issues into the sink.
 #[derive(Debug)]
 pub(crate) struct Section<'r, 'a> {
@@ -308,7 +317,7 @@ impl<'r, 'a> Section<'r, 'a> {
         if ok(x) {
             Some(x)
         } else {
-            self.error(name, format!("{rule}, found {x}"));
+            self.error(name, format!("{rule}, found {}", show(x)));
             None
         }
     }
