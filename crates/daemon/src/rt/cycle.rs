@@ -352,8 +352,8 @@ impl RtLoop {
     }
 
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
-        let now = sys::realtime_ns();
-        self.drain_sensor(now);
+        // The measurement's receive stamp stands for "now" (no clock read on the answer's path).
+        self.drain_sensor(rx_ns);
         let sample = self.rdt.take_newest();
         let sensor_lost_total = self.rdt.stats().sequence.lost;
         self.monitor.sensor_losses.store(sensor_lost_total, Relaxed);
