@@ -5,7 +5,8 @@
 # 10 minutes (its stream stops for 2 s and only comes back after a new start request) and a
 # gain reload every 5 minutes (stiffness_translation alternating between two values, SIGHUP).
 # The operator's part is played by this script: once a second it reads `status --json`, and
-# when a fault is latched and the sensor streams again it sends `clear-fault`.
+# when a fault is latched and the sensor streams again (its last record less than 20 ms old) it
+# sends `clear-fault`.
 #
 # What it prints (docs/performance.md, "Soak"): deadline misses, faults by kind and the clears,
 # sensor stream restarts and start requests, reloads applied, the daemon's VmRSS and VmLck at
@@ -119,7 +120,7 @@ while kill -0 "$emulator" 2>/dev/null; do
     elapsed=$(( $(date +%s) - started ))
     "$bin/dq-admittance" status --json --socket "$socket" > "$work/status.json" 2>/dev/null || continue
     if [[ -z $rss_1min && $elapsed -ge 60 ]]; then rss_1min=$(memory); fi
-    if [[ $(jq -r '.status.fault != null and .status.sensor.state == "streaming"' "$work/status.json") == true ]]; then
+    if [[ $(jq -r '.status.fault != null and .status.sensor.state == "streaming" and (.status.sensor.last_record_age_ms // 1e9) < 20' "$work/status.json") == true ]]; then
         jq -c '{t: '"$elapsed"', fault: .status.fault.kind, cycle: .status.fault.cycle}' "$work/status.json" >> "$work/clears.jsonl"
         "$bin/dq-admittance" clear-fault --socket "$socket" > /dev/null && clears=$((clears + 1))
     fi
