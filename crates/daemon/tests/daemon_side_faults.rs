@@ -43,6 +43,11 @@ fn with_closed_stdout(args: &[&str], stdin: &str) -> (Option<i32>, String) {
     // The child may stop reading (and close stdin) as soon as its output fails.
     let _ = input.write_all(stdin.as_bytes());
     drop(input);
+    exit_and_stderr(child)
+}
+
+/// Waits for `child` (killed after 60 s) and returns its exit code and its stderr (piped).
+fn exit_and_stderr(mut child: std::process::Child) -> (Option<i32>, String) {
     let t0 = Instant::now();
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
@@ -373,7 +378,7 @@ fn socket_path_on_a_regular_file_or_directory_refuses_to_start() {
         }
         let config = dir.path().join("dq-admittance.toml");
         std::fs::write(&config, daemon_common::config_text(dir.path())).unwrap();
-        let mut child = Command::new(EXE)
+        let child = Command::new(EXE)
             .arg("run")
             .arg("--config")
             .arg(&config)
@@ -381,25 +386,8 @@ fn socket_path_on_a_regular_file_or_directory_refuses_to_start() {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
-        let t0 = Instant::now();
-        let status = loop {
-            if let Some(s) = child.try_wait().unwrap() {
-                break s;
-            }
-            if t0.elapsed() > Duration::from_secs(60) {
-                let _ = child.kill();
-                break child.wait().unwrap();
-            }
-            std::thread::sleep(Duration::from_millis(20));
-        };
-        let mut err = String::new();
-        child
-            .stderr
-            .take()
-            .unwrap()
-            .read_to_string(&mut err)
-            .unwrap();
-        assert_eq!(status.code(), Some(1), "{err}");
+        let (code, err) = exit_and_stderr(child);
+        assert_eq!(code, Some(1), "{err}");
         let kind = if make_dir {
             "a directory"
         } else {
