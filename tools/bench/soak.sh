@@ -138,7 +138,8 @@ kill -TERM "$daemon"
 wait "$daemon" || { echo "soak: the daemon failed:" >&2; tail "$work/daemon.err" >&2; exit 1; }
 
 s=$work/status-last.json
-first_part=$(ls "$work"/log/*.mcap | head -n 1)
+# The unsuffixed name is the first part (`ls` sorts `-001` before it).
+first_part=$(ls "$work"/log/*.mcap | grep -v -- "-[0-9][0-9][0-9]\.mcap$" | head -n 1)
 verify=$("$bin/dq-admittance" replay --verify "$first_part" 2>&1 | tail -n 3) || verify="FAILED: $verify"
 echo
 echo "Soak, $seconds s at 1 ms, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
