@@ -90,7 +90,8 @@ impl Default for TimingConfig {
     }
 }
 
-/// `[krc.quality]`: our own thresholds (no KUKA source gives them, reference/fri.md §6).
+/// `[krc.quality]`: our own thresholds (no KUKA source gives them; docs/protocols.md, "Choices
+/// where the sources are unsure").
 /// Latency and jitter limits are fractions of the sample time. A level needs all of its
 /// conditions; the highest level met wins; below `bad` it is UNACCEPTABLE.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -270,7 +271,8 @@ impl Default for ServoConfig {
     }
 }
 
-/// Mini45 calibrations of reference/netft.md §8.
+/// Mini45 calibrations (ATI's rated ranges; docs/protocols.md, part 2, "Emulator side", says
+/// where the resolutions come from).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 pub enum Mini45Calibration {
     /// ±145 N (Fz ±290 N), ±5 Nm.

@@ -2,13 +2,14 @@
 """Writes config/lwr4plus.urdf: a KUKA LWR4+ with primitive geometry, built by us from facts.
 
 Kinematics: the standard-DH table of DQ Robotics' KukaLw4Robot (d = 0.31, 0, 0.40, 0, 0.39, 0, 0 m;
-alpha = +-pi/2; a = 0; see shared/reference/dqrobotics.md section 2). URDF rotates a joint after its
+alpha = +-pi/2; a = 0; see docs/control-law.md). URDF rotates a joint after its
 fixed origin while standard DH rotates first, so URDF link i is DH frame i-1 turned by q_i: joint 1's
 origin is the identity and joint i+1's origin in link i is Tz(d_i) Rx(alpha_i). Link 7 is then the DH
 end frame (wrist point), the pose the controller calls x. The flange sits 0.078 m further along z.
 
-Limits: position +-170/120 deg, velocity and effort as in shared/reference/fri.md section 2 ([URDF]
-columns). No meshes, no inertias (display only). Run from the repository root:
+Limits: position +-170/120 deg, velocity and effort as in the open-source LWR4+ URDF of
+CentroEPiaggio/kuka-lwr (see "Joint limits" in docs/protocols.md). No meshes, no inertias
+(display only). Run from the repository root:
 
     python3 tools/urdf/gen_lwr4plus_urdf.py > config/lwr4plus.urdf
 

@@ -1,4 +1,4 @@
-//! The dq-admittance daemon library (work in progress).
+//! The dq-admittance daemon library.
 pub mod args;
 pub mod config;
 pub mod demo;

@@ -1,8 +1,8 @@
 //! Jacobians of the log/exp maps: `Q4`, `Q8` and their time derivatives (paper eq. 1),
 //! `W`, `E` and their inverses (paper eq. 2-4), and DQ Robotics' generalized Jacobian `G`.
 //!
-//! Closed forms (reference/dqrobotics.md §1.7). With `r = P(x)`, `h = φ/2`, axis `n`,
-//! `θ = sin(h)/h` and `γ = cos(h) - θ`:
+//! Closed forms of DQ Robotics' `Q4`/`Q8` (Savino et al. 2020; docs/control-law.md). With
+//! `r = P(x)`, `h = φ/2`, axis `n`, `θ = sin(h)/h` and `γ = cos(h) - θ`:
 //!
 //! ```text
 //! Q4(r) = [ -vec3(r)ᵀ ; θ I + γ n nᵀ ]          Q8(x) = [ Q4        0      ]
@@ -187,7 +187,8 @@ fn q4_dot_columns(
 }
 
 /// `Q̇4 = d/dt Q4(r(t))` given `log_rate = d/dt vec3(log r)`:
-/// `Q̇4 = [-vec3(ṙ)ᵀ ; θ̇ I + γ̇ n nᵀ + γ (ṅ nᵀ + n ṅᵀ)]` (reference/dqrobotics.md §1.7),
+/// `Q̇4 = [-vec3(ṙ)ᵀ ; θ̇ I + γ̇ n nᵀ + γ (ṅ nᵀ + n ṅᵀ)]` (our derivative of the closed form,
+/// not in DQ Robotics; docs/control-law.md),
 /// with the limit `[-log_rateᵀ; 0]` at angle 0.
 #[inline]
 pub fn q4_dot(r: &Quaternion, log_rate: &Vector3) -> Matrix4x3 {
@@ -295,8 +296,7 @@ fn block_diag_with_scalar(w: &Matrix3, s: f64) -> Matrix6 {
 
 /// DQ Robotics' generalized Jacobian (8×8)
 /// `G(x) = 2 [[C4 H⁻(D*), H⁻(P*)], [H⁻(P*), 0]]`: for a unit `x`,
-/// `G(x) vec8(ẋ) = [0, ṗ, 0, ω]` (translation velocity first, both in the reference frame;
-/// reference/dqrobotics.md §1.6).
+/// `G(x) vec8(ẋ) = [0, ṗ, 0, ω]` (translation velocity first, both in the reference frame).
 #[inline]
 pub fn generalized_jacobian(x: &DualQuaternion) -> Matrix8 {
     let hp = x.p.conj().haminus4() * 2.0;

@@ -406,8 +406,9 @@ fn agrees_with_dq_robotics_and_mpmath() {
 
 #[test]
 fn dq_robotics_edge_behaviour_is_documented_in_fixture() {
-    // The fixture records DQ Robotics' known deviations (reference/dqrobotics.md §1.5); if a
-    // regenerated fixture no longer shows them, the accuracy notes in the docs are stale.
+    // The fixture records DQ Robotics' known deviations (log(-1) = 0; a zero acos angle for
+    // rotations below about 3e-8 rad); if a regenerated fixture no longer shows them, the
+    // accuracy notes in the `dq` crate docs are stale.
     let f = load();
     let find = |n: &str| {
         f["unit"]

@@ -1,4 +1,4 @@
-//! FRI's geometric layouts (reference/fri.md §2).
+//! FRI's geometric layouts (from the comments of `friComm.h`; docs/protocols.md, "Datagrams").
 //!
 //! - A frame is 12 floats, the homogeneous matrix row by row without its `0 0 0 1` row:
 //!   `[r00 r01 r02 x  r10 r11 r12 y  r20 r21 r22 z]`, translation in m.

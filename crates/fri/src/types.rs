@@ -1,4 +1,4 @@
-//! Enumerations and the cmdFlags bitmask of `friComm.h` (reference/fri.md §1.6).
+//! Enumerations and the cmdFlags bitmask of `friComm.h`, KUKA's FRI 1.x header.
 
 use core::fmt;
 use core::ops::{BitAnd, BitOr, BitOrAssign};
@@ -211,7 +211,8 @@ impl CmdFlags {
         self.0 & !Self::SUPPORTED.0
     }
 
-    /// The flags clients set for a control strategy (reference/fri.md §1.6):
+    /// The flags clients set for a control strategy (as the Stanford FRI Library and the OROCOS
+    /// `lwr_fri` component do):
     /// position -> JNTPOS; joint impedance -> JNTPOS|JNTTRQ|JNTSTIFF|JNTDAMP (0x0035);
     /// Cartesian impedance -> CARTPOS|TCPFT|CARTSTIFF|CARTDAMP (0x3500); other -> none.
     pub const fn for_control(control: FriControl) -> Self {

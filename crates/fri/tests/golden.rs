@@ -1,5 +1,6 @@
-//! Golden bytes: packets built field by field at the offsets of reference/fri.md §1 (written
-//! out literally here, independent of the crate's `field` module), then parsed and emitted.
+//! Golden bytes: packets built field by field at the offsets of `friComm.h` (docs/protocols.md;
+//! written out literally here, independent of the crate's `field` module), then parsed and
+//! emitted.
 
 use fri::{
     CmdFlags, Command, DatagramKind, FriControl, FriError, FriQuality, FriState, Header, KrlData,

@@ -1,6 +1,6 @@
 //! Per-cycle kinematics of the LWR4+ (flange effector): FK, pose Jacobian, J̇, and all three
-//! together. Inputs follow reference/perf-anchors.md: 1024 seeded configurations with
-//! q_j ∈ [-2.5, 2.5] rad and q̇_j ∈ [-1, 1] rad/s, cycled in order.
+//! together. Inputs are those of the DQ Robotics comparison in docs/performance.md: 1024
+//! seeded configurations with q_j ∈ [-2.5, 2.5] rad and q̇_j ∈ [-1, 1] rad/s, cycled in order.
 
 use std::hint::black_box;
 

@@ -146,7 +146,8 @@ mod tests {
     use super::*;
     use dq::Vector3;
 
-    /// The literal product `r_z(θ) (1 + ε½ d k)(1 + ε½ a i) r_x(α)` of reference/dqrobotics.md §1.8.
+    /// The literal product `r_z(θ) (1 + ε½ d k)(1 + ε½ a i) r_x(α)`: DQ Robotics' standard-DH
+    /// link (`DQ_SerialManipulatorDH`; docs/control-law.md).
     fn product_form(p: &DhParameters, q: f64) -> DualQuaternion {
         let (theta, d) = match p.joint_type {
             JointType::Revolute => (p.theta + q, p.d),

@@ -51,8 +51,9 @@ pub struct JointLimits<const N: usize> {
 
 impl JointLimits<LWR4_DOF> {
     /// The LWR4+ limits: ±170° (A1 E1 A4 A6) and ±120° (A2 A3 A5) in position; in velocity the
-    /// KRC's own values from `rsidef7.dat` (120 120 160 160 250 220 220 °/s), see
-    /// reference/fri.md §2 (the URDF's lower values are not the controller's).
+    /// KRC's own values from `rsidef7.dat` as TUM's `kuka_fri` quotes them (120 120 160 160 250
+    /// 220 220 °/s; the open-source URDF's lower values are not the controller's, see
+    /// docs/protocols.md).
     pub fn lwr4() -> Self {
         let position_deg = [170.0, 120.0, 170.0, 120.0, 170.0, 120.0, 170.0];
         let velocity_deg = [120.0, 120.0, 160.0, 160.0, 250.0, 220.0, 220.0];

@@ -1,4 +1,5 @@
-//! Counts <-> SI conversion (netft.md §7) and the Mini45 defaults (netft.md §8).
+//! Counts <-> SI conversion (`value = counts / counts_per_unit`, in the configured unit) and the
+//! Mini45 defaults (docs/protocols.md, part 2).
 
 use crate::error::{Error, Result};
 use crate::units::{ForceUnit, TorqueUnit};
@@ -19,7 +20,7 @@ pub struct Calibration {
     pub rated_range: [f64; 6],
 }
 
-/// Mini45 resolution `[Fx, Fy, Fz, Tx, Ty, Tz]` of SI-145-5 \[N, N·m\] (netft.md §8).
+/// Mini45 resolution `[Fx, Fy, Fz, Tx, Ty, Tz]` of SI-145-5 \[N, N·m\] (ATI's specification).
 pub const MINI45_SI_145_5_RESOLUTION: [f64; 6] = [
     1.0 / 16.0,
     1.0 / 16.0,
@@ -81,7 +82,7 @@ impl Calibration {
     }
 
     /// Mini45 SI-145-5 in N and N·m with 1,000,000 counts per unit, the usual metric Net F/T
-    /// configuration (netft.md §7, §8). Ranges: Fx, Fy ±145 N, Fz ±290 N, Tx, Ty, Tz ±5 N·m.
+    /// configuration. Ranges: Fx, Fy ±145 N, Fz ±290 N, Tx, Ty, Tz ±5 N·m.
     #[must_use]
     pub const fn mini45_si_145_5() -> Self {
         Self {

@@ -2,7 +2,8 @@
 //!
 //! The daemon owns the socket (connected UDP, box:49152); each cycle it drains every pending
 //! datagram into [`RdtClient::handle_datagram`] and then takes [`RdtClient::take_newest`] for the
-//! conditioner. Draining and keeping the newest avoids the queue lag of netft.md §4.
+//! conditioner. Draining and keeping the newest avoids the lag of a filling socket queue when
+//! the box sends faster than the loop reads (docs/protocols.md, part 2).
 
 use crate::error::Result;
 use crate::sequence::{SequenceStats, SequenceTracker};

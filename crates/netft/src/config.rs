@@ -1,5 +1,5 @@
 //! `netftapi2.xml` (root `<netft>`): parsing for automatic calibration, and generation for the
-//! emulator (netft.md §6).
+//! emulator (docs/protocols.md, part 2, "Calibration").
 
 use std::fmt::Write as _;
 

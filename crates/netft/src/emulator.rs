@@ -6,10 +6,10 @@
 //! [`RdtStreamer::emit_datagram`] from the sensor model's samples ([`SensorModel::sample`]).
 //! The `netftapi2.xml` answer is [`NetFtConfig::to_xml`](crate::NetFtConfig::to_xml).
 //!
-//! Choices where the reference is unsure (netft.md §13): `rdt_sequence` restarts at 1 on every
-//! start; `sample_count` counts records (also in buffered mode; a final datagram may be short);
-//! `0x0001` streams like `0x0002`; bias and latch reset do not interrupt the stream; malformed
-//! requests are reported as errors for the caller to ignore.
+//! Choices where the sources are unsure (docs/protocols.md, part 2, section 7): `rdt_sequence`
+//! restarts at 1 on every start; `sample_count` counts records (also in buffered mode; a final
+//! datagram may be short); `0x0001` streams like `0x0002`; bias and latch reset do not
+//! interrupt the stream; malformed requests are reported as errors for the caller to ignore.
 
 use crate::calibration::{Calibration, MINI45_SI_145_5_RESOLUTION};
 use crate::error::{Error, Result};
@@ -225,12 +225,12 @@ pub struct SensorModel {
     /// Resolution per axis \[N, N·m\] (the wrench is rounded to multiples of it; 0 = none).
     pub resolution: [f64; 6],
     /// Saturation at `saturation_ratio × rated range` per axis (> 1: gauges saturate somewhat
-    /// above the rated range; the true margin is unknown, netft.md §13).
+    /// above the rated range; the true margin is unknown).
     pub saturation_ratio: f64,
 }
 
 impl SensorModel {
-    /// Mini45 SI-145-5 with the resolutions of netft.md §8 and saturation at 1.2 × rated.
+    /// Mini45 SI-145-5 with ATI's resolutions and saturation at 1.2 × rated.
     #[must_use]
     pub const fn mini45_si_145_5() -> Self {
         Self {

@@ -1,4 +1,5 @@
-//! The 32-bit system status word (record offset 8, `<runstat>` in netftapi2.xml), netft.md §5.
+//! The 32-bit system status word (record offset 8, `<runstat>` in netftapi2.xml); bit masks from
+//! the Net F/T manual's table as `netft-cpp` decodes it.
 
 /// The Net F/T status word.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

@@ -1,4 +1,5 @@
-//! Unit strings and codes of the Net F/T configuration (netft.md §6) and their SI factors.
+//! Unit strings and codes of the Net F/T configuration (`scfgfu`/`scfgtu`, `cfgfu`/`cfgtu`) and
+//! their SI factors.
 
 /// Normalises a unit string for matching: ASCII lower case, without `-`, spaces, `.` and `·`.
 fn normalise(text: &str, out: &mut [u8; 16]) -> Option<usize> {

@@ -5,7 +5,8 @@ use core::fmt;
 
 use fri::{FriQuality, FriState};
 
-/// A rule of reference/fri.md §3.4/§3.5 that an answer (or its absence) broke.
+/// A rule of the real KRC (mirroring, frozen flags, valid frames, limits, timing) that an
+/// answer (or its absence) broke.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Violation {
     /// Outside command mode, `jntPos` differs from `cmdJntPos + cmdJntPosFriOffset` by more

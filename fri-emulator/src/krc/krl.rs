@@ -4,7 +4,8 @@
 //! - `auto`: after `friOpen`, wait until `$FriQuality == #PERFECT` has held for
 //!   `start_after_perfect_cycles` measurements, then `friStart(1.0)`. After a fallback it
 //!   starts again only if `restart_after_fallback` (a real KRC waits for the operator).
-//! - `stanford`: Stanford FRIControl.src (reference/fri.md §3.6). The remote's request word
+//! - `stanford`: the Stanford FRI Library's `FRIControl.src` (docs/protocols.md, "KRL
+//!   handshake"). The remote's request word
 //!   `$FRI_FRM_INT[16]` (C index 15): 10 = friStart (strategy from `$FRI_FRM_INT[15]` first),
 //!   20 = friStop, the close code = friClose. KRL reports `$FRI_TO_INT[16]`: 10 stopped,
 //!   20 started, 30 closed, and the close code in `$FRI_TO_INT[15]`. A stop request is

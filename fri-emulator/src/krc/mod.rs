@@ -1,7 +1,8 @@
 //! The emulated KRC2lr, sans-IO: builds a measurement each cycle, judges each answer, keeps
-//! the statistics and quality, runs the KRL program, enforces the rules of reference/fri.md
-//! §3.4 and falls back to monitor mode on a violation. Time is passed in (simulated seconds in
-//! lockstep, monotonic seconds since start otherwise).
+//! the statistics and quality, runs the KRL program, enforces the rules the real KRC is known
+//! to enforce (docs/protocols.md, "Modes, mirroring, entry and fallback") and falls back to
+//! monitor mode on a violation. Time is passed in (simulated seconds in lockstep, monotonic
+//! seconds since start otherwise).
 //!
 //! One cycle, as the I/O layer drives it:
 //!

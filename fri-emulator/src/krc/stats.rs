@@ -1,6 +1,6 @@
 //! Answer statistics over the last 100 measurements and the quality level derived from them
-//! (reference/fri.md §3.5: the window is KUKA's; the thresholds are ours, see
-//! [`QualityConfig`]).
+//! (the 100-packet window is KUKA's, from `friComm.h`; the thresholds are ours, since no KUKA
+//! source gives them, see [`QualityConfig`]).
 
 use fri::{FriQuality, InterfaceStatistics};
 

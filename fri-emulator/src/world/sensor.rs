@@ -1,6 +1,6 @@
 //! The Mini45 transducer behind the Net F/T: contact wrench and tool gravity in the sensor
 //! frame, zero offset and drift, Gaussian noise, quantisation to the resolution, saturation,
-//! counts (reference/netft.md §7, §8, §10).
+//! counts (docs/protocols.md, part 2, "Emulator side").
 
 use dq::{Matrix3, Vector3};
 use netft::{Calibration, Status, ToolLoad, Wrench};

@@ -1,4 +1,4 @@
-//! The safety supervisor (design.md §4): checks every cycle's inputs and the controller's
+//! The safety supervisor: checks every cycle's inputs and the controller's
 //! command against fixed bounds, latches the first violation as a [`Fault`], and brings the
 //! command to a hold ([`Hold`]) until the operator clears it.
 //!

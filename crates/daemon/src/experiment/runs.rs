@@ -16,8 +16,8 @@ use super::desired::DesiredErrorDynamics;
 use super::metrics::{PathTravel, SignalAccumulator, SignalSummary};
 use super::{DissipationArg, ExperimentArgs, ExperimentError};
 
-/// The initial configuration q0 (rad): DQ Robotics' LWR4 example `qstart`
-/// (reference/dqrobotics.md §2), elbow and shoulder bent, away from the joint limits.
+/// The initial configuration q0 (rad): `qstart` of DQ Robotics' LWR4 example
+/// `kuka_kinematic_control.m`, elbow and shoulder bent, away from the joint limits.
 pub const Q0: [f64; 7] = [0.0, 0.3770, 0.1257, -0.5655, 0.0, 0.0, 0.0];
 
 /// Every how many control steps a point of a plotted time series is kept (50 ms at 5 ms).

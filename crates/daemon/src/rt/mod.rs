@@ -1,7 +1,7 @@
-//! The RT thread (design.md §2): paced by the FRI receive, one measurement in, one command
-//! out, one [`CycleRecord`] pushed to the side thread. Everything it needs is built here,
-//! before the loop; the loop itself ([`cycle`]) does not allocate, lock or block except in
-//! the one receive.
+//! The RT thread (docs/architecture.md, "One cycle"): paced by the FRI receive, one
+//! measurement in, one command out, one [`CycleRecord`] pushed to the side thread. Everything
+//! it needs is built here, before the loop; the loop itself ([`cycle`]) does not allocate,
+//! lock or block except in the one receive.
 
 mod arrival;
 pub mod core;

@@ -1,4 +1,5 @@
-//! KRL-side conventions for getting into and out of command mode (reference/fri.md §3.6).
+//! KRL-side conventions for getting into and out of command mode (docs/protocols.md, "KRL
+//! handshake").
 //!
 //! The remote cannot switch FRI modes itself: a KRL program calls `friStart`/`friStop`. Two
 //! programs are supported, both committed in `config/krl/`:

@@ -1,4 +1,5 @@
-//! Byte offsets of every field (reference/fri.md §1.2-§1.5; gcc's offsets for `friComm.h`).
+//! Byte offsets of every field: gcc's layout of the structs in KUKA's `friComm.h` (natural
+//! alignment, no implicit padding; the table is in docs/protocols.md).
 //! Arrays give the offset of element 0; elements are 4 bytes apart.
 
 /// `head.sendSeqCount` (u16).

@@ -236,7 +236,7 @@ impl Measurement {
     }
 
     /// True when the KRC follows commands: command mode with drives powered. Outside this the
-    /// remote must mirror (reference/fri.md §3.4).
+    /// remote must mirror (docs/protocols.md, "Modes, mirroring, entry and fallback").
     pub fn is_commanding(&self) -> bool {
         self.intf.state == FriState::Command && self.robot.power != 0
     }

@@ -1,7 +1,7 @@
-//! Wire format of the two FRI 1.x datagrams (reference/fri.md §1), as explicit little-endian
-//! codecs: no `repr(C)` transmutes, no padding assumptions. Parsing checks the header (size,
-//! `datagramId`, `packetSize`) and the enumerated fields; every float is kept bit for bit, so
-//! `emit(parse(bytes)) == bytes` for every valid datagram.
+//! Wire format of the two FRI 1.x datagrams of `friComm.h` (docs/protocols.md), as explicit
+//! little-endian codecs: no `repr(C)` transmutes, no padding assumptions. Parsing checks the
+//! header (size, `datagramId`, `packetSize`) and the enumerated fields; every float is kept bit
+//! for bit, so `emit(parse(bytes)) == bytes` for every valid datagram.
 
 mod command;
 pub mod field;

@@ -181,7 +181,7 @@ mod tests {
     use super::*;
 
     /// rdt 0x01020304, ft 0xA0B0C0D0, status 0x80020000, counts 1, -1, 1_000_000,
-    /// -2_147_483_648, 2_147_483_647, -1_000 — built field by field from netft.md §3.
+    /// -2_147_483_648, 2_147_483_647, -1_000 — built field by field from the record table.
     const GOLDEN: [u8; 36] = [
         0x01, 0x02, 0x03, 0x04, // rdt_sequence
         0xA0, 0xB0, 0xC0, 0xD0, // ft_sequence

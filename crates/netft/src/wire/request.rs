@@ -23,7 +23,7 @@ pub const REQUEST_LEN: usize = 8;
 /// The fixed `command_header` value.
 pub const REQUEST_HEADER: u16 = 0x1234;
 
-/// RDT command codes (netft.md §2).
+/// RDT command codes (the Net F/T manual's table, docs/protocols.md part 2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Command {
     /// `0x0000`: stop streaming.
@@ -188,7 +188,7 @@ impl RdtRequest {
 mod tests {
     use super::*;
 
-    /// Start buffered, count 0x01020304, built field by field from netft.md §2.
+    /// Start buffered, count 0x01020304, built field by field from the request table.
     const GOLDEN: [u8; 8] = [
         0x12, 0x34, // command_header
         0x00, 0x03, // command: buffered

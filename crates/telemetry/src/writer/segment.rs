@@ -287,7 +287,8 @@ impl<W: Write + Seek> Segment<W> {
             let external = rec.fri.est_ext_jnt_trq.map(f64::from);
             messages::joint_state(buf, t, &robot::JOINT_NAMES, &[], &[], &external);
             self.put(self.ch.kuka_external_torque, seq, t, buf)?;
-            // On the wire [Fx Fy Fz Tz Ty Tx] (Z-Y-X, fri.md); in the message [f; tau].
+            // On the wire [Fx Fy Fz Tz Ty Tx] (Z-Y-X, as `friComm.h` orders them); in the
+            // message [f; tau].
             let ft = rec.fri.est_ext_tcp_ft.map(f64::from);
             let kuka_wrench = [ft[0], ft[1], ft[2], ft[5], ft[4], ft[3]];
             messages::wrench_stamped(buf, t, robot::FLANGE_FRAME, &kuka_wrench);
