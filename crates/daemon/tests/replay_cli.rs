@@ -70,7 +70,7 @@ fn copy_logs(from: &Path, to: &Path) {
 fn push_session() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let rotate = |t: String| t.replace("rotate_size_mb = 1024", "rotate_size_mb = 1");
+        let rotate = |t: String| t.replace("rotate_size_mb = 256", "rotate_size_mb = 1");
         let mut rig = Rig::start(RigOptions {
             scenario: "push-release",
             duration_s: Some(24.0),

@@ -4,7 +4,7 @@
 //! HTTP read blocks for up to seconds) and compared with the one in use.
 
 use std::net::SocketAddr;
-use std::sync::mpsc::{Receiver, TryRecvError, channel};
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, channel, sync_channel};
 
 use crossbeam_channel::Sender;
 
@@ -17,12 +17,46 @@ pub(crate) struct Liveness {
     robot_silent: bool,
     sensor_streaming: Option<bool>,
     stream_restarts: u64,
-    /// Where to re-read the calibration (`None`: explicit calibration, nothing to re-read).
-    http: Option<SocketAddr>,
+    /// Reads the calibration again (`None`: explicit calibration, nothing to re-read).
+    reader: Option<CalibrationReader>,
     running: Option<netft::Calibration>,
-    pending: Option<Receiver<anyhow::Result<netft::Calibration>>>,
+    /// A read was asked for and has not answered yet.
+    pending: bool,
     /// A re-check is due once the pending one has answered.
     recheck_due: bool,
+}
+
+/// Stack of the calibration reader: an HTTP GET and a small XML page need little, and under
+/// `mlockall` every byte of a thread's stack is resident.
+const READER_STACK_BYTES: usize = 256 * 1024;
+
+/// One thread, started with the side thread and kept for the session, that reads the box's
+/// calibration page on request. Started once rather than per re-check: under `mlockall`
+/// a new thread's stack and allocator arena would be locked and resident from then on, so the
+/// daemon's memory would grow at the first sensor reboot of a session.
+#[derive(Debug)]
+struct CalibrationReader {
+    requests: SyncSender<()>,
+    results: Receiver<anyhow::Result<netft::Calibration>>,
+}
+
+impl CalibrationReader {
+    fn start(http: SocketAddr) -> std::io::Result<Self> {
+        let (requests, requested) = sync_channel::<()>(1);
+        let (answer, results) = channel();
+        std::thread::Builder::new()
+            .name("dq-calibration".into())
+            .stack_size(READER_STACK_BYTES)
+            .spawn(move || {
+                // Ends when the side thread drops the request sender.
+                while requested.recv().is_ok() {
+                    if answer.send(super::launch::fetch_calibration(http)).is_err() {
+                        return;
+                    }
+                }
+            })?;
+        Ok(Self { requests, results })
+    }
 }
 
 impl Liveness {
@@ -31,18 +65,28 @@ impl Liveness {
         config: &Config,
         session_info: &std::collections::BTreeMap<String, String>,
     ) -> Self {
-        let http = matches!(config.sensor.calibration, CalibrationSource::Auto)
-            .then_some(config.network.sensor_http);
         let running = crate::session_info::from_map(session_info)
             .ok()
             .map(|(_, c)| c);
+        let reader = (matches!(config.sensor.calibration, CalibrationSource::Auto)
+            && running.is_some())
+        .then(|| CalibrationReader::start(config.network.sensor_http))
+        .and_then(|started| {
+            started
+                .map_err(|e| {
+                    tracing::warn!(
+                        "calibration re-check not available: {e}; a box that comes back is not re-read"
+                    );
+                })
+                .ok()
+        });
         Self {
             robot_silent: false,
             sensor_streaming: None,
             stream_restarts: 0,
-            http,
+            reader,
             running,
-            pending: None,
+            pending: false,
             recheck_due: false,
         }
     }
@@ -78,18 +122,26 @@ impl Liveness {
         }
         if s.sensor_stream_restarts > self.stream_restarts {
             self.stream_restarts = s.sensor_stream_restarts;
-            self.recheck_due = self.http.is_some() && self.running.is_some();
+            self.recheck_due = self.reader.is_some();
         }
         self.poll_recheck(commands);
     }
 
     fn poll_recheck(&mut self, commands: &Sender<RtCommand>) {
-        if let Some(rx) = &self.pending {
-            match rx.try_recv() {
+        let Some(reader) = &self.reader else { return };
+        if self.pending {
+            match reader.results.try_recv() {
                 Err(TryRecvError::Empty) => return,
-                Err(TryRecvError::Disconnected) => self.pending = None,
+                Err(TryRecvError::Disconnected) => {
+                    self.pending = false;
+                    self.reader = None;
+                    tracing::warn!(
+                        "the calibration reader has stopped; a box that comes back is not re-read"
+                    );
+                    return;
+                }
                 Ok(result) => {
-                    self.pending = None;
+                    self.pending = false;
                     self.compare(result, commands);
                 }
             }
@@ -97,18 +149,10 @@ impl Liveness {
         if !self.recheck_due {
             return;
         }
-        let Some(http) = self.http else { return };
+        let Some(reader) = &self.reader else { return };
         self.recheck_due = false;
-        let (tx, rx) = channel();
-        let spawned = std::thread::Builder::new()
-            .name("dq-calibration".into())
-            .spawn(move || {
-                let _ = tx.send(super::launch::fetch_calibration(http));
-            });
-        match spawned {
-            Ok(_) => self.pending = Some(rx),
-            Err(e) => tracing::warn!("calibration re-check not started: {e}"),
-        }
+        // The channel holds one request and the reader answers each before taking the next.
+        self.pending = reader.requests.try_send(()).is_ok();
     }
 
     fn compare(
