@@ -102,6 +102,12 @@ mod tests {
         let policy = after_comm.split(' ').nth(38).expect("policy field");
         assert_eq!(policy, libc::SCHED_IDLE.to_string());
         drop(poller);
+        // The join returns once the thread has exited; the kernel drops its /proc entry a
+        // moment later (on one busy CPU, not at once), so wait for that, bounded.
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(5);
+        while tid.exists() && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
         assert!(!tid.exists(), "the poller thread ended");
     }
 
