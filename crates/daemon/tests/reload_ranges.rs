@@ -7,22 +7,14 @@ mod daemon_common;
 
 use std::time::Duration;
 
-use daemon_common::{LONG_PUSH, Rig, RigOptions, no_change, u, write_scenario};
+use daemon_common::u;
 
 const LONG: Duration = Duration::from_secs(120);
 
 #[test]
 fn a_reload_refuses_out_of_range_values_and_non_regular_files() {
     let scenario_dir = tempfile::tempdir().unwrap();
-    let scenario = write_scenario(scenario_dir.path(), "long-push", LONG_PUSH);
-    let mut rig = Rig::start(RigOptions {
-        scenario: &scenario,
-        duration_s: Some(2000.0),
-        stanford: false,
-        realtime_1ms: false,
-        edit: &no_change,
-        emulator_toml: "",
-    });
+    let mut rig = daemon_common::start_long_push(scenario_dir.path());
     rig.wait_for("commanding", LONG, |s| s["state"] == "commanding");
     let mut refusals = 0u64;
     for (from, to, named) in [
