@@ -108,8 +108,21 @@ fn settings(cli: Cli) -> anyhow::Result<RunSettings> {
     })
 }
 
+/// The run settings of a command line (`args[0]` is the program name), for an emulator run
+/// in-process with [`crate::io::run_reporting`].
+///
+/// # Errors
+/// The arguments, the config file or the scenario is invalid.
+pub fn settings_from<I, T>(args: I) -> anyhow::Result<RunSettings>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    settings(Cli::try_parse_from(args)?)
+}
+
 /// Runs the emulator with command-line arguments (`args[0]` is the program name), as the
-/// `fri-emulator` binary does; `dq-admittance emulator ...` calls it in-process.
+/// `fri-emulator` binary does; `dq-lab emulator ...` calls it in-process.
 pub fn main_from<I, T>(args: I) -> ExitCode
 where
     I: IntoIterator<Item = T>,

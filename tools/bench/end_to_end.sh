@@ -2,7 +2,7 @@
 # End-to-end latency load run (issue 5 point 6). Method and the table it prints:
 # docs/performance.md, "End-to-end latency".
 #
-# For each placement and sample time: (a) the bare UDP echo `dq-admittance latency-floor`,
+# For each placement and sample time: (a) the bare UDP echo `dq-lab latency-floor`,
 # (b) `fri-emulator` (real time, the push-release scenario, --report) and `dq-admittance run`
 # (the shipped config with robot.sample_time_s edited, realtime.require = false, its
 # SCHED_FIFO priority, realtime.cpu = the daemon's CPU, logging to a temp dir), each process
@@ -48,9 +48,9 @@ startup=2
 warm_up=1
 
 if [[ -z ${E2E_NO_BUILD:-} ]]; then
-    (cd "$repo" && cargo build --release -p dq-admittance -p fri-emulator >&2)
+    (cd "$repo" && cargo build --release -p dq-admittance -p dq-lab -p fri-emulator >&2)
 fi
-for b in dq-admittance fri-emulator; do
+for b in dq-admittance dq-lab fri-emulator; do
     [[ -x $bin/$b ]] || { echo "end_to_end: $bin/$b not built" >&2; exit 1; }
 done
 
@@ -99,7 +99,7 @@ for placement in $placements; do
             echo "end_to_end: $placement, $ms ms, pair $rep of $repeat: echo floor, $seconds s" >&2
 
             # (a) The floor: sender where the emulator runs, responder where the daemon runs.
-            "$bin/dq-admittance" latency-floor --sample-time "$period" --seconds "$seconds" \
+            "$bin/dq-lab" latency-floor --sample-time "$period" --seconds "$seconds" \
                 --cpu "$daemon_cpu" --sender-cpu "$emulator_cpu" \
                 --priority "$daemon_priority" --sender-priority "$emulator_priority" \
                 "${floor_idle_poll[@]}" --json "$run/floor.json" >&2
@@ -146,7 +146,7 @@ for placement in $placements; do
             kill -TERM "$daemon"
             wait "$daemon" || { echo "end_to_end: the daemon failed:" >&2; cat "$run/daemon.err" >&2; exit 1; }
 
-            "$bin/dq-admittance" log-timing --skip-s "$warm_up" "$run"/log/*.mcap > "$run/log.json"
+            "$bin/dq-lab" log-timing --skip-s "$warm_up" "$run"/log/*.mcap > "$run/log.json"
             daemon_fifo=yes daemon_mlock=yes
             grep -q 'not available: SCHED_FIFO' "$run/daemon.err" && daemon_fifo=no
             grep -q 'not available: mlockall' "$run/daemon.err" && daemon_mlock=no

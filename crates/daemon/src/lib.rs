@@ -1,9 +1,6 @@
 //! The dq-admittance daemon library.
 pub mod args;
 pub mod config;
-pub mod demo;
-pub mod experiment;
-pub mod latency_bench;
 pub mod output;
 pub mod replay;
 pub mod rt;

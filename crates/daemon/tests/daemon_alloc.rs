@@ -6,9 +6,9 @@
 mod daemon_common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::io::{BufRead as _, BufReader};
+
 use std::net::UdpSocket;
-use std::process::{Command, Stdio};
+
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
@@ -55,39 +55,37 @@ fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSn
     let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
     let daemon_addr = probe.local_addr().unwrap();
     drop(probe);
-    let mut emulator = Command::new(daemon_common::EXE);
-    emulator
-        .arg("emulator")
-        .arg("--scenario")
-        .arg(concat!(
+    let mut args: Vec<String> = [
+        "--scenario",
+        concat!(
             env!("CARGO_MANIFEST_DIR"),
             "/../../config/scenarios/push-release.toml"
-        ))
-        .args([
-            "--remote",
-            &daemon_addr.to_string(),
-            "--fri-bind",
-            "127.0.0.1:0",
-        ])
-        .args(["--netft-bind", "127.0.0.1:0", "--http-bind", "127.0.0.1:0"])
-        .args(["--quiet", "--duration", "55"]);
+        ),
+        "--fri-bind",
+        "127.0.0.1:0",
+        "--netft-bind",
+        "127.0.0.1:0",
+        "--http-bind",
+        "127.0.0.1:0",
+        "--quiet",
+        "--duration",
+        "55",
+    ]
+    .map(String::from)
+    .to_vec();
+    args.extend(["--remote".into(), daemon_addr.to_string()]);
     if realtime_1ms {
-        emulator.args(["--sample-time", "0.001"]);
+        args.extend(["--sample-time".into(), "0.001".into()]);
     } else {
-        emulator.arg("--lockstep");
+        args.push("--lockstep".into());
     }
-    let mut emulator = emulator.stdout(Stdio::piped()).spawn().unwrap();
-    let mut line = String::new();
-    BufReader::new(emulator.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
+    let (mut emulator, bound) = daemon_common::Emulator::start(&args);
     let addr = |key: &str| -> std::net::SocketAddr {
-        line.split_whitespace()
-            .find_map(|p| {
-                p.strip_prefix(&format!("{key}="))
-                    .map(|v| v.parse().unwrap())
-            })
-            .unwrap()
+        match key {
+            "fri" => bound.fri,
+            "netft" => bound.netft,
+            _ => bound.http,
+        }
     };
     let mut text = daemon_common::config_text(dir.path());
     if realtime_1ms {
@@ -119,7 +117,7 @@ fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSn
             daemon.snapshot()
         );
         assert!(
-            matches!(emulator.try_wait(), Ok(None)),
+            emulator.running(),
             "emulator ended early: {:?}",
             daemon.snapshot()
         );
@@ -128,8 +126,7 @@ fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSn
     let snapshot = daemon.snapshot();
     let allocations = RT_ALLOCATIONS.load(Ordering::Relaxed) - before;
     daemon.shutdown();
-    let _ = emulator.kill();
-    let _ = emulator.wait();
+    let _ = emulator.stop();
     let _ = daemon.wait();
     (snapshot, allocations)
 }

@@ -26,7 +26,7 @@ fn run_with_emulator(
     edit: &dyn Fn(String) -> String,
     emulator_toml: &str,
 ) -> (Rig, serde_json::Value) {
-    let mut rig = Rig::start(RigOptions {
+    let rig = Rig::start(RigOptions {
         scenario,
         duration_s: Some(duration_s),
         stanford: false,
@@ -35,7 +35,7 @@ fn run_with_emulator(
         emulator_toml,
     });
     let t0 = std::time::Instant::now();
-    while matches!(rig.emulator.try_wait(), Ok(None)) {
+    while rig.emulator.running() {
         assert!(t0.elapsed() < LONG);
         std::thread::sleep(Duration::from_millis(50));
     }

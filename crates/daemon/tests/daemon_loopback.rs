@@ -55,7 +55,7 @@ fn push_release_settles_at_the_stiffness_displacement_and_returns() {
         emulator_toml: "",
     });
     let t0 = std::time::Instant::now();
-    while matches!(rig.emulator.try_wait(), Ok(None)) {
+    while rig.emulator.running() {
         assert!(t0.elapsed() < LONG, "emulator did not finish");
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -250,7 +250,7 @@ fn realtime_60_s_at_1_ms_reports_latency_and_misses() {
         emulator_toml: "",
     });
     let t0 = std::time::Instant::now();
-    while matches!(rig.emulator.try_wait(), Ok(None)) {
+    while rig.emulator.running() {
         assert!(t0.elapsed() < Duration::from_secs(120));
         std::thread::sleep(Duration::from_millis(100));
     }

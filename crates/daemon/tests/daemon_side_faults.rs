@@ -127,14 +127,12 @@ fn printing_commands_exit_quietly_on_a_closed_stdout() {
         assert_eq!(code, Some(0), "{args:?}: {err}");
         assert!(err.is_empty(), "{args:?}: {err}");
     }
-    let joints = "0 0.3 0 -1.2 0 0.5 0\n".repeat(2000);
     let config = rig.config_path.to_str().unwrap().to_owned();
-    for (args, stdin) in [
-        (vec!["kinematics"], joints.as_str()),
-        (vec!["check-config", &config], ""),
-        (vec!["check-config", &config, "--json"], ""),
+    for args in [
+        vec!["check-config", &config],
+        vec!["check-config", &config, "--json"],
     ] {
-        let (code, err) = with_closed_stdout(&args, stdin);
+        let (code, err) = with_closed_stdout(&args, "");
         assert_eq!(code, Some(0), "{args:?}: {err}");
         assert!(err.is_empty(), "{args:?}: {err}");
     }

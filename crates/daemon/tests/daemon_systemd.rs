@@ -1,10 +1,23 @@
-//! `systemd-analyze verify` on the shipped units, with ExecStart pointed at the built binary.
+//! `systemd-analyze verify` on the shipped units, with ExecStart pointed at the built binaries
+//! (`fri-emulator` is the emulator package's, built next to ours by `cargo test --workspace`).
 
+use std::path::PathBuf;
 use std::process::Command;
 
 const EXE: &str = env!("CARGO_BIN_EXE_dq-admittance");
 
-fn retarget(unit: &str) -> String {
+/// The emulator's binary, next to ours in the target folder.
+fn emulator_exe() -> PathBuf {
+    let path = std::path::Path::new(EXE).with_file_name("fri-emulator");
+    assert!(
+        path.is_file(),
+        "{} is not built: run the tests with `cargo test --workspace` (or build -p fri-emulator)",
+        path.display()
+    );
+    path
+}
+
+fn retarget(unit: &str, emulator: &str) -> String {
     unit.lines()
         .map(|l| {
             let Some(rest) = l
@@ -17,9 +30,8 @@ fn retarget(unit: &str) -> String {
             let mut words = rest.split_whitespace();
             let program = words.next().unwrap_or("");
             let args: Vec<&str> = words.collect();
-            // fri-emulator runs as our hidden subcommand; everything else is the daemon.
             if program.ends_with("fri-emulator") {
-                format!("{key}{EXE} emulator {}", args.join(" "))
+                format!("{key}{emulator} {}", args.join(" "))
             } else if program.ends_with("dq-admittance") {
                 format!("{key}{EXE} {}", args.join(" "))
             } else {
@@ -31,22 +43,20 @@ fn retarget(unit: &str) -> String {
 }
 
 #[test]
+#[cfg_attr(
+    not(has_systemd_analyze),
+    ignore = "systemd-analyze does not run on this machine (install systemd)"
+)]
 fn shipped_units_verify() {
-    if Command::new("systemd-analyze")
-        .arg("--version")
-        .output()
-        .is_err()
-    {
-        println!("note: systemd-analyze is not installed; unit verification skipped");
-        return;
-    }
+    let emulator = emulator_exe();
+    let emulator = emulator.to_str().unwrap();
     let dir = tempfile::tempdir().unwrap();
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../systemd/");
     let mut paths = Vec::new();
     for name in ["dq-admittance.service", "fri-emulator.service"] {
         let text = std::fs::read_to_string(format!("{root}{name}")).unwrap();
         let path = dir.path().join(name);
-        std::fs::write(&path, retarget(&text)).unwrap();
+        std::fs::write(&path, retarget(&text, emulator)).unwrap();
         paths.push(path);
     }
     let out = Command::new("systemd-analyze")

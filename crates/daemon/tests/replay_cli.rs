@@ -80,7 +80,7 @@ fn push_session() -> &'static Path {
             emulator_toml: "",
         });
         let t0 = Instant::now();
-        while matches!(rig.emulator.try_wait(), Ok(None)) {
+        while rig.emulator.running() {
             assert!(t0.elapsed() < LONG, "emulator did not finish");
             std::thread::sleep(Duration::from_millis(20));
         }
@@ -323,7 +323,8 @@ fn truncated_copy_reads_says_what_it_recovered_and_verifies_its_prefix() {
     );
 }
 
-/// Mean of column `column` over rows with KRC time in `window` (and `active = 1` in a run).
+/// Mean of column `column` over the rows of a what-if run with KRC time in `window` and
+/// `active = 1`.
 fn mean_of(csv: &Path, column: &str, window: std::ops::Range<f64>) -> f64 {
     let text = std::fs::read_to_string(csv).unwrap();
     let mut lines = text.lines();
@@ -331,12 +332,12 @@ fn mean_of(csv: &Path, column: &str, window: std::ops::Range<f64>) -> f64 {
     let col = |name: &str| header.iter().position(|h| *h == name);
     let (t, active, d) = (
         col("krc_time_s").unwrap(),
-        col("active"),
+        col("active").unwrap(),
         col(column).unwrap(),
     );
     let values: Vec<f64> = lines
         .map(|l| l.split(',').collect::<Vec<_>>())
-        .filter(|c| active.is_none_or(|a| c[a] == "1"))
+        .filter(|c| c[active] == "1")
         .filter(|c| window.contains(&c[t].parse::<f64>().unwrap()))
         .map(|c| c[d].parse().unwrap())
         .collect();
@@ -356,8 +357,6 @@ fn what_if_with_double_stiffness_settles_at_half_the_displacement() {
     );
     std::fs::write(&other, text).unwrap();
     let runs = work.join("runs");
-    let csv = work.join("cycles.csv");
-    let plots = work.join("plots");
     let (code, out, err) = replay(&[
         s(first),
         "--quiet",
@@ -365,10 +364,6 @@ fn what_if_with_double_stiffness_settles_at_half_the_displacement() {
         s(&other),
         "--write-runs",
         s(&runs),
-        "--csv",
-        s(&csv),
-        "--plot",
-        s(&plots),
     ]);
     assert_eq!(code, 0, "{out}{err}");
     assert!(out.contains("ASSUMED NOT TO DEPEND ON THE MOTION"), "{out}");
@@ -393,23 +388,30 @@ fn what_if_with_double_stiffness_settles_at_half_the_displacement() {
         "K = 160: {stiff} m, K = 80: {logged} m (ratio {})",
         stiff / logged
     );
-    // F/K with the logged conditioned force (the per-cycle CSV's fx) within 5 %.
-    let predicted = mean_of(&csv, "fx", window) / 80.0;
+    // F/K with the logged conditioned force (base-frame fx, N) within 5 %.
+    let fx: Vec<f64> = records(&parts(dir))
+        .iter()
+        .filter(|r| window.contains(&f64::from(r.fri.timestamp)))
+        .map(|r| r.sensor.wrench[0])
+        .collect();
+    assert!(fx.len() > 200, "{} samples in {window:?}", fx.len());
+    let predicted = fx.iter().sum::<f64>() / fx.len() as f64 / 80.0;
     assert!(
         (logged - predicted).abs() <= 0.05 * predicted,
         "{logged} m vs F/K = {predicted} m"
     );
-    // The exports: one CSV row per cycle of this part, and the five figures.
-    let rows = std::fs::read_to_string(&csv).unwrap().lines().count() - 1;
-    assert_eq!(
-        rows,
-        records(&parts(dir)).len(),
-        "the csv follows the parts too"
+}
+
+#[test]
+fn csv_and_plot_exports_point_to_the_lab_tools() {
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/lockstep-push-release-1s.mcap"
     );
-    for name in ["poses", "wrench", "errors", "energy", "latency"] {
-        let png = std::fs::read(plots.join(format!("{name}.png"))).unwrap();
-        assert!(png.starts_with(b"\x89PNG"), "{name}.png");
-    }
+    let (code, out, err) = replay(&[fixture, "--csv", "x.csv"]);
+    assert_eq!(code, 2, "{out}{err}");
+    assert!(err.contains("dq-lab replay"), "{err}");
+    assert!(!Path::new("x.csv").exists());
 }
 
 /// A SIGHUP with new stiffness and a tare request during a push: the gains come from the
@@ -496,7 +498,7 @@ fn assert_verifies(logs: &Path) -> String {
 fn run_to_end(options: RigOptions<'_>) -> Rig {
     let mut rig = Rig::start(options);
     let t0 = Instant::now();
-    while matches!(rig.emulator.try_wait(), Ok(None)) {
+    while rig.emulator.running() {
         assert!(t0.elapsed() < LONG, "emulator did not finish");
         std::thread::sleep(Duration::from_millis(20));
     }

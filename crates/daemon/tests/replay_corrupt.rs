@@ -6,7 +6,7 @@
 //! the push-release scenario in lockstep, made with
 //!
 //! ```text
-//! dq-admittance demo --lockstep --seconds 1 --log-dir DIR
+//! dq-lab demo --lockstep --seconds 1 --log-dir DIR
 //! ```
 //!
 //! and renamed (a name outside the session scheme is read alone). The copies are derived from

@@ -109,6 +109,22 @@ fn bind(config: &EmulatorConfig) -> anyhow::Result<(Sockets, Bound)> {
 /// # Errors
 /// Binding, spawning threads or writing the report failed.
 pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Report> {
+    run_reporting(settings, stop, |bound| {
+        println!("{}", bound.ready_line());
+        let _ = std::io::stdout().flush();
+    })
+}
+
+/// [`run`], telling `ready` the bound addresses instead of printing the ready line (an
+/// emulator run in-process, e.g. by a test rig).
+///
+/// # Errors
+/// Binding, spawning threads or writing the report failed.
+pub fn run_reporting(
+    settings: RunSettings,
+    stop: Arc<AtomicBool>,
+    ready: impl FnOnce(Bound),
+) -> anyhow::Result<Report> {
     let config = settings.config.clone();
     let (sockets, bound) = bind(&config)?;
     let lockstep = config.timing.lockstep;
@@ -144,8 +160,7 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
     )?;
     http::spawn_http(sockets.http, view.clone(), tx)?;
 
-    println!("{}", bound.ready_line());
-    let _ = std::io::stdout().flush();
+    ready(bound);
 
     let duration = if config.timing.duration_s > 0.0 {
         Some(config.timing.duration_s)

@@ -1,6 +1,8 @@
 //! `dq-admittance replay LOG.mcap`: a summary of a session log, and optionally a bit-exact
-//! re-run of the RT core on the logged inputs (`--verify`), a what-if with other gains
-//! (`--config`), a per-cycle CSV (`--csv`) and figures (`--plot`). See `docs/replay.md`.
+//! re-run of the RT core on the logged inputs (`--verify`) and a what-if with other gains
+//! (`--config`). Other consumers of every cycle plug in as [`CycleExport`]s (the lab's
+//! `dq-lab replay --csv/--plot`, which keeps plotting out of the service binary). See
+//! `docs/replay.md`.
 //!
 //! Reading is streamed (a 10-minute session at 1 kHz holds 600 000 records, far too many to
 //! keep): a first pass over the files gathers the summary, the config snapshots, the session
@@ -8,7 +10,7 @@
 //! to); a second pass, only when asked for, feeds every cycle to the verifier, the what-if
 //! runs and the exports.
 
-mod export;
+pub mod command;
 mod measurement;
 mod progress;
 mod source;
@@ -34,10 +36,6 @@ pub struct ReplayOptions {
     pub config: Option<PathBuf>,
     /// Write both what-if runs as CSV into this folder.
     pub write_runs: Option<PathBuf>,
-    /// One CSV row per cycle.
-    pub csv: Option<PathBuf>,
-    /// PNG figures into this folder.
-    pub plot: Option<PathBuf>,
     /// No summary and no progress bar: results and errors only.
     pub quiet: bool,
 }
@@ -70,13 +68,44 @@ pub enum ReplayError {
 }
 
 impl ReplayError {
-    fn output(path: &std::path::Path) -> impl Fn(std::io::Error) -> Self + '_ {
+    /// A `map_err` for writing `path`.
+    pub fn output(path: &std::path::Path) -> impl Fn(std::io::Error) -> Self + '_ {
         move |e| Self::Output {
             path: path.display().to_string(),
             reason: e.to_string(),
         }
     }
 }
+
+/// What the first pass learnt that an export needs before the second pass.
+#[derive(Debug, Clone, Copy)]
+pub struct ScanInfo<'a> {
+    /// Stamp of the first cycle, ns (the CSV's time origin).
+    pub first_stamp_ns: u64,
+    /// Cycles in the session.
+    pub cycles: u64,
+    /// The daemon's response time of every cycle, ns (in log order).
+    pub latencies_ns: &'a [u32],
+}
+
+/// A consumer of every cycle record of the second pass.
+pub trait CycleExport {
+    /// One cycle, in log order.
+    ///
+    /// # Errors
+    /// Writing the output failed.
+    fn cycle(&mut self, record: &telemetry::CycleRecord) -> Result<(), ReplayError>;
+    /// After the last cycle: finish the output; the returned lines are printed
+    /// (e.g. `csv: PATH`).
+    ///
+    /// # Errors
+    /// Writing the output failed.
+    fn finish(self: Box<Self>, scan: &ScanInfo<'_>) -> Result<Vec<String>, ReplayError>;
+}
+
+/// Makes the exports once the first pass is done (they need its [`ScanInfo`]).
+pub type ExportFactory<'a> =
+    dyn FnOnce(&ScanInfo<'_>) -> Result<Vec<Box<dyn CycleExport>>, ReplayError> + 'a;
 
 /// What a replay found.
 #[derive(Debug)]
@@ -92,11 +121,24 @@ pub struct ReplayOutcome {
 /// # Errors
 /// [`ReplayError`]: the log, the `--config` file or an output.
 pub fn run(options: &ReplayOptions, out: &mut dyn Write) -> Result<ReplayOutcome, ReplayError> {
+    run_with_exports(options, None, out)
+}
+
+/// [`run`], with `exports` fed every cycle of the second pass and finished at the end.
+///
+/// # Errors
+/// [`ReplayError`]: the log, the `--config` file or an output.
+pub fn run_with_exports(
+    options: &ReplayOptions,
+    exports: Option<Box<ExportFactory<'_>>>,
+    out: &mut dyn Write,
+) -> Result<ReplayOutcome, ReplayError> {
     let session = Session::discover(&options.log)?;
     if options.verify {
         verify::require_first_part(&session)?;
     }
-    let passes = 1 + u64::from(second_pass_needed(options));
+    let second_pass = second_pass_needed(options) || exports.is_some();
+    let passes = 1 + u64::from(second_pass);
     let mut bar = progress::Progress::new(
         session.total_bytes() * passes,
         !options.quiet && progress::stderr_is_terminal(),
@@ -123,15 +165,16 @@ pub fn run(options: &ReplayOptions, out: &mut dyn Write) -> Result<ReplayOutcome
         )?),
         None => None,
     };
-    let mut csv = match &options.csv {
-        Some(path) => Some(export::CycleCsv::create(path, scan.summary.first_stamp_ns)?),
-        None => None,
+    let info = ScanInfo {
+        first_stamp_ns: scan.summary.first_stamp_ns,
+        cycles: scan.summary.cycles,
+        latencies_ns: &scan.latencies_ns,
     };
-    let mut plots = options
-        .plot
-        .as_ref()
-        .map(|_| export::PlotData::new(scan.summary.cycles));
-    if second_pass_needed(options) {
+    let mut exports = match exports {
+        Some(make) => make(&info)?,
+        None => Vec::new(),
+    };
+    if second_pass {
         source::for_each_item(&session, &mut bar, |item| {
             let telemetry::LogItem::Cycle(rec) = item else {
                 return Ok(());
@@ -142,11 +185,8 @@ pub fn run(options: &ReplayOptions, out: &mut dyn Write) -> Result<ReplayOutcome
             if let Some(w) = what_if.as_mut() {
                 w.step(&rec)?;
             }
-            if let Some(c) = csv.as_mut() {
-                c.row(&rec)?;
-            }
-            if let Some(p) = plots.as_mut() {
-                p.push(&rec);
+            for e in &mut exports {
+                e.cycle(&rec)?;
             }
             Ok(())
         })?;
@@ -166,13 +206,9 @@ pub fn run(options: &ReplayOptions, out: &mut dyn Write) -> Result<ReplayOutcome
     if let Some(w) = what_if {
         write!(out, "{}", w.finish()?).map_err(io)?;
     }
-    if let Some(c) = csv {
-        let path = c.finish()?;
-        writeln!(out, "csv: {}", path.display()).map_err(io)?;
-    }
-    if let (Some(p), Some(dir)) = (plots, &options.plot) {
-        for path in p.draw(dir, &scan.latencies_ns)? {
-            writeln!(out, "plot: {}", path.display()).map_err(io)?;
+    for e in exports {
+        for line in e.finish(&info)? {
+            writeln!(out, "{line}").map_err(io)?;
         }
     }
     Ok(ReplayOutcome {
@@ -182,5 +218,5 @@ pub fn run(options: &ReplayOptions, out: &mut dyn Write) -> Result<ReplayOutcome
 }
 
 fn second_pass_needed(options: &ReplayOptions) -> bool {
-    options.verify || options.config.is_some() || options.csv.is_some() || options.plot.is_some()
+    options.verify || options.config.is_some()
 }

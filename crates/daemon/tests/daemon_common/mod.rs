@@ -1,12 +1,19 @@
-//! Shared rig for the loopback tests: the emulator (`dq-admittance emulator`, lockstep) and
-//! the daemon (`dq-admittance run`) as child processes on 127.0.0.1 with OS-picked ports.
+//! Shared rig for the loopback tests: the daemon (`dq-admittance run`) as a child process and
+//! the emulator (the fri-emulator library, lockstep or real time) on a thread of the test,
+//! talking over UDP and HTTP on 127.0.0.1 with OS-picked ports.
 #![allow(dead_code, unreachable_pub)]
 
 use std::io::{BufRead as _, BufReader};
-use std::net::{SocketAddr, UdpSocket};
+use std::net::UdpSocket;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+use fri_emulator::io::Bound;
+use fri_emulator::report::Report;
 
 use serde_json::Value;
 
@@ -14,8 +21,69 @@ pub const EXE: &str = env!("CARGO_BIN_EXE_dq-admittance");
 const SHIPPED: &str = include_str!("../../../../config/dq-admittance.toml");
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/scenarios/");
 
+/// The emulator running on a thread of the test (`fri-emulator`'s own command line).
+pub struct Emulator {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<anyhow::Result<Report>>>,
+}
+
+impl Emulator {
+    /// Starts the emulator with these command-line arguments; returns it and the addresses it
+    /// bound.
+    pub fn start(args: &[String]) -> (Emulator, Bound) {
+        let argv = std::iter::once("fri-emulator".to_owned()).chain(args.iter().cloned());
+        let settings = fri_emulator::cli::settings_from(argv).expect("emulator arguments");
+        let stop = Arc::new(AtomicBool::new(false));
+        let (tx, rx) = std::sync::mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("emulator".into())
+            .spawn({
+                let stop = stop.clone();
+                move || {
+                    fri_emulator::io::run_reporting(settings, stop, move |bound| {
+                        let _ = tx.send(bound);
+                    })
+                }
+            })
+            .unwrap();
+        let mut emulator = Emulator {
+            stop,
+            thread: Some(thread),
+        };
+        match rx.recv_timeout(Duration::from_secs(30)) {
+            Ok(bound) => (emulator, bound),
+            Err(_) => panic!("emulator did not start: {:?}", emulator.stop()),
+        }
+    }
+
+    /// The emulator still runs (its scenario or duration has not ended).
+    pub fn running(&self) -> bool {
+        self.thread.as_ref().is_some_and(|t| !t.is_finished())
+    }
+
+    /// Stops it (if still running) and returns how its run ended (`None`: stopped before).
+    pub fn stop(&mut self) -> Option<anyhow::Result<Report>> {
+        self.stop.store(true, Ordering::Relaxed);
+        let thread = self.thread.take()?;
+        Some(
+            thread
+                .join()
+                .unwrap_or_else(|_| Err(anyhow::anyhow!("the emulator thread panicked"))),
+        )
+    }
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
 pub struct Rig {
-    pub emulator: Child,
+    pub emulator: Emulator,
     pub daemon: Child,
     pub dir: tempfile::TempDir,
     pub socket: PathBuf,
@@ -32,15 +100,6 @@ pub struct RigOptions<'a> {
     pub edit: &'a dyn Fn(String) -> String,
     /// Extra emulator configuration (TOML tables), e.g. a sensor offset.
     pub emulator_toml: &'a str,
-}
-
-fn ready(line: &str, key: &str) -> SocketAddr {
-    line.split_whitespace()
-        .find_map(|p| {
-            p.strip_prefix(&format!("{key}="))
-                .map(|v| v.parse().unwrap())
-        })
-        .unwrap_or_else(|| panic!("no {key} in {line:?}"))
 }
 
 /// A push along base x that lasts the whole run (8 N from 1 s).
@@ -92,21 +151,21 @@ impl Rig {
         let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
         let daemon_addr = probe.local_addr().unwrap();
         drop(probe);
-        let mut emu = Command::new(EXE);
-        emu.arg("emulator")
-            .arg("--scenario")
-            .arg(if o.scenario.contains('/') {
-                o.scenario.to_owned()
-            } else {
-                format!("{SCENARIOS}{}.toml", o.scenario)
-            })
-            .args(["--remote", &daemon_addr.to_string()])
-            .args(["--fri-bind", "127.0.0.1:0", "--netft-bind", "127.0.0.1:0"])
-            .args(["--http-bind", "127.0.0.1:0", "--quiet"]);
-        if o.realtime_1ms {
-            emu.args(["--sample-time", "0.001"]);
+        let mut args: Vec<String> = vec!["--scenario".into()];
+        args.push(if o.scenario.contains('/') {
+            o.scenario.to_owned()
         } else {
-            emu.arg("--lockstep");
+            format!("{SCENARIOS}{}.toml", o.scenario)
+        });
+        args.extend(["--remote".into(), daemon_addr.to_string()]);
+        for flag in ["--fri-bind", "--netft-bind", "--http-bind"] {
+            args.extend([flag.into(), "127.0.0.1:0".into()]);
+        }
+        args.push("--quiet".into());
+        if o.realtime_1ms {
+            args.extend(["--sample-time".into(), "0.001".into()]);
+        } else {
+            args.push("--lockstep".into());
         }
         if o.stanford || !o.emulator_toml.is_empty() {
             let mut toml = o.emulator_toml.to_owned();
@@ -115,21 +174,13 @@ impl Rig {
             }
             let path = dir.path().join("emulator.toml");
             std::fs::write(&path, toml).unwrap();
-            emu.arg("--config").arg(path);
+            args.extend(["--config".into(), path.display().to_string()]);
         }
         if let Some(d) = o.duration_s {
-            emu.args(["--duration", &d.to_string()]);
+            args.extend(["--duration".into(), d.to_string()]);
         }
-        let mut emulator = emu.stdout(Stdio::piped()).spawn().unwrap();
-        let mut line = String::new();
-        BufReader::new(emulator.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let (fri, netft, http) = (
-            ready(&line, "fri"),
-            ready(&line, "netft"),
-            ready(&line, "http"),
-        );
+        let (emulator, bound) = Emulator::start(&args);
+        let (fri, netft, http) = (bound.fri, bound.netft, bound.http);
         let mut text = (o.edit)(config_text(dir.path()));
         if o.realtime_1ms {
             text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
@@ -244,12 +295,11 @@ impl Rig {
 
 impl Drop for Rig {
     fn drop(&mut self) {
-        for c in [&mut self.daemon, &mut self.emulator] {
-            if matches!(c.try_wait(), Ok(None)) {
-                let _ = c.kill();
-            }
-            let _ = c.wait();
+        if matches!(self.daemon.try_wait(), Ok(None)) {
+            let _ = self.daemon.kill();
         }
+        let _ = self.daemon.wait();
+        let _ = self.emulator.stop();
     }
 }
 

@@ -1,5 +1,5 @@
-//! Hidden `dq-admittance emulator ...`: the fri-emulator in this process (so `demo` works
-//! from `cargo run -p dq-admittance` without a separately built emulator).
+//! Hidden `dq-lab emulator ...`: the fri-emulator in this process (so `demo` works
+//! from `cargo run -p dq-lab` without a separately built emulator).
 
 use std::ffi::OsString;
 use std::process::ExitCode;

@@ -1,4 +1,5 @@
-//! `--csv FILE` (one row per cycle) and `--plot DIR` (PNG figures with plotters).
+//! `dq-lab replay LOG --csv FILE` (one row per cycle) and `--plot DIR` (PNG figures with
+//! plotters): exports plugged into the daemon's replay as [`CycleExport`]s.
 
 use std::fmt::Write as _;
 use std::fs::File;
@@ -10,8 +11,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use telemetry::CycleRecord;
 
-use super::ReplayError;
 use crate::experiment::plot_helpers::{ensure_font, tick_label};
+use dq_admittance::replay::{CycleExport, ExportFactory, ReplayError, ScanInfo};
 
 /// Points kept per series in a figure (the records are decimated to about this many).
 const PLOT_POINTS: u64 = 5000;
@@ -40,7 +41,7 @@ fn rotation_between(a: Option<&DualQuaternion>, b: Option<&DualQuaternion>) -> f
 
 /// The per-cycle CSV.
 #[derive(Debug)]
-pub(super) struct CycleCsv {
+struct CycleCsv {
     path: PathBuf,
     w: BufWriter<File>,
     t0: u64,
@@ -52,7 +53,7 @@ impl CycleCsv {
     ///
     /// # Errors
     /// The file cannot be created.
-    pub(super) fn create(path: &Path, t0: u64) -> Result<Self, ReplayError> {
+    fn create(path: &Path, t0: u64) -> Result<Self, ReplayError> {
         let file = File::create(path).map_err(ReplayError::output(path))?;
         let mut w = BufWriter::new(file);
         let mut header = String::from("cycle,time_s,krc_time_s");
@@ -83,7 +84,7 @@ impl CycleCsv {
     ///
     /// # Errors
     /// Writing failed.
-    pub(super) fn row(&mut self, rec: &CycleRecord) -> Result<(), ReplayError> {
+    fn row(&mut self, rec: &CycleRecord) -> Result<(), ReplayError> {
         let o = &rec.output;
         let (x, x_r, x_d) = (pose(&o.x), pose(&o.x_r), pose(&o.x_d));
         let l = &mut self.line;
@@ -128,7 +129,7 @@ impl CycleCsv {
     ///
     /// # Errors
     /// Flushing failed.
-    pub(super) fn finish(mut self) -> Result<PathBuf, ReplayError> {
+    fn close(mut self) -> Result<PathBuf, ReplayError> {
         self.w.flush().map_err(ReplayError::output(&self.path))?;
         Ok(self.path)
     }
@@ -149,7 +150,7 @@ struct Sample {
 
 /// Decimated samples for the figures.
 #[derive(Debug)]
-pub(super) struct PlotData {
+struct PlotData {
     every: u64,
     seen: u64,
     t0: Option<f64>,
@@ -158,7 +159,7 @@ pub(super) struct PlotData {
 
 impl PlotData {
     /// For a log of `cycles` records; time is the KRC's (`intf.timestamp`) from the first.
-    pub(super) fn new(cycles: u64) -> Self {
+    fn new(cycles: u64) -> Self {
         Self {
             every: cycles.div_ceil(PLOT_POINTS).max(1),
             seen: 0,
@@ -168,7 +169,7 @@ impl PlotData {
     }
 
     /// Keeps every n-th record.
-    pub(super) fn push(&mut self, rec: &CycleRecord) {
+    fn push(&mut self, rec: &CycleRecord) {
         self.seen += 1;
         if !(self.seen - 1).is_multiple_of(self.every) {
             return;
@@ -194,11 +195,7 @@ impl PlotData {
     ///
     /// # Errors
     /// The folder or a file cannot be written.
-    pub(super) fn draw(
-        &self,
-        dir: &Path,
-        latencies_ns: &[u32],
-    ) -> Result<Vec<PathBuf>, ReplayError> {
+    fn draw(&self, dir: &Path, latencies_ns: &[u32]) -> Result<Vec<PathBuf>, ReplayError> {
         std::fs::create_dir_all(dir).map_err(ReplayError::output(dir))?;
         ensure_font().map_err(|e| ReplayError::Output {
             path: dir.display().to_string(),
@@ -403,4 +400,58 @@ fn histogram(path: &Path, latencies_ns: &[u32]) -> Result<(), ReplayError> {
         }))
         .map_err(e)?;
     root.present().map_err(e)
+}
+
+impl CycleExport for CycleCsv {
+    fn cycle(&mut self, record: &CycleRecord) -> Result<(), ReplayError> {
+        self.row(record)
+    }
+
+    fn finish(self: Box<Self>, _scan: &ScanInfo<'_>) -> Result<Vec<String>, ReplayError> {
+        let path = self.close()?;
+        Ok(vec![format!("csv: {}", path.display())])
+    }
+}
+
+/// The figures of one replay, drawn into `dir` when the pass is done.
+struct PlotExport {
+    data: PlotData,
+    dir: PathBuf,
+}
+
+impl CycleExport for PlotExport {
+    fn cycle(&mut self, record: &CycleRecord) -> Result<(), ReplayError> {
+        self.data.push(record);
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>, scan: &ScanInfo<'_>) -> Result<Vec<String>, ReplayError> {
+        let paths = self.data.draw(&self.dir, scan.latencies_ns)?;
+        Ok(paths
+            .iter()
+            .map(|p| format!("plot: {}", p.display()))
+            .collect())
+    }
+}
+
+/// The exports asked for (`None` when neither is), for
+/// [`dq_admittance::replay::run_with_exports`].
+#[must_use]
+pub fn exports(csv: Option<PathBuf>, plot: Option<PathBuf>) -> Option<Box<ExportFactory<'static>>> {
+    if csv.is_none() && plot.is_none() {
+        return None;
+    }
+    Some(Box::new(move |scan: &ScanInfo<'_>| {
+        let mut out: Vec<Box<dyn CycleExport>> = Vec::new();
+        if let Some(path) = &csv {
+            out.push(Box::new(CycleCsv::create(path, scan.first_stamp_ns)?));
+        }
+        if let Some(dir) = plot {
+            out.push(Box::new(PlotExport {
+                data: PlotData::new(scan.cycles),
+                dir,
+            }));
+        }
+        Ok(out)
+    }))
 }

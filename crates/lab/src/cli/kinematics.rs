@@ -1,4 +1,4 @@
-//! `dq-admittance kinematics`: LWR4+ FK, pose Jacobian and its derivative for joint vectors
+//! `dq-lab kinematics`: LWR4+ FK, pose Jacobian and its derivative for joint vectors
 //! read from stdin, one JSON object per output line.
 //!
 //! Input: one vector per line, numbers separated by spaces and/or commas; `#` starts a
@@ -77,12 +77,12 @@ pub(crate) fn run(args: &KinematicsArgs) -> ExitCode {
     match process(&robot, stdin.lock(), &mut output::Stdout) {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::BadLine { line, error }) => {
-            eprintln!("dq-admittance kinematics: line {line}: {error}");
+            eprintln!("dq-lab kinematics: line {line}: {error}");
             ExitCode::from(EXIT_BAD_INPUT)
         }
         Err(Failure::Io(error)) if output::closed() => output::exit_after(&error, "kinematics"),
         Err(Failure::Io(error)) => {
-            eprintln!("dq-admittance kinematics: I/O error: {error}");
+            eprintln!("dq-lab kinematics: I/O error: {error}");
             ExitCode::from(EXIT_IO)
         }
     }

@@ -1,7 +1,7 @@
 //! The rank-sum test against scipy.stats.mannwhitneyu reference values
 //! (tests/fixtures/wilcoxon_scipy.json, made by tools/fixtures/wilcoxon_scipy.py).
 
-use dq_admittance::experiment::wilcoxon::{RankSumMethod, rank_sum_test};
+use dq_lab::experiment::wilcoxon::{RankSumMethod, rank_sum_test};
 
 #[test]
 fn p_values_match_scipy() {

@@ -8,7 +8,7 @@ use serde_json::Value;
 use telemetry::{CycleRecord, LogOptions, SessionLogWriter};
 
 fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dq-admittance"))
+    Command::new(env!("CARGO_BIN_EXE_dq-lab"))
         .args(args)
         .output()
         .expect("binary runs")

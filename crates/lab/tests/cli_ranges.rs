@@ -3,7 +3,7 @@
 
 use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_dq-admittance");
+const BIN: &str = env!("CARGO_BIN_EXE_dq-lab");
 
 /// Runs the binary; returns (exit status, stderr).
 fn run(args: &[&str]) -> (Option<i32>, String) {

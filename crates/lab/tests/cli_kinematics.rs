@@ -1,4 +1,4 @@
-//! Runs the built `dq-admittance kinematics` with piped stdin.
+//! Runs the built `dq-lab kinematics` with piped stdin.
 
 use std::io::Write;
 use std::process::{Command, Output, Stdio};
@@ -8,7 +8,7 @@ use kinematics::Lwr4;
 use serde_json::Value;
 
 fn run(args: &[&str], stdin: &str) -> Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_dq-admittance"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dq-lab"))
         .arg("kinematics")
         .args(args)
         .stdin(Stdio::piped())
@@ -161,4 +161,30 @@ fn empty_input_prints_nothing() {
     let out = run(&[], "\n# nothing\n");
     assert!(out.status.success());
     assert!(out.stdout.is_empty());
+}
+
+/// A reader that has gone (`dq-lab kinematics < joints | head -1`) ends the command quietly:
+/// exit 0, nothing on stderr.
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dq-lab"))
+        .arg("kinematics")
+        .stdin(Stdio::piped())
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut input = child.stdin.take().unwrap();
+    // The child may stop reading (and close stdin) as soon as its output fails.
+    let _ = input.write_all("0 0.3 0 -1.2 0 0.5 0\n".repeat(2000).as_bytes());
+    drop(input);
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

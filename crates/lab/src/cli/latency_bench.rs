@@ -1,9 +1,9 @@
 //! Hidden subcommands of the end-to-end latency benchmark (`tools/bench/end_to_end.sh`):
 //!
-//! - `dq-admittance latency-floor --sample-time S --seconds N --cpu C [--sender-cpu C]
+//! - `dq-lab latency-floor --sample-time S --seconds N --cpu C [--sender-cpu C]
 //!   [--priority P] [--sender-priority P] [--idle-poll] [--json FILE]`: the bare UDP echo
-//!   ([`dq_admittance::latency_bench::echo_floor`]); one summary line on stdout.
-//! - `dq-admittance log-timing [--skip-s S] FILE...`: the daemon's response time of every
+//!   ([`dq_lab::latency_bench::echo_floor`]); one summary line on stdout.
+//! - `dq-lab log-timing [--skip-s S] FILE...`: the daemon's response time of every
 //!   cycle in an MCAP session log (the first S seconds apart), as one JSON object on stdout.
 //!
 //! Exit status: 0, 1 when the run or the read failed, 2 for bad arguments (clap).
@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use dq_admittance::args;
-use dq_admittance::latency_bench::{FloorOptions, ThreadPlacement, echo_floor, log_timing};
+use dq_lab::latency_bench::{FloorOptions, ThreadPlacement, echo_floor, log_timing};
 
 use dq_admittance::output;
 
@@ -70,12 +70,12 @@ pub(crate) fn run_floor(args: &FloorArgs) -> ExitCode {
     let report = match echo_floor(&options) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("dq-admittance latency-floor: {e:#}");
+            eprintln!("dq-lab latency-floor: {e:#}");
             return ExitCode::FAILURE;
         }
     };
     for w in &report.realtime.warnings {
-        eprintln!("dq-admittance latency-floor: warning: {w}");
+        eprintln!("dq-lab latency-floor: warning: {w}");
     }
     let (r, t) = (&report.response_us, &report.round_trip_us);
     let printed = dq_admittance::outln!(
@@ -94,14 +94,14 @@ pub(crate) fn run_floor(args: &FloorArgs) -> ExitCode {
         report.lost
     );
     if let Err(e) = printed {
-        return output::exit_after(&e, "dq-admittance latency-floor");
+        return output::exit_after(&e, "dq-lab latency-floor");
     }
     if let Some(path) = &args.json {
         let written = serde_json::to_string_pretty(&report)
             .map_err(std::io::Error::other)
             .and_then(|text| std::fs::write(path, text));
         if let Err(e) = written {
-            eprintln!("dq-admittance latency-floor: {}: {e}", path.display());
+            eprintln!("dq-lab latency-floor: {}: {e}", path.display());
             return ExitCode::from(EXIT_IO);
         }
     }
@@ -126,15 +126,15 @@ pub(crate) fn run_log_timing(args: &LogTimingArgs) -> ExitCode {
         Ok(t) => match serde_json::to_string_pretty(&t) {
             Ok(text) => match dq_admittance::outln!("{text}") {
                 Ok(()) => ExitCode::SUCCESS,
-                Err(e) => output::exit_after(&e, "dq-admittance log-timing"),
+                Err(e) => output::exit_after(&e, "dq-lab log-timing"),
             },
             Err(e) => {
-                eprintln!("dq-admittance log-timing: {e}");
+                eprintln!("dq-lab log-timing: {e}");
                 ExitCode::from(EXIT_IO)
             }
         },
         Err(e) => {
-            eprintln!("dq-admittance log-timing: {e:#}");
+            eprintln!("dq-lab log-timing: {e:#}");
             ExitCode::FAILURE
         }
     }

@@ -1,10 +1,10 @@
-//! `dq-admittance demo`.
+//! `dq-lab demo`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use dq_admittance::demo::{DemoOptions, run as run_demo};
 use dq_admittance::output;
+use dq_lab::demo::{DemoOptions, run as run_demo};
 
 /// `demo` arguments.
 #[derive(Debug, clap::Args)]
@@ -33,7 +33,7 @@ pub(crate) fn run(args: &DemoArgs) -> ExitCode {
     }) {
         Ok(summary) => match dq_admittance::out!("{}", summary.render()) {
             Ok(()) => ExitCode::SUCCESS,
-            Err(e) => output::exit_after(&e, "dq-admittance demo"),
+            Err(e) => output::exit_after(&e, "dq-lab demo"),
         },
         Err(e) => {
             tracing::error!("demo: {e:#}");

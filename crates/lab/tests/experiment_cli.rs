@@ -1,4 +1,4 @@
-//! `dq-admittance experiment` end to end on a short configuration (5 poses, 6 s runs): the
+//! `dq-lab experiment` end to end on a short configuration (5 poses, 6 s runs): the
 //! JSON has every key, p-values are probabilities, the same seed repeats bit for bit, the
 //! paper's qualitative results show, the figures are written, and bad flags are refused.
 
@@ -7,7 +7,7 @@ use std::process::Command;
 
 use serde_json::Value;
 
-const BIN: &str = env!("CARGO_BIN_EXE_dq-admittance");
+const BIN: &str = env!("CARGO_BIN_EXE_dq-lab");
 
 const METRICS: [&str; 9] = [
     "discrepancy_integral",

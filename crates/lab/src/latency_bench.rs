@@ -21,7 +21,7 @@ use latency::{Histogram, Summary};
 use serde::Serialize;
 use telemetry::LogItem;
 
-use crate::rt::sys;
+use dq_admittance::rt::sys;
 
 /// Size of an FRI measurement (KRC to remote), bytes.
 pub const MEASUREMENT_BYTES: usize = 916;
@@ -52,7 +52,7 @@ pub struct FloorOptions {
     pub responder: ThreadPlacement,
     /// `mlockall` before the threads start (the daemon does).
     pub lock_memory: bool,
-    /// Run the daemon's idle poller ([`crate::rt::idle_poll`]) on the responder's CPU, as
+    /// Run the daemon's idle poller ([`dq_admittance::rt::idle_poll`]) on the responder's CPU, as
     /// the daemon does with `realtime.idle_poll = true`.
     pub idle_poll: bool,
 }
@@ -262,7 +262,7 @@ pub fn echo_floor(options: &FloorOptions) -> anyhow::Result<FloorReport> {
                 .push("idle poller: needs the responder's CPU (--cpu)".into());
             None
         }
-        (true, Some(cpu)) => match crate::rt::idle_poll::IdlePoller::start(cpu) {
+        (true, Some(cpu)) => match dq_admittance::rt::idle_poll::IdlePoller::start(cpu) {
             Ok(p) => Some(p),
             Err(e) => {
                 realtime.warnings.push(format!("idle poller failed: {e}"));

@@ -1,4 +1,4 @@
-//! `dq-admittance demo`: the emulator as a child process on loopback (ports the OS picks),
+//! `dq-lab demo`: the emulator as a child process on loopback (ports the OS picks),
 //! the daemon in this process against it, progress once a second, and a summary.
 
 use std::io::{BufRead as _, BufReader};
@@ -9,10 +9,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 
-use crate::config::Config;
-use crate::rt::monitor::f64_of;
-use crate::rt::{KrlChoice, MonitorSnapshot};
-use crate::side::launch::{LaunchOptions, Overrides, launch};
+use dq_admittance::config::Config;
+use dq_admittance::rt::monitor::f64_of;
+use dq_admittance::rt::{KrlChoice, MonitorSnapshot};
+use dq_admittance::side::launch::{LaunchOptions, Overrides, launch};
 
 /// Scenarios shipped in `config/scenarios/`.
 pub const SCENARIOS: [(&str, &str); 12] = [
@@ -160,7 +160,7 @@ impl DemoSummary {
             if s.fault_bits == 0 {
                 "none".to_owned()
             } else {
-                crate::side::status::fault_name(s.fault_bits).to_owned()
+                dq_admittance::side::status::fault_name(s.fault_bits).to_owned()
             }
         ));
         out.push_str(&format!(
@@ -286,7 +286,7 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     let (fri, netft, http) = parse_ready(line.trim())
         .with_context(|| format!("emulator did not report ready: {line:?}"))?;
 
-    let text = crate::config::SHIPPED_CONFIG.replace("require = true", "require = false");
+    let text = dq_admittance::config::SHIPPED_CONFIG.replace("require = true", "require = false");
     let config = Config::from_toml_str(&text, "demo (shipped config)")
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let overrides = Overrides {
@@ -327,7 +327,7 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
             let s = daemon.snapshot();
             tracing::info!(
                 "demo: {} | displacement {:.4} m",
-                crate::side::status::one_line(&s),
+                dq_admittance::side::status::one_line(&s),
                 (f64_of(s.displacement_x).powi(2)
                     + f64_of(s.displacement_y).powi(2)
                     + f64_of(s.displacement_z).powi(2))

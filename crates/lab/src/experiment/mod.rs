@@ -1,4 +1,4 @@
-//! `dq-admittance experiment`: the paper's section IV-A and IV-D reproduced in simulation.
+//! `dq-lab experiment`: the paper's section IV-A and IV-D reproduced in simulation.
 //!
 //! Three parts, all with the paper's gains (M_d = 1.5 I, B_d = 300 I, K_p = K_φ = 80 I,
 //! K_P = 25 I, K_D = 10 I, k_dis = 1, 5 ms, joint speed saturated at 0.2 rad/s):
@@ -95,20 +95,20 @@ pub enum DissipationArg {
     Printed,
 }
 
-/// Arguments of `dq-admittance experiment`.
+/// Arguments of `dq-lab experiment`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ExperimentArgs {
     /// Number of random desired poses for the statistical comparison.
-    #[arg(long, default_value_t = 30, value_parser = crate::args::sample_count)]
+    #[arg(long, default_value_t = 30, value_parser = dq_admittance::args::sample_count)]
     pub samples: usize,
     /// Length of every free-motion run (s).
-    #[arg(long, default_value_t = 35.0, value_parser = crate::args::simulated_seconds)]
+    #[arg(long, default_value_t = 35.0, value_parser = dq_admittance::args::simulated_seconds)]
     pub duration: f64,
     /// Sample time (s).
-    #[arg(long, default_value_t = 0.005, value_parser = crate::args::step_seconds)]
+    #[arg(long, default_value_t = 0.005, value_parser = dq_admittance::args::step_seconds)]
     pub dt: f64,
     /// Standard deviation (rad) of each joint of the desired configurations around q0.
-    #[arg(long, default_value_t = 0.5, value_parser = crate::args::sigma_rad)]
+    #[arg(long, default_value_t = 0.5, value_parser = dq_admittance::args::sigma_rad)]
     pub sigma: f64,
     /// Seed of the ChaCha20 stream that draws the desired configurations.
     #[arg(long, default_value_t = 1)]
@@ -169,9 +169,9 @@ pub fn run_cli(args: &ExperimentArgs) -> std::process::ExitCode {
     match run(args) {
         Ok(_) => std::process::ExitCode::SUCCESS,
         // Stdout's reader has gone (`experiment | head`): it has what it wanted.
-        Err(_) if crate::output::closed() => std::process::ExitCode::SUCCESS,
+        Err(_) if dq_admittance::output::closed() => std::process::ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("dq-admittance experiment: {error}");
+            eprintln!("dq-lab experiment: {error}");
             let status = if matches!(error, ExperimentError::InvalidParameter { .. }) {
                 EXIT_BAD_INPUT
             } else {
@@ -199,16 +199,17 @@ pub fn run(args: &ExperimentArgs) -> Result<report::ExperimentReport, Experiment
         path: "stdout".into(),
         reason: e.to_string(),
     };
-    crate::out!("{}", report::render_table(&report)).map_err(stdout)?;
+    dq_admittance::out!("{}", report::render_table(&report)).map_err(stdout)?;
     if let Some(path) = &args.json {
         report::write_json(&report, path)?;
-        crate::outln!("JSON written to {}", path.display()).map_err(stdout)?;
+        dq_admittance::outln!("JSON written to {}", path.display()).map_err(stdout)?;
     }
     if let Some(dir) = &args.plots {
         let files = plots::write_all(dir, &report, &special_traces, &unwinding_paths)?;
-        crate::outln!("Plots written to {}: {}", dir.display(), files.join(", "))
+        dq_admittance::outln!("Plots written to {}: {}", dir.display(), files.join(", "))
             .map_err(stdout)?;
     }
-    crate::outln!("Experiment took {:.1} s", started.elapsed().as_secs_f64()).map_err(stdout)?;
+    dq_admittance::outln!("Experiment took {:.1} s", started.elapsed().as_secs_f64())
+        .map_err(stdout)?;
     Ok(report)
 }
