@@ -19,6 +19,7 @@
 #   SOAK_RELOAD_EVERY_S=300  a gain reload this often
 #   SOAK_NO_BUILD=1          use the binaries already in $CARGO_TARGET_DIR/release
 #   SOAK_KEEP=1              keep the work directory (logs, reports, stderr, status samples)
+#   SOAK_CPU=0               the vCPU both processes are pinned to
 set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/../.." && pwd)
@@ -26,6 +27,7 @@ seconds=${SOAK_SECONDS:-3600}
 reboot_every=${SOAK_REBOOT_EVERY_S:-600}
 reboot_len=${SOAK_REBOOT_S:-2}
 reload_every=${SOAK_RELOAD_EVERY_S:-300}
+cpu=${SOAK_CPU:-0}
 target=${CARGO_TARGET_DIR:-$repo/target}
 bin=$target/release
 period=0.001
@@ -75,11 +77,11 @@ awk -v total="$seconds" -v every="$reboot_every" -v len="$reboot_len" 'BEGIN {
     printf "sensor_reboot_every_s = %d.0\n", every
 }' > "$work/soak.toml"
 
-awk -v p="$period" -v prio="$daemon_priority" '
+awk -v p="$period" -v prio="$daemon_priority" -v cpu="$cpu" '
     /^\[/ { section = $0 }
     section == "[robot]" && /^sample_time_s *=/ { $0 = "sample_time_s = " p }
     section == "[realtime]" && /^require *=/ { $0 = "require = false" }
-    section == "[realtime]" && /^cpu *=/ { $0 = "cpu = 0" }
+    section == "[realtime]" && /^cpu *=/ { $0 = "cpu = " cpu }
     section == "[realtime]" && /^priority *=/ { $0 = "priority = " prio }
     { print }' "$repo/config/dq-admittance.toml" > "$work/daemon.toml"
 "$bin/dq-admittance" check-config "$work/daemon.toml" > /dev/null
@@ -90,7 +92,7 @@ free_udp_port() {
     python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }
 daemon_port=$(free_udp_port)
-taskset -c 0 "$bin/fri-emulator" --scenario "$work/soak.toml" \
+taskset -c "$cpu" "$bin/fri-emulator" --scenario "$work/soak.toml" \
     --remote "127.0.0.1:$daemon_port" \
     --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
     --sample-time "$period" --duration "$((seconds + startup))" --quiet \
@@ -104,7 +106,7 @@ done
 read -r _ fri netft http < "$work/emulator.out" \
     || { echo "soak: the emulator did not start:" >&2; cat "$work/emulator.err" >&2; exit 1; }
 socket=$work/control.sock
-taskset -c 0 "$bin/dq-admittance" run --config "$work/daemon.toml" \
+taskset -c "$cpu" "$bin/dq-admittance" run --config "$work/daemon.toml" \
     --fri-bind "127.0.0.1:$daemon_port" --robot-address "${fri#fri=}" \
     --netft "${netft#netft=}" --netft-http "${http#http=}" \
     --log-dir "$work/log" --control-socket "$socket" 2> "$work/daemon.err" &

@@ -46,7 +46,9 @@ pub struct LogOptions {
     pub flight_recorder_cycles: usize,
     /// zstd level (1 is as small as 3 on this data and faster).
     pub compression_level: u32,
-    /// zstd worker threads (0 = compress inline in the writer thread).
+    /// zstd worker threads (0 = compress inline in the writer thread: no thread is created
+    /// while the session runs, which under `mlockall` would add its stack to the resident
+    /// set for good).
     pub compression_threads: u32,
 }
 
@@ -61,7 +63,7 @@ impl Default for LogOptions {
             view_decimation: 10,
             flight_recorder_cycles: 1000,
             compression_level: 1,
-            compression_threads: 1,
+            compression_threads: 0,
         }
     }
 }
