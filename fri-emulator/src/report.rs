@@ -189,25 +189,6 @@ pub struct Report {
     pub arm: ArmSummary,
 }
 
-/// Name of a state as on a KUKA pendant.
-pub fn state_name(s: FriState) -> &'static str {
-    match s {
-        FriState::Off => "OFF",
-        FriState::Monitor => "MON",
-        FriState::Command => "CMD",
-    }
-}
-
-/// Name of a quality level.
-pub fn quality_name(q: FriQuality) -> &'static str {
-    match q {
-        FriQuality::Unacceptable => "UNACCEPTABLE",
-        FriQuality::Bad => "BAD",
-        FriQuality::Ok => "OK",
-        FriQuality::Perfect => "PERFECT",
-    }
-}
-
 /// Converts a KRC event for the report (and the log line).
 pub fn report_event(e: &KrcEvent) -> ReportEvent {
     match *e {
@@ -221,9 +202,9 @@ pub fn report_event(e: &KrcEvent) -> ReportEvent {
             kind: "state",
             message: format!(
                 "{} -> {} (quality {})",
-                state_name(from),
-                state_name(to),
-                quality_name(quality)
+                from.name(),
+                to.name(),
+                quality.name()
             ),
             violation: None,
             fallback: false,
@@ -273,8 +254,8 @@ pub fn status_line(
     let _ = write!(
         s,
         "t={t:.1}s {} {} msr={} ans={:.1}% lat={:.3}ms jit={:.3}ms miss={} late={} fallbacks={} rdt={} rec={}",
-        state_name(state),
-        quality_name(quality),
+        state.name(),
+        quality.name(),
         c.measurements,
         stats.answer_rate * 100.0,
         stats.latency_s * 1e3,

@@ -73,7 +73,7 @@ fn quality_reaches_perfect_command_mode_follows_and_netft_serves() {
     let last = seen.last.unwrap();
     let cmd = seen.last_command.unwrap();
     assert!((last.measured_joint_positions()[0] - cmd[0]).abs() < 0.001);
-    assert_eq!(report["fri"]["final_state"], "CMD");
+    assert_eq!(report["fri"]["final_state"], "command");
     assert_eq!(report["fri"]["command_entries"], 1);
     assert_eq!(report["fri"]["fallbacks"], 0);
     assert_eq!(report["run"]["mode"], "lockstep");
@@ -125,7 +125,7 @@ fn a_jump_in_the_command_causes_the_fallback_with_an_error() {
     );
     assert_eq!(report["violations"]["velocity_limit"], 1);
     assert_eq!(report["fri"]["fallbacks"], 1);
-    assert_eq!(report["fri"]["final_state"], "MON");
+    assert_eq!(report["fri"]["final_state"], "monitor");
     let events = report["events"].as_array().unwrap();
     let v = events.iter().find(|e| e["kind"] == "violation").unwrap();
     assert_eq!(v["fallback"], true);

@@ -151,6 +151,103 @@ impl GainSpec {
     }
 }
 
+impl GainSpec {
+    /// The convex blend `(1 - s) self + s to` of every matrix and scalar, for a gain ramp
+    /// (`s` from 0 to 1; symmetric positive definite stays so); the options are `to`'s (they
+    /// cannot be blended). Both specs are destructured field by field without `..`, so a field
+    /// added to the spec does not compile until the blend says what to do with it.
+    #[must_use]
+    pub fn blend(&self, to: &Self, s: f64) -> Self {
+        let GainSpec {
+            admittance:
+                AdmittanceSpec {
+                    inertia: a_inertia,
+                    mass: a_mass,
+                    damping: a_damping,
+                    k_p: a_k_p,
+                    k_phi: a_k_phi,
+                },
+            inner:
+                InnerSpec {
+                    k_p: a_inner_k_p,
+                    k_d: a_inner_k_d,
+                    k_dis: a_k_dis,
+                },
+            limits:
+                LimitSpec {
+                    joint_velocity: a_joint_velocity,
+                    joint_acceleration: a_joint_acceleration,
+                },
+            singularity:
+                SingularitySpec {
+                    threshold: a_threshold,
+                    max_damping: a_max_damping,
+                },
+            options: _,
+        } = self;
+        let GainSpec {
+            admittance:
+                AdmittanceSpec {
+                    inertia: b_inertia,
+                    mass: b_mass,
+                    damping: b_damping,
+                    k_p: b_k_p,
+                    k_phi: b_k_phi,
+                },
+            inner:
+                InnerSpec {
+                    k_p: b_inner_k_p,
+                    k_d: b_inner_k_d,
+                    k_dis: b_k_dis,
+                },
+            limits:
+                LimitSpec {
+                    joint_velocity: b_joint_velocity,
+                    joint_acceleration: b_joint_acceleration,
+                },
+            singularity:
+                SingularitySpec {
+                    threshold: b_threshold,
+                    max_damping: b_max_damping,
+                },
+            options,
+        } = to;
+        let scalar = |a: f64, b: f64| (1.0 - s) * a + s * b;
+        GainSpec {
+            admittance: AdmittanceSpec {
+                inertia: lerp(a_inertia, b_inertia, s),
+                mass: scalar(*a_mass, *b_mass),
+                damping: lerp(a_damping, b_damping, s),
+                k_p: lerp(a_k_p, b_k_p, s),
+                k_phi: lerp(a_k_phi, b_k_phi, s),
+            },
+            inner: InnerSpec {
+                k_p: lerp(a_inner_k_p, b_inner_k_p, s),
+                k_d: lerp(a_inner_k_d, b_inner_k_d, s),
+                k_dis: scalar(*a_k_dis, *b_k_dis),
+            },
+            limits: LimitSpec {
+                joint_velocity: lerp(a_joint_velocity, b_joint_velocity, s),
+                joint_acceleration: lerp(a_joint_acceleration, b_joint_acceleration, s),
+            },
+            singularity: SingularitySpec {
+                threshold: scalar(*a_threshold, *b_threshold),
+                max_damping: scalar(*a_max_damping, *b_max_damping),
+            },
+            options: *options,
+        }
+    }
+}
+
+/// `a (1 - s) + b s`, element by element.
+fn lerp<const R: usize, const C: usize>(
+    a: &nalgebra::SMatrix<f64, R, C>,
+    b: &nalgebra::SMatrix<f64, R, C>,
+    s: f64,
+) -> nalgebra::SMatrix<f64, R, C> {
+    a * (1.0 - s) + b * s
+}
+
 /// Validated gains with the matrices the cycle needs precomputed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
@@ -340,6 +437,101 @@ mod tests {
                 matrix: "singularity.threshold"
             })
         ));
+    }
+
+    /// The paper's spec with every gain and limit doubled and other options.
+    fn doubled() -> GainSpec {
+        let p = GainSpec::paper();
+        GainSpec {
+            admittance: AdmittanceSpec {
+                inertia: p.admittance.inertia * 2.0,
+                mass: p.admittance.mass * 2.0,
+                damping: p.admittance.damping * 2.0,
+                k_p: p.admittance.k_p * 2.0,
+                k_phi: p.admittance.k_phi * 2.0,
+            },
+            inner: InnerSpec {
+                k_p: p.inner.k_p * 2.0,
+                k_d: p.inner.k_d * 2.0,
+                k_dis: p.inner.k_dis * 2.0,
+            },
+            limits: LimitSpec {
+                joint_velocity: p.limits.joint_velocity * 2.0,
+                joint_acceleration: p.limits.joint_acceleration * 2.0,
+            },
+            singularity: SingularitySpec {
+                threshold: p.singularity.threshold * 2.0,
+                max_damping: p.singularity.max_damping * 2.0,
+            },
+            options: Options {
+                law: AdmittanceLaw::AcIm,
+                outer_switching: false,
+                inner_switching: false,
+                dissipation: Dissipation::Printed,
+            },
+        }
+    }
+
+    #[test]
+    fn a_blend_starts_at_its_origin_and_ends_at_its_target() {
+        let (a, b) = (GainSpec::paper(), doubled());
+        let start = a.blend(&b, 0.0);
+        assert_eq!(
+            start,
+            GainSpec {
+                options: b.options,
+                ..a
+            }
+        );
+        assert_eq!(a.blend(&b, 1.0), b);
+    }
+
+    #[test]
+    fn a_blend_moves_every_gain_and_limit_and_takes_the_target_options() {
+        let (a, b) = (GainSpec::paper(), doubled());
+        let s = 0.25;
+        let m = a.blend(&b, s);
+        // Every field of `doubled` is 2x the paper's, so the blend is (1 + s) x everywhere.
+        let k = 1.0 + s;
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs().max(1.0);
+        assert!(close(m.admittance.mass, k * a.admittance.mass));
+        assert!(close(
+            m.admittance.inertia[(1, 1)],
+            k * a.admittance.inertia[(1, 1)]
+        ));
+        assert!(close(
+            m.admittance.damping[(4, 4)],
+            k * a.admittance.damping[(4, 4)]
+        ));
+        assert!(close(
+            m.admittance.k_p[(0, 0)],
+            k * a.admittance.k_p[(0, 0)]
+        ));
+        assert!(close(
+            m.admittance.k_phi[(2, 2)],
+            k * a.admittance.k_phi[(2, 2)]
+        ));
+        assert!(close(m.inner.k_p[(5, 5)], k * a.inner.k_p[(5, 5)]));
+        assert!(close(m.inner.k_d[(3, 3)], k * a.inner.k_d[(3, 3)]));
+        assert!(close(m.inner.k_dis, k * a.inner.k_dis));
+        assert!(close(
+            m.limits.joint_velocity[6],
+            k * a.limits.joint_velocity[6]
+        ));
+        assert!(close(
+            m.limits.joint_acceleration[0],
+            k * a.limits.joint_acceleration[0]
+        ));
+        assert!(close(m.singularity.threshold, k * a.singularity.threshold));
+        assert!(close(
+            m.singularity.max_damping,
+            k * a.singularity.max_damping
+        ));
+        assert_eq!(m.options, b.options);
+        assert!(
+            Gains::new(m).is_ok(),
+            "a convex blend of valid gains is valid"
+        );
     }
 
     #[test]

@@ -28,7 +28,7 @@ pub use session::{
     MAX_COUNTED_GAP, Mode, ModeExit, RemoteSession, SequenceCounters, SessionConfig,
     StanfordConfig,
 };
-pub use types::{CmdFlags, ControlStrategy, FriControl, FriQuality, FriState};
+pub use types::{CmdFlags, ControlStrategy, FriControl, FriQuality, FriState, INVALID_NAME};
 pub use wire::{
     CMD_DATAGRAM_ID, CMD_SIZE, Command, Header, InterfaceState, InterfaceStatistics, KrlData,
     MSR_DATAGRAM_ID, MSR_SIZE, Measurement, RobotCommand, RobotData, RobotState,

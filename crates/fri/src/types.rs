@@ -39,7 +39,26 @@ impl FriState {
     pub fn to_wire(self) -> u16 {
         self as u16
     }
+
+    /// The state's name wherever one is shown (the daemon's status, replay's summary, the
+    /// emulator's report): `off`, `monitor`, `command`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Off => "off",
+            Self::Monitor => "monitor",
+            Self::Command => "command",
+        }
+    }
+
+    /// The name of an `intf.state` code as logged; `invalid` for a code that is no state.
+    pub fn wire_name(value: u16) -> &'static str {
+        Self::from_wire(value).map_or(INVALID_NAME, Self::name)
+    }
 }
+
+/// The name [`FriState::wire_name`] and [`FriQuality::wire_name`] give a code that is not
+/// one of theirs.
+pub const INVALID_NAME: &str = "invalid";
 
 /// `FRI_QUALITY`, carried in `intf.quality` (u16). Ordered: `Unacceptable < Bad < Ok < Perfect`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
@@ -74,6 +93,22 @@ impl FriQuality {
     /// Value on the wire.
     pub fn to_wire(self) -> u16 {
         self as u16
+    }
+
+    /// The level's name wherever one is shown (the daemon's status, replay's summary, the
+    /// emulator's report): `unacceptable`, `bad`, `ok`, `perfect`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Unacceptable => "unacceptable",
+            Self::Bad => "bad",
+            Self::Ok => "ok",
+            Self::Perfect => "perfect",
+        }
+    }
+
+    /// The name of an `intf.quality` code as logged; `invalid` for a code that is no level.
+    pub fn wire_name(value: u16) -> &'static str {
+        Self::from_wire(value).map_or(INVALID_NAME, Self::name)
     }
 }
 
@@ -254,6 +289,30 @@ impl BitAnd for CmdFlags {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_state_and_quality_has_one_distinct_name() {
+        let states = [FriState::Off, FriState::Monitor, FriState::Command];
+        let names: Vec<&str> = states.iter().map(|s| s.name()).collect();
+        assert_eq!(names, ["off", "monitor", "command"]);
+        for s in states {
+            assert_eq!(FriState::wire_name(s.to_wire()), s.name());
+        }
+        assert_eq!(FriState::wire_name(3), INVALID_NAME);
+        assert_eq!(FriState::wire_name(u16::MAX), INVALID_NAME);
+        let levels = [
+            FriQuality::Unacceptable,
+            FriQuality::Bad,
+            FriQuality::Ok,
+            FriQuality::Perfect,
+        ];
+        let names: Vec<&str> = levels.iter().map(|q| q.name()).collect();
+        assert_eq!(names, ["unacceptable", "bad", "ok", "perfect"]);
+        for q in levels {
+            assert_eq!(FriQuality::wire_name(q.to_wire()), q.name());
+        }
+        assert_eq!(FriQuality::wire_name(4), INVALID_NAME);
+    }
 
     #[test]
     fn enums_round_trip_and_reject_unknown() {

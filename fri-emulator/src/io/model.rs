@@ -18,7 +18,7 @@ use crate::netft_box::{NetFtBox, RebootPlan};
 use crate::random::{Draw, Stream};
 use crate::report::{
     ArmSummary, FaultSummary, FriSummary, MAX_REPORT_EVENTS, QualityTime, Report, ReportEvent,
-    RunInfo, StateTime, quality_name, report_event, state_name, status_line,
+    RunInfo, StateTime, report_event, status_line,
 };
 use crate::scenario::{Faults, Scenario};
 use crate::world::World;
@@ -558,8 +558,8 @@ impl Model {
             },
             fri: FriSummary {
                 counters: self.krc.counters(),
-                final_state: state_name(self.krc.state()),
-                final_quality: quality_name(self.krc.quality()),
+                final_state: self.krc.state().name(),
+                final_quality: self.krc.quality().name(),
                 answer_rate: stats.answer_rate,
                 miss_rate: stats.miss_rate,
                 latency_s: stats.latency_s,

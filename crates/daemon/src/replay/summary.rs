@@ -10,7 +10,7 @@ use super::ReplayError;
 use super::progress::Progress;
 use super::source::{FileReport, Session, for_each_item};
 use crate::rt::RtState;
-use crate::side::status::{fault_name, fri_state_name};
+use crate::side::status::fault_name;
 
 /// Entries of a list shown before "... and N more".
 const LIST_MAX: usize = 8;
@@ -397,8 +397,8 @@ impl Summary {
         let fri = self.fri_changes.iter().map(|(c, a, b)| {
             format!(
                 "{} -> {} at cycle {c}",
-                fri_state_name(u64::from(*a)),
-                fri_state_name(u64::from(*b))
+                fri::FriState::wire_name(*a),
+                fri::FriState::wire_name(*b)
             )
         });
         let _ = writeln!(o, "FRI mode changes: {}", list(fri));

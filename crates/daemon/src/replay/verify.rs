@@ -5,9 +5,7 @@
 
 use std::collections::VecDeque;
 use std::net::{IpAddr, Ipv4Addr};
-use std::sync::Arc;
 
-use crossbeam_channel::Receiver;
 use telemetry::{ConfigSnapshot, CycleRecord, Event, EventKind, robot::JOINT_NAMES};
 
 use super::ReplayError;
@@ -16,7 +14,7 @@ use super::source::Session;
 use super::summary::{Scan, command_boundary};
 use crate::config::{Config, reload};
 use crate::rt::core::{CycleCore, CycleInput};
-use crate::rt::{EVENT_CHANNEL_CAPACITY, Monitor, RobotFilter, RtCommand, RtSettings};
+use crate::rt::{RobotFilter, RtCommand, RtSettings};
 
 /// The first difference between the replay and the log.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,7 +46,6 @@ pub(super) fn require_first_part(session: &Session) -> Result<(), ReplayError> {
 #[derive(Debug)]
 pub(super) struct Verifier {
     core: CycleCore,
-    events: Receiver<Event>,
     commands: VecDeque<Event>,
     configs: VecDeque<ConfigSnapshot>,
     config: Config,
@@ -100,12 +97,10 @@ impl Verifier {
             krl,
             calibration,
         };
-        let (events_tx, events) = crossbeam_channel::bounded(EVENT_CHANNEL_CAPACITY);
-        let core = CycleCore::new(settings, Arc::new(Monitor::default()), events_tx, || 0)
+        let core = CycleCore::new(settings)
             .map_err(|e| ReplayError::Missing(format!("rebuilding the RT core: {e}")))?;
         Ok(Self {
             core,
-            events,
             commands: scan.commands.iter().copied().collect(),
             configs,
             config,
@@ -220,8 +215,8 @@ impl Verifier {
             sensor_lost_total: u64::from(rec.sensor.lost_total),
             rx_ns: rec.stamp_ns,
         };
+        // The events the core raises are in the log already; only the outputs are compared.
         let outcome = self.core.step(&input, &mut self.tx[..]);
-        while self.events.try_recv().is_ok() {}
         if !outcome.recorded {
             self.fail(
                 rec.cycle,

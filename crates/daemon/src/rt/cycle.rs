@@ -6,14 +6,13 @@ use std::io::ErrorKind;
 use std::sync::Arc;
 use std::sync::atomic::Ordering::Relaxed;
 
-use control::Gains;
 use crossbeam_channel::{Receiver, Sender, TrySendError};
 use fri::Measurement;
 use netft::{LinkState, RdtClient, RdtPlausibility, RdtRequest, SensorLink};
 use telemetry::{CycleRecord, Event, EventKind};
 
 use super::arrival::ArrivalPhase;
-use super::core::{CycleCore, CycleInput};
+use super::core::{CycleCore, CycleInput, EventList};
 use super::monitor::Monitor;
 use super::{RtCommand, RtSettings, RtSockets, RtStartError, sys};
 use latency::Histogram;
@@ -22,7 +21,6 @@ use latency::Histogram;
 #[derive(Debug)]
 pub(crate) struct Channels {
     pub(crate) commands: Receiver<RtCommand>,
-    pub(crate) gains_back: Sender<Gains>,
     pub(crate) records: Sender<CycleRecord>,
     pub(crate) events: Sender<Event>,
 }
@@ -32,10 +30,9 @@ const PERCENTILE_EVERY: u64 = 200;
 /// Receive timeouts in a row after a shutdown request before the loop gives up waiting.
 const SHUTDOWN_TIMEOUTS: u32 = 50;
 /// The rehearsal starts this long before the next measurement is predicted
-/// ([`ArrivalPhase`]; at most a quarter of the sample time), ns. A cold dry run takes 10-20
-/// us; a lead of 50 us (less time for other work to evict what the rehearsal brought in)
-/// measured the same as 250 us here (docs/performance.md), and 250 us keeps a measurement
-/// that comes early from waiting behind a rehearsal.
+/// ([`ArrivalPhase`]; at most a quarter of the sample time), ns: long enough for a cold dry
+/// run, short enough that little is evicted again before the measurement (the choice is
+/// measured in docs/performance.md, "Rehearsal lead").
 const REHEARSAL_LEAD_NS: u64 = 250_000;
 /// RDT datagrams taken per system call (a cycle of 5 ms at 1 kHz RDT brings 5).
 const RDT_BATCH: usize = 16;
@@ -51,8 +48,8 @@ pub(crate) struct RtLoop {
     core: CycleCore,
     sockets: RtSockets,
     commands: Receiver<RtCommand>,
-    gains_back: Sender<Gains>,
     records: Sender<CycleRecord>,
+    events: Sender<Event>,
     monitor: Arc<Monitor>,
     rx: Box<[u8; 2048]>,
     /// A second receive buffer, swapped with `rx` when a newer measurement is queued.
@@ -89,13 +86,13 @@ impl RtLoop {
         let link = SensorLink::new(settings.config.sensor.restart_after_s)
             .map_err(|e| RtStartError::Setup(format!("sensor.{e}")))?;
         let window = 2 * settings.config.sensor.rdt_rate_hz.max(1);
-        let core = CycleCore::new(settings, monitor.clone(), channels.events, sys::realtime_ns)?;
+        let core = CycleCore::new(settings)?;
         let mut rt_loop = Self {
             core,
             sockets,
             commands: channels.commands,
-            gains_back: channels.gains_back,
             records: channels.records,
+            events: channels.events,
             monitor,
             rx: Box::new([0; 2048]),
             rx_newer: Box::new([0; 2048]),
@@ -178,7 +175,48 @@ impl RtLoop {
             }
         };
         self.link_published = Some(state);
-        self.core.raise(now_ns, kind);
+        self.raise(now_ns, kind);
+    }
+
+    /// Logs an event the shell observed (sensor link, robot liveness) at `now_ns`.
+    fn raise(&self, now_ns: u64, kind: EventKind) {
+        let _ = self.events.try_send(Event {
+            stamp_ns: now_ns,
+            cycle: self.core.cycle(),
+            kind,
+        });
+    }
+
+    /// Hands the core's events to the side thread and publishes its counters.
+    fn publish(&self, events: &EventList) {
+        self.send_events(events);
+        self.monitor.publish_core(&self.core.counters());
+    }
+
+    /// Hands the core's events to the side thread (a full channel drops them).
+    fn send_events(&self, events: &EventList) {
+        for event in events.iter() {
+            let _ = self.events.try_send(*event);
+        }
+    }
+
+    /// The core's stages on one measurement ([`CycleCore::step_answer`], with the command
+    /// stage timed for the record's `compute_ns`); returns the outcome and that time, ns.
+    fn decide(&mut self, input: &CycleInput<'_>) -> (super::core::CycleOutcome, u64) {
+        let Some(sensed) = self.core.sense(input) else {
+            return (self.core.stale(), 0);
+        };
+        let mut compute_ns = 0;
+        let command = self.core.supervise(&sensed).then(|| {
+            let t0 = sys::realtime_ns();
+            let command = self.core.command(&sensed);
+            compute_ns = sys::realtime_ns().saturating_sub(t0);
+            command
+        });
+        let outcome = self
+            .core
+            .answer(&sensed, command.as_ref(), &mut self.tx[..]);
+        (outcome, compute_ns)
     }
 
     /// Robot liveness at `now_ns`, on every wake-up without a measurement.
@@ -195,7 +233,7 @@ impl RtLoop {
         self.monitor.robot_silent.store(1, Relaxed);
         self.monitor.robot_silences.fetch_add(1, Relaxed);
         let after_ms = u32::try_from(since / 1_000_000).unwrap_or(u32::MAX);
-        self.core.raise(now_ns, EventKind::RobotSilent { after_ms });
+        self.raise(now_ns, EventKind::RobotSilent { after_ms });
     }
 
     /// A measurement from the robot arrived (received at `rx_ns`).
@@ -204,7 +242,7 @@ impl RtLoop {
             self.robot_silent = false;
             self.monitor.robot_silent.store(0, Relaxed);
             let silent_ms = rx_ns.saturating_sub(self.last_measurement_ns) / 1_000_000;
-            self.core.raise(rx_ns, EventKind::RobotBack { silent_ms });
+            self.raise(rx_ns, EventKind::RobotBack { silent_ms });
         }
         self.last_measurement_ns = rx_ns;
         self.monitor.last_measurement_ns.store(rx_ns, Relaxed);
@@ -249,9 +287,8 @@ impl RtLoop {
                 }
             }
             while let Ok(command) = self.commands.try_recv() {
-                if let Some(old) = self.core.apply(command) {
-                    let _ = self.gains_back.try_send(old);
-                }
+                let events = self.core.apply(command);
+                self.publish(&events);
             }
             if self.core.stop_requested() {
                 break;
@@ -261,7 +298,8 @@ impl RtLoop {
             .sockets
             .netft
             .send_to(&self.rdt.stop(), self.sensor_address());
-        self.core.finish();
+        let events = self.core.finish();
+        self.publish(&events);
     }
 
     /// A measurement that waited more than half a sample time was queued behind a stall (or
@@ -363,14 +401,16 @@ impl RtLoop {
             sensor_lost_total,
             rx_ns,
         };
-        let outcome = self.core.step_answer(&input, &mut self.tx[..]);
+        let (outcome, compute_ns) = self.decide(&input);
         if let Some(n) = outcome.answer {
             let _ = self.sockets.fri.send_to(&self.tx[..n], source);
         }
         let sent_ns = sys::realtime_ns();
         // Off the answer's path from here on.
+        self.send_events(&outcome.events);
         self.sensor_link(sent_ns);
         self.core.finish_cycle(msr);
+        self.monitor.publish_core(&self.core.counters());
         self.last_msr = Some(*msr);
         self.arrival.observe(rx_ns);
         self.deadline_misses += u64::from(outcome.lost_measurements);
@@ -385,7 +425,7 @@ impl RtLoop {
         self.publish_latency();
         let r = self.core.record_mut();
         r.timing.receive_to_send_ns = u32::try_from(response_ns).unwrap_or(u32::MAX);
-        r.timing.compute_ns = u32::try_from(outcome.compute_ns).unwrap_or(u32::MAX);
+        r.timing.compute_ns = u32::try_from(compute_ns).unwrap_or(u32::MAX);
         r.timing.deadline_misses = u32::try_from(self.deadline_misses).unwrap_or(u32::MAX);
         r.timing.log_drops = self.log_drops;
         if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) =

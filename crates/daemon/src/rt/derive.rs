@@ -1,30 +1,9 @@
-//! Values the loop derives from the configuration: the blend of a gain ramp and the sensor
-//! conditioner's settings.
+//! Values the loop derives from the configuration: the sensor conditioner's settings.
 
 use netft::nalgebra::Rotation3;
 
 use super::RtSettings;
 use crate::config::Conditioning;
-
-/// `(1 - s) a + s b` of every matrix and scalar (convex: SPD stays SPD); options from `b`.
-pub(crate) fn blend(a: &control::GainSpec, b: &control::GainSpec, s: f64) -> control::GainSpec {
-    let l = |x: f64, y: f64| (1.0 - s) * x + s * y;
-    let mut out = *b;
-    out.admittance.inertia = a.admittance.inertia * (1.0 - s) + b.admittance.inertia * s;
-    out.admittance.mass = l(a.admittance.mass, b.admittance.mass);
-    out.admittance.damping = a.admittance.damping * (1.0 - s) + b.admittance.damping * s;
-    out.admittance.k_p = a.admittance.k_p * (1.0 - s) + b.admittance.k_p * s;
-    out.admittance.k_phi = a.admittance.k_phi * (1.0 - s) + b.admittance.k_phi * s;
-    out.inner.k_p = a.inner.k_p * (1.0 - s) + b.inner.k_p * s;
-    out.inner.k_d = a.inner.k_d * (1.0 - s) + b.inner.k_d * s;
-    out.inner.k_dis = l(a.inner.k_dis, b.inner.k_dis);
-    out.limits.joint_velocity = a.limits.joint_velocity * (1.0 - s) + b.limits.joint_velocity * s;
-    out.limits.joint_acceleration =
-        a.limits.joint_acceleration * (1.0 - s) + b.limits.joint_acceleration * s;
-    out.singularity.threshold = l(a.singularity.threshold, b.singularity.threshold);
-    out.singularity.max_damping = l(a.singularity.max_damping, b.singularity.max_damping);
-    out
-}
 
 /// The netft conditioner's settings from the configuration. The output frame is the
 /// effector (tool centre point), so the torque is about the point the controller uses.

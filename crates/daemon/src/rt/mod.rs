@@ -114,8 +114,6 @@ pub struct RtHandles {
     pub thread: JoinHandle<()>,
     /// Commands to the loop.
     pub commands: Sender<RtCommand>,
-    /// Old gain sets handed back after a swap (freed here, off the RT thread).
-    pub gains_back: Receiver<Gains>,
     /// One record per cycle.
     pub records: Receiver<CycleRecord>,
     /// Events.
@@ -297,7 +295,6 @@ fn start_idle_poll(
 /// Real-time setup (when required) or building the loop's state failed.
 pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtStartError> {
     let (commands, commands_rx) = bounded::<RtCommand>(16);
-    let (gains_back_tx, gains_back) = bounded::<Gains>(16);
     let (records_tx, records) = bounded::<CycleRecord>(LOG_CHANNEL_CAPACITY);
     let (events_tx, events) = bounded::<Event>(EVENT_CHANNEL_CAPACITY);
     let monitor = Arc::new(Monitor::default());
@@ -314,7 +311,6 @@ pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtSt
             });
             let channels = cycle::Channels {
                 commands: commands_rx,
-                gains_back: gains_back_tx,
                 records: records_tx,
                 events: events_tx,
             };
@@ -358,7 +354,6 @@ pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtSt
     Ok(RtHandles {
         thread,
         commands,
-        gains_back,
         records,
         events,
         monitor,

@@ -3,6 +3,8 @@
 
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
+use super::core::CoreCounters;
+
 /// Supervisor state codes (the log's `ControllerOutputs::state`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -169,6 +171,45 @@ monitor! {
     /// Single measurements far off the KRC's stream (a copy re-sent late, a lone jump), each
     /// counted once and not answered.
     stray_measurements,
+}
+
+impl Monitor {
+    /// Publishes the counters and latest values the cycle core owns (the RT shell calls it
+    /// after every measurement and command; the other fields are the shell's own).
+    pub fn publish_core(&self, c: &CoreCounters) {
+        self.cycles.store(c.cycle, Relaxed);
+        self.state.store(c.state as u64, Relaxed);
+        store_f64(&self.krc_time_s, c.krc_time_s);
+        self.fri_state.store(u64::from(c.fri_state), Relaxed);
+        self.fri_quality.store(u64::from(c.fri_quality), Relaxed);
+        self.command_cycles.store(c.command_cycles, Relaxed);
+        self.fault_bits.store(u64::from(c.fault.bits), Relaxed);
+        self.fault_cycle.store(c.fault.cycle, Relaxed);
+        store_f64(&self.fault_value, c.fault.value);
+        store_f64(&self.fault_limit, c.fault.limit);
+        self.fault_joint.store(c.fault.joint, Relaxed);
+        self.faults_total.store(c.faults_total, Relaxed);
+        self.lost_measurements.store(c.lost_measurements, Relaxed);
+        self.stale_measurements.store(c.stale_measurements, Relaxed);
+        self.stray_measurements.store(c.stray_measurements, Relaxed);
+        self.fri_resyncs.store(c.fri_resyncs, Relaxed);
+        self.sensor_held_cycles.store(c.sensor_held_cycles, Relaxed);
+        self.gain_updates.store(c.gain_updates, Relaxed);
+        self.ramping.store(u64::from(c.ramping), Relaxed);
+        self.tares.store(c.tares, Relaxed);
+        let [x, y, z] = c.displacement_m;
+        store_f64(&self.displacement_x, x);
+        store_f64(&self.displacement_y, y);
+        store_f64(&self.displacement_z, z);
+        store_f64(&self.rotation_rad, c.rotation_rad);
+        let [x, y, z] = c.force_n;
+        store_f64(&self.force_x, x);
+        store_f64(&self.force_y, y);
+        store_f64(&self.force_z, z);
+        store_f64(&self.max_displacement_m, c.max_displacement_m);
+        store_f64(&self.force_at_max_n, c.force_at_max_n);
+        store_f64(&self.max_command_step_rad, c.max_command_step_rad);
+    }
 }
 
 /// Stores an f64.

@@ -98,7 +98,6 @@ async fn side_main(
     let RtHandles {
         thread: rt_thread,
         commands,
-        gains_back,
         records,
         events,
         monitor,
@@ -159,7 +158,6 @@ async fn side_main(
                         s.log_error.clone_from(&log_error);
                     }
                 }
-                while gains_back.try_recv().is_ok() {}
                 let snap = monitor.snapshot();
                 liveness.tick(&snap, &commands);
                 let heartbeat = snap.cycles + snap.receive_timeouts;

@@ -95,23 +95,14 @@ pub fn fault_name(bits: u64) -> &'static str {
         .map_or("unknown", |k| k.name())
 }
 
-/// Name of an FRI `intf.state` code (status output, replay summary).
-pub fn fri_state_name(state: u64) -> &'static str {
-    match state {
-        1 => "monitor",
-        2 => "command",
-        _ => "off",
-    }
+/// The name of an `intf.state` code as the monitor holds it (`fri`'s table).
+fn fri_state_name(code: u64) -> &'static str {
+    fri::FriState::wire_name(u16::try_from(code).unwrap_or(u16::MAX))
 }
 
-fn quality_name(q: u64) -> &'static str {
-    match q {
-        0 => "UNACCEPTABLE",
-        1 => "BAD",
-        2 => "OK",
-        3 => "PERFECT",
-        _ => "?",
-    }
+/// The name of an `intf.quality` code as the monitor holds it (`fri`'s table).
+fn quality_name(code: u64) -> &'static str {
+    fri::FriQuality::wire_name(u16::try_from(code).unwrap_or(u16::MAX))
 }
 
 fn finite_or_null(v: f64) -> Value {

@@ -1,15 +1,12 @@
 //! Commands from the side thread, applied between cycles: new gains (ramped), tare,
 //! clear-fault, shutdown.
 
-use std::sync::atomic::Ordering::Relaxed;
-
 use control::Gains;
 use fri::Mode;
 use telemetry::EventKind;
 
-use super::{CycleCore, Ramp};
+use super::{CycleCore, EventList, Ramp};
 use crate::rt::RtCommand;
-use crate::rt::derive::blend;
 use crate::rt::monitor::RtState;
 
 impl CycleCore {
@@ -22,21 +19,19 @@ impl CycleCore {
         if ramp.done >= ramp.cycles {
             self.gains = ramp.to;
             self.ramp = None;
-            self.monitor.ramping.store(0, Relaxed);
             return;
         }
         let s = f64::from(ramp.done) / f64::from(ramp.cycles);
-        if let Ok(g) = Gains::new(blend(&ramp.from, ramp.to.spec(), s)) {
+        if let Ok(g) = Gains::new(ramp.from.blend(ramp.to.spec(), s)) {
             self.gains = g;
         }
         self.ramp = Some(ramp);
     }
 
     /// Applies a command from the side thread between two cycles and logs it as an event
-    /// (with the cycles processed before it, for replay). Returns gains to free off the thread.
-    pub fn apply(&mut self, command: RtCommand) -> Option<Gains> {
+    /// (with the cycles processed before it, for replay). Returns the events it raised.
+    pub fn apply(&mut self, command: RtCommand) -> EventList {
         let after = self.cycles_processed;
-        let mut old_gains = None;
         match command {
             RtCommand::Update {
                 gains,
@@ -65,15 +60,11 @@ impl CycleCore {
                     self.ramp = None;
                 }
                 let _ = self.supervisor.set_config(safety);
-                self.monitor.gain_updates.fetch_add(1, Relaxed);
-                self.monitor
-                    .ramping
-                    .store(u64::from(self.ramp.is_some()), Relaxed);
+                self.counters.gain_updates += 1;
                 self.event(EventKind::GainsApplied {
                     after_cycles: after,
                     ramp_cycles: cycles,
                 });
-                old_gains = Some(old);
             }
             RtCommand::Tare { samples } => {
                 self.conditioner
@@ -99,7 +90,7 @@ impl CycleCore {
                 let i = usize::from(running[0] == found[0]);
                 let fault = control::safety::Fault {
                     kind: control::safety::FaultKind::Calibration,
-                    cycle: self.monitor.cycles.load(Relaxed),
+                    cycle: self.counters.cycle,
                     value: found[i],
                     limit: running[i],
                 };
@@ -107,7 +98,7 @@ impl CycleCore {
                 // It replaces a latched fault (the stale sensor of the reboot, typically):
                 // it is the one the operator must see, and clear-fault cannot end it.
                 if self.supervisor.clear().is_some() {
-                    self.monitor.fault_bits.store(0, Relaxed);
+                    self.counters.fault.bits = 0;
                 }
                 self.latch(fault);
             }
@@ -122,14 +113,13 @@ impl CycleCore {
                 }
             }
         }
-        old_gains
+        self.take_events()
     }
 
     /// Ends a ramp at once with its target gains (no controller is running to blend for).
     pub(super) fn finish_ramp(&mut self) {
         if let Some(ramp) = self.ramp.take() {
             self.gains = ramp.to;
-            self.monitor.ramping.store(0, Relaxed);
         }
     }
 
@@ -138,7 +128,7 @@ impl CycleCore {
             return;
         };
         self.conditioner.clear_fault();
-        self.monitor.fault_bits.store(0, Relaxed);
+        self.counters.fault.bits = 0;
         self.event(EventKind::FaultCleared {
             flags: fault.kind.bit(),
         });
@@ -161,7 +151,3 @@ impl CycleCore {
         }
     }
 }
-
-#[cfg(test)]
-#[path = "ramp_tests.rs"]
-mod ramp_tests;

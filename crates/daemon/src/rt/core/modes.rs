@@ -1,16 +1,14 @@
 //! Command and monitor mode: entering command mode, one command cycle (supervisor, then
 //! controller or hold), the shutdown hold, and latching faults.
 
-use std::sync::atomic::Ordering::Relaxed;
-
 use control::safety::{Fault, FaultKind, Hold, PreCheck, SensorHealth};
 use control::{ControlInput, Controller, Wrench};
 use fri::FriQuality;
 use telemetry::EventKind;
 
-use super::CycleCore;
+use super::{CycleCore, PublishedFault};
 use crate::rt::KrlChoice;
-use crate::rt::monitor::{RtState, store_f64};
+use crate::rt::monitor::RtState;
 
 /// Cycles the command stays still before the loop gives up waiting for monitor mode.
 const STOP_WAIT_CYCLES: u32 = 400;
@@ -48,7 +46,7 @@ impl CycleCore {
         quality_ok: bool,
     ) -> [f64; 7] {
         let dt = self.dt();
-        self.monitor.command_cycles.fetch_add(1, Relaxed);
+        self.counters.command_cycles += 1;
         // Before the fault check: a ramp advances in a hold too, so it never waits on
         // `clear-fault`s (the supervisor's checks do not use the gains).
         self.advance_ramp();
@@ -154,9 +152,9 @@ impl CycleCore {
             .zip(&self.last_command)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        let max = f64::from_bits(self.monitor.max_command_step_rad.load(Relaxed));
-        if step > max || max.is_nan() {
-            store_f64(&self.monitor.max_command_step_rad, step);
+        let max = &mut self.counters.max_command_step_rad;
+        if step > *max || max.is_nan() {
+            *max = step;
         }
     }
 
@@ -173,20 +171,10 @@ impl CycleCore {
                 self.hold_deceleration(),
             ));
         }
-        if self.monitor.fault_bits.load(Relaxed) == 0 {
-            let m = &self.monitor;
-            m.fault_bits.store(u64::from(latched.kind.bit()), Relaxed);
-            m.fault_cycle.store(latched.cycle, Relaxed);
-            store_f64(&m.fault_value, latched.value);
-            store_f64(&m.fault_limit, latched.limit);
-            let joint = match latched.kind {
-                FaultKind::JointPosition(j)
-                | FaultKind::JointVelocity(j)
-                | FaultKind::JointAcceleration(j) => u64::from(j) + 1,
-                _ => 0,
-            };
-            m.fault_joint.store(joint, Relaxed);
-            m.faults_total.fetch_add(1, Relaxed);
+        // The first fault since the last clear is the one shown (and counted).
+        if self.counters.fault.bits == 0 {
+            self.counters.fault = PublishedFault::of(&latched);
+            self.counters.faults_total += 1;
             self.event(EventKind::Fault {
                 flags: latched.kind.bit(),
             });

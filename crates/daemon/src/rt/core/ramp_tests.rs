@@ -1,82 +1,15 @@
 //! The gain ramp against the fault state: a reload accepted while a fault is latched must
 //! reach its target gains in `ramp_s`, not one cycle per `clear-fault`.
 
-use std::net::{IpAddr, Ipv4Addr};
-use std::sync::Arc;
+use fri::FriState;
 
-use fri::{FriQuality, FriState, Measurement};
-use netft::RdtRecord;
-
-use crate::config::Config;
-use crate::rt::core::{CycleCore, CycleInput};
-use crate::rt::{Monitor, RobotFilter, RtCommand, RtSettings, safety_config, sensor_filtering};
-
-const Q: [f32; 7] = [0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0];
-
-/// A core built from the shipped configuration (5 ms, ramp 0.5 s, stale after 20 ms).
-fn core() -> (
-    CycleCore,
-    Config,
-    crossbeam_channel::Receiver<telemetry::Event>,
-) {
-    let config = Config::shipped().unwrap();
-    let settings = RtSettings {
-        config: config.clone(),
-        robot: RobotFilter {
-            ip: IpAddr::V4(Ipv4Addr::LOCALHOST),
-            port: None,
-        },
-        krl: crate::rt::KrlChoice::Auto,
-        calibration: netft::Calibration::mini45_si_145_5(),
-    };
-    let (tx, rx) = crossbeam_channel::bounded(1 << 16);
-    let core = CycleCore::new(settings, Arc::new(Monitor::default()), tx, || 0).unwrap();
-    (core, config, rx)
-}
-
-/// Drives the core: one measurement per call (command mode), with or without a sensor record.
-struct Driver {
-    core: CycleCore,
-    seq: u16,
-    tx: [u8; 512],
-}
-
-impl Driver {
-    fn cycle(&mut self, with_sample: bool) {
-        self.seq = self.seq.wrapping_add(1);
-        let mut msr = Measurement::default();
-        msr.head.send_seq_count = self.seq;
-        msr.intf.state = FriState::Command;
-        msr.intf.quality = FriQuality::Perfect;
-        msr.intf.desired_msr_sample_time = 0.005;
-        msr.intf.desired_cmd_sample_time = 0.005;
-        msr.robot.power = 0x7f;
-        msr.data.msr_jnt_pos = Q;
-        msr.data.cmd_jnt_pos = Q;
-        let sample = with_sample.then_some(RdtRecord {
-            rdt_sequence: u32::from(self.seq),
-            ft_sequence: u32::from(self.seq),
-            counts: [0; 6],
-            ..RdtRecord::default()
-        });
-        let input = CycleInput {
-            msr: &msr,
-            sample,
-            sensor_lost_total: 0,
-            rx_ns: u64::from(self.seq) * 5_000_000,
-        };
-        let _ = self.core.step(&input, &mut self.tx);
-    }
-}
+use super::test_support::{Driver, core, input, measurement};
+use crate::rt::{RtCommand, safety_config, sensor_filtering};
 
 #[test]
 fn a_reload_while_a_fault_is_latched_ramps_to_its_gains_without_clear_faults() {
-    let (core, config, _events) = core();
-    let mut d = Driver {
-        core,
-        seq: 0,
-        tx: [0; 512],
-    };
+    let (core, config) = core();
+    let mut d = Driver::new(core);
     for _ in 0..20 {
         d.cycle(true);
     }
@@ -133,12 +66,8 @@ fn a_reload_while_a_fault_is_latched_ramps_to_its_gains_without_clear_faults() {
 
 #[test]
 fn leaving_command_mode_ends_a_ramp_with_its_target() {
-    let (core, config, _events) = core();
-    let mut d = Driver {
-        core,
-        seq: 0,
-        tx: [0; 512],
-    };
+    let (core, config) = core();
+    let mut d = Driver::new(core);
     for _ in 0..5 {
         d.cycle(true);
     }
@@ -154,20 +83,9 @@ fn leaving_command_mode_ends_a_ramp_with_its_target() {
     assert!(d.core.ramp.is_some());
     // The KRC drops to monitor mode (here: drives off).
     d.seq = d.seq.wrapping_add(1);
-    let mut msr = Measurement::default();
-    msr.head.send_seq_count = d.seq;
-    msr.intf.state = FriState::Monitor;
-    msr.intf.quality = FriQuality::Perfect;
-    msr.intf.desired_msr_sample_time = 0.005;
-    msr.intf.desired_cmd_sample_time = 0.005;
-    msr.data.msr_jnt_pos = Q;
-    let input = CycleInput {
-        msr: &msr,
-        sample: None,
-        sensor_lost_total: 0,
-        rx_ns: u64::from(d.seq) * 5_000_000,
-    };
-    let _ = d.core.step(&input, &mut d.tx);
+    let mut msr = measurement(d.seq, FriState::Monitor);
+    msr.robot.power = 0;
+    let _ = d.core.step(&input(&msr, None), &mut d.tx);
     assert!(d.core.ramp.is_none());
     assert_eq!(d.core.gains, target);
 }

@@ -1,10 +1,10 @@
 //! A dry run of the cycle on copies of the state, shortly before the next measurement is
 //! due. On a machine where the RT thread shares its CPU (or the CPU idles between cycles, as
 //! a VM's vCPU does), the code and data of the cycle are evicted from the caches during the
-//! wait, and the first cycle after it runs several times slower than a warm one (measured
-//! here: a 3.5 µs controller step took 10 µs at 1 ms and 40 µs at 5 ms). Rehearsing the
-//! cycle a little before the measurement arrives brings them back, so the real cycle runs
-//! warm. Nothing of the real state changes: every part is `Copy` and only copies step.
+//! wait, and the first cycle after it runs several times slower than a warm one (the figures
+//! are in docs/performance.md, "End-to-end latency"). Rehearsing the cycle a little before
+//! the measurement arrives brings them back, so the real cycle runs warm. Nothing of the real
+//! state changes: every part is `Copy` and only copies step.
 
 use std::hint::black_box;
 
