@@ -4,8 +4,10 @@
 //!   big-endian, with typed errors for any malformed input.
 //! * [`Status`] — the status word and its classification (saturation, errors, monitor latch).
 //! * [`SequenceTracker`] / [`RdtClient`] — loss, duplicates, reordering; newest sample per cycle.
-//! * [`SensorLink`] / [`RdtPlausibility`] — when to re-send the start request (box booting
-//!   late, rebooting, a lost datagram), and which far sequence jumps to screen.
+//! * [`RdtPlausibility`] — which far sequence jumps to screen, and when a run of them is a
+//!   restart of the stream (beside the tracker, in [`sequence`]).
+//! * [`SensorLink`] — when to re-send the start request (box booting late, rebooting, a lost
+//!   datagram).
 //! * [`NetFtConfig`] — `netftapi2.xml` parsing (automatic calibration) and generation (emulator).
 //! * [`Calibration`] — counts ↔ N, N·m.
 //! * [`WrenchConditioner`] — tare, tool gravity, frame change, low-pass, deadband, saturation
@@ -38,8 +40,10 @@ pub use conditioner::{
 };
 pub use config::{NetFtConfig, ToolTransform};
 pub use error::{Error, Result};
-pub use link::{LinkState, LinkStats, RdtPlausibility, SensorLink};
-pub use sequence::{SequenceStats, SequenceTracker, SequenceVerdict};
+pub use link::{LinkState, LinkStats, SensorLink};
+pub use sequence::{
+    IMPLAUSIBLE_RESYNC, RdtPlausibility, SequenceStats, SequenceTracker, SequenceVerdict,
+};
 pub use status::{Status, StatusClass};
 pub use units::{AngleUnit, ForceUnit, LengthUnit, TorqueUnit};
 pub use wire::{Command, RdtDatagram, RdtRecord, RdtRequest};

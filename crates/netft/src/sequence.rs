@@ -6,8 +6,13 @@
 //! records are dropped. Because a delayed copy of a start command makes the box restart its
 //! `rdt_sequence` mid-stream, a run of [`SequenceTracker::RESYNC_RUN`] consecutive, mutually
 //! in-order "backwards" records is taken as a restart and adopted (counted in `resyncs`).
+//!
+//! Before the tracker, [`RdtPlausibility`] screens whole datagrams whose `rdt_sequence` jumps
+//! far from the stream (random bytes of the right length from the box's address), except
+//! right after a start request, when a restarted sequence is expected and taken at once; a
+//! run of [`IMPLAUSIBLE_RESYNC`] of them is a restart too.
 
-use crate::wire::RdtRecord;
+use crate::wire::{RdtDatagram, RdtRecord};
 
 /// What happened to one observed record.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -163,9 +168,82 @@ impl SequenceTracker {
     }
 }
 
+/// Implausible datagrams in a row after which the stream is taken as restarted anyway (a box
+/// restarted by a start request someone else sent).
+pub const IMPLAUSIBLE_RESYNC: u32 = 50;
+
+/// Screens datagrams whose `rdt_sequence` jumps further than `window` records from the last
+/// plausible one. `Copy`, no heap.
+#[derive(Debug, Clone, Copy)]
+pub struct RdtPlausibility {
+    window: u32,
+    last: Option<u32>,
+    implausible_in_row: u32,
+}
+
+impl RdtPlausibility {
+    /// `window`: records either way still taken as the same stream (the daemon uses two
+    /// seconds of records, `2 * rdt_rate_hz`).
+    #[must_use]
+    pub const fn new(window: u32) -> Self {
+        Self {
+            window,
+            last: None,
+            implausible_in_row: 0,
+        }
+    }
+
+    /// A start request was sent: the box restarts `rdt_sequence`, so whatever comes next is
+    /// the new stream.
+    pub fn reset(&mut self) {
+        self.last = None;
+        self.implausible_in_row = 0;
+    }
+
+    /// Whether to hand `bytes` to the client. Malformed datagrams pass (the client rejects
+    /// and counts them); a run of more than [`IMPLAUSIBLE_RESYNC`] implausible ones is taken
+    /// as a restart of the stream.
+    pub fn check(&mut self, bytes: &[u8]) -> bool {
+        let Ok(datagram) = RdtDatagram::new_checked(bytes) else {
+            return true;
+        };
+        let Some(newest) = datagram.records().last().map(|r| r.rdt_sequence) else {
+            return true;
+        };
+        let Some(last) = self.last else {
+            self.last = Some(newest);
+            return true;
+        };
+        let w = self.window;
+        let plausible = datagram
+            .records()
+            .all(|r| r.rdt_sequence.wrapping_sub(last).wrapping_add(w / 4) <= w + w / 4);
+        if plausible || self.implausible_in_row >= IMPLAUSIBLE_RESYNC {
+            self.implausible_in_row = 0;
+            if newest.wrapping_sub(last) as i32 > 0 || !plausible {
+                self.last = Some(newest);
+            }
+            return true;
+        }
+        self.implausible_in_row += 1;
+        false
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::wire::record::{RECORD_LEN, emit_datagram};
+
+    fn datagram(seq: u32) -> [u8; RECORD_LEN] {
+        let mut out = [0u8; RECORD_LEN];
+        let record = RdtRecord {
+            rdt_sequence: seq,
+            ..RdtRecord::default()
+        };
+        emit_datagram(&[record], &mut out).unwrap();
+        out
+    }
 
     fn record(rdt: u32, ft: u32) -> RdtRecord {
         RdtRecord {
@@ -253,5 +331,35 @@ mod tests {
         tracker.observe(&record(1000, 0));
         tracker.reset();
         assert_eq!(tracker.observe(&record(1, 0)), SequenceVerdict::First);
+    }
+
+    #[test]
+    fn far_jumps_are_screened_but_a_new_stream_after_a_start_is_taken_at_once() {
+        let mut p = RdtPlausibility::new(2000);
+        assert!(p.check(&datagram(100_000)));
+        assert!(p.check(&datagram(100_001)));
+        assert!(!p.check(&datagram(7)), "a far jump without a start");
+        assert!(p.check(&datagram(100_002)));
+        p.reset();
+        assert!(p.check(&datagram(1)), "the box restarted its sequence");
+        assert!(p.check(&datagram(2)));
+        assert!(!p.check(&datagram(100_003)));
+    }
+
+    #[test]
+    fn a_run_of_implausible_datagrams_is_a_restart() {
+        let mut p = RdtPlausibility::new(2000);
+        assert!(p.check(&datagram(1_000_000)));
+        for i in 0..IMPLAUSIBLE_RESYNC {
+            assert!(!p.check(&datagram(10 + i)));
+        }
+        assert!(p.check(&datagram(10 + IMPLAUSIBLE_RESYNC)));
+        assert!(p.check(&datagram(11 + IMPLAUSIBLE_RESYNC)));
+    }
+
+    #[test]
+    fn malformed_datagrams_pass_to_the_client() {
+        let mut p = RdtPlausibility::new(2000);
+        assert!(p.check(&[0u8; 35]));
     }
 }
