@@ -221,3 +221,70 @@ pub fn store_f64(a: &AtomicU64, v: f64) {
 pub fn f64_of(bits: u64) -> f64 {
     f64::from_bits(bits)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rt::core::PublishedFault;
+
+    #[test]
+    fn the_core_counters_land_in_their_own_fields() {
+        let c = CoreCounters {
+            cycle: 11,
+            state: RtState::Fault,
+            krc_time_s: 1.5,
+            fri_state: 2,
+            fri_quality: 3,
+            command_cycles: 12,
+            fault: PublishedFault {
+                bits: 2,
+                cycle: 13,
+                value: 0.25,
+                limit: 0.125,
+                joint: 4,
+            },
+            faults_total: 14,
+            lost_measurements: 15,
+            stale_measurements: 16,
+            stray_measurements: 17,
+            fri_resyncs: 18,
+            sensor_held_cycles: 19,
+            gain_updates: 20,
+            ramping: true,
+            tares: 21,
+            displacement_m: [0.1, 0.2, 0.3],
+            rotation_rad: 0.4,
+            force_n: [1.0, 2.0, 3.0],
+            max_displacement_m: 0.5,
+            force_at_max_n: 4.0,
+            max_command_step_rad: 0.01,
+        };
+        let m = Monitor::default();
+        m.publish_core(&c);
+        let s = m.snapshot();
+        assert_eq!(s.cycles, 11);
+        assert_eq!(RtState::from_code(s.state), RtState::Fault);
+        assert_eq!(f64_of(s.krc_time_s), 1.5);
+        assert_eq!((s.fri_state, s.fri_quality, s.command_cycles), (2, 3, 12));
+        assert_eq!((s.fault_bits, s.fault_cycle, s.fault_joint), (2, 13, 4));
+        assert_eq!(
+            (f64_of(s.fault_value), f64_of(s.fault_limit)),
+            (0.25, 0.125)
+        );
+        assert_eq!((s.faults_total, s.lost_measurements), (14, 15));
+        assert_eq!((s.stale_measurements, s.stray_measurements), (16, 17));
+        assert_eq!((s.fri_resyncs, s.sensor_held_cycles), (18, 19));
+        assert_eq!((s.gain_updates, s.ramping, s.tares), (20, 1, 21));
+        let d = [s.displacement_x, s.displacement_y, s.displacement_z].map(f64_of);
+        assert_eq!(d, [0.1, 0.2, 0.3]);
+        assert_eq!(f64_of(s.rotation_rad), 0.4);
+        assert_eq!(
+            [s.force_x, s.force_y, s.force_z].map(f64_of),
+            [1.0, 2.0, 3.0]
+        );
+        assert_eq!(f64_of(s.max_displacement_m), 0.5);
+        assert_eq!(f64_of(s.force_at_max_n), 4.0);
+        assert_eq!(f64_of(s.max_command_step_rad), 0.01);
+        assert_eq!(s.rehearsals, 0, "the shell's own fields are left alone");
+    }
+}
