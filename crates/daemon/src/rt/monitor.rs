@@ -3,6 +3,8 @@
 
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
+use super::core::CoreCounters;
+
 /// Supervisor state codes (the log's `ControllerOutputs::state`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -171,6 +173,45 @@ monitor! {
     stray_measurements,
 }
 
+impl Monitor {
+    /// Publishes the counters and latest values the cycle core owns (the RT shell calls it
+    /// after every measurement and command; the other fields are the shell's own).
+    pub fn publish_core(&self, c: &CoreCounters) {
+        self.cycles.store(c.cycle, Relaxed);
+        self.state.store(c.state as u64, Relaxed);
+        store_f64(&self.krc_time_s, c.krc_time_s);
+        self.fri_state.store(u64::from(c.fri_state), Relaxed);
+        self.fri_quality.store(u64::from(c.fri_quality), Relaxed);
+        self.command_cycles.store(c.command_cycles, Relaxed);
+        self.fault_bits.store(u64::from(c.fault.bits), Relaxed);
+        self.fault_cycle.store(c.fault.cycle, Relaxed);
+        store_f64(&self.fault_value, c.fault.value);
+        store_f64(&self.fault_limit, c.fault.limit);
+        self.fault_joint.store(c.fault.joint, Relaxed);
+        self.faults_total.store(c.faults_total, Relaxed);
+        self.lost_measurements.store(c.lost_measurements, Relaxed);
+        self.stale_measurements.store(c.stale_measurements, Relaxed);
+        self.stray_measurements.store(c.stray_measurements, Relaxed);
+        self.fri_resyncs.store(c.fri_resyncs, Relaxed);
+        self.sensor_held_cycles.store(c.sensor_held_cycles, Relaxed);
+        self.gain_updates.store(c.gain_updates, Relaxed);
+        self.ramping.store(u64::from(c.ramping), Relaxed);
+        self.tares.store(c.tares, Relaxed);
+        let [x, y, z] = c.displacement_m;
+        store_f64(&self.displacement_x, x);
+        store_f64(&self.displacement_y, y);
+        store_f64(&self.displacement_z, z);
+        store_f64(&self.rotation_rad, c.rotation_rad);
+        let [x, y, z] = c.force_n;
+        store_f64(&self.force_x, x);
+        store_f64(&self.force_y, y);
+        store_f64(&self.force_z, z);
+        store_f64(&self.max_displacement_m, c.max_displacement_m);
+        store_f64(&self.force_at_max_n, c.force_at_max_n);
+        store_f64(&self.max_command_step_rad, c.max_command_step_rad);
+    }
+}
+
 /// Stores an f64.
 pub fn store_f64(a: &AtomicU64, v: f64) {
     a.store(v.to_bits(), Relaxed);
@@ -179,4 +220,71 @@ pub fn store_f64(a: &AtomicU64, v: f64) {
 /// Reads an f64 stored with [`store_f64`].
 pub fn f64_of(bits: u64) -> f64 {
     f64::from_bits(bits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rt::core::PublishedFault;
+
+    #[test]
+    fn the_core_counters_land_in_their_own_fields() {
+        let c = CoreCounters {
+            cycle: 11,
+            state: RtState::Fault,
+            krc_time_s: 1.5,
+            fri_state: 2,
+            fri_quality: 3,
+            command_cycles: 12,
+            fault: PublishedFault {
+                bits: 2,
+                cycle: 13,
+                value: 0.25,
+                limit: 0.125,
+                joint: 4,
+            },
+            faults_total: 14,
+            lost_measurements: 15,
+            stale_measurements: 16,
+            stray_measurements: 17,
+            fri_resyncs: 18,
+            sensor_held_cycles: 19,
+            gain_updates: 20,
+            ramping: true,
+            tares: 21,
+            displacement_m: [0.1, 0.2, 0.3],
+            rotation_rad: 0.4,
+            force_n: [1.0, 2.0, 3.0],
+            max_displacement_m: 0.5,
+            force_at_max_n: 4.0,
+            max_command_step_rad: 0.01,
+        };
+        let m = Monitor::default();
+        m.publish_core(&c);
+        let s = m.snapshot();
+        assert_eq!(s.cycles, 11);
+        assert_eq!(RtState::from_code(s.state), RtState::Fault);
+        assert_eq!(f64_of(s.krc_time_s), 1.5);
+        assert_eq!((s.fri_state, s.fri_quality, s.command_cycles), (2, 3, 12));
+        assert_eq!((s.fault_bits, s.fault_cycle, s.fault_joint), (2, 13, 4));
+        assert_eq!(
+            (f64_of(s.fault_value), f64_of(s.fault_limit)),
+            (0.25, 0.125)
+        );
+        assert_eq!((s.faults_total, s.lost_measurements), (14, 15));
+        assert_eq!((s.stale_measurements, s.stray_measurements), (16, 17));
+        assert_eq!((s.fri_resyncs, s.sensor_held_cycles), (18, 19));
+        assert_eq!((s.gain_updates, s.ramping, s.tares), (20, 1, 21));
+        let d = [s.displacement_x, s.displacement_y, s.displacement_z].map(f64_of);
+        assert_eq!(d, [0.1, 0.2, 0.3]);
+        assert_eq!(f64_of(s.rotation_rad), 0.4);
+        assert_eq!(
+            [s.force_x, s.force_y, s.force_z].map(f64_of),
+            [1.0, 2.0, 3.0]
+        );
+        assert_eq!(f64_of(s.max_displacement_m), 0.5);
+        assert_eq!(f64_of(s.force_at_max_n), 4.0);
+        assert_eq!(f64_of(s.max_command_step_rad), 0.01);
+        assert_eq!(s.rehearsals, 0, "the shell's own fields are left alone");
+    }
 }
