@@ -6,7 +6,8 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
 
 use crate::io::{RunSettings, run};
 use crate::{EmulatorConfig, Scenario};
@@ -130,16 +131,93 @@ where
         }
     };
     let stop = Arc::new(AtomicBool::new(false));
-    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        if let Err(e) = signal_hook::flag::register(signal, stop.clone()) {
-            tracing::warn!("cannot handle signal {signal}: {e}");
+    let _signals = match StopOnSignal::install(stop.clone()) {
+        Ok(s) => Some(s),
+        Err(e) => {
+            tracing::warn!("cannot handle SIGINT/SIGTERM ({e}); they end the emulator at once");
+            None
         }
-    }
+    };
     match run(settings, stop) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             tracing::error!("{e:#}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// Sets a flag on SIGINT or SIGTERM, the way the daemon's side thread takes its signals:
+/// tokio's signal streams, here awaited on a thread of their own. Dropping it ends the thread
+/// (the handlers stay installed: a later signal is then ignored, not fatal).
+#[derive(Debug)]
+struct StopOnSignal {
+    done: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl StopOnSignal {
+    /// Installs the handlers; returns once they are in place, so a signal sent after the
+    /// ready line is always seen.
+    fn install(stop: Arc<AtomicBool>) -> std::io::Result<Self> {
+        use tokio::signal::unix::{SignalKind, signal};
+        let (done, mut done_rx) = tokio::sync::oneshot::channel::<()>();
+        let (ready_tx, ready) = crossbeam_channel::bounded::<std::io::Result<()>>(1);
+        let thread = std::thread::Builder::new()
+            .name("signals".into())
+            .spawn(move || {
+                let runtime = match tokio::runtime::Builder::new_current_thread()
+                    .enable_io()
+                    .build()
+                {
+                    Ok(r) => r,
+                    Err(e) => {
+                        let _ = ready_tx.send(Err(e));
+                        return;
+                    }
+                };
+                runtime.block_on(async move {
+                    let (mut int, mut term) = match (
+                        signal(SignalKind::interrupt()),
+                        signal(SignalKind::terminate()),
+                    ) {
+                        (Ok(int), Ok(term)) => (int, term),
+                        (Err(e), _) | (_, Err(e)) => {
+                            let _ = ready_tx.send(Err(e));
+                            return;
+                        }
+                    };
+                    let _ = ready_tx.send(Ok(()));
+                    tokio::select! {
+                        _ = int.recv() => stop.store(true, Ordering::Relaxed),
+                        _ = term.recv() => stop.store(true, Ordering::Relaxed),
+                        _ = &mut done_rx => {}
+                    }
+                });
+            })?;
+        let installed = Self {
+            done: Some(done),
+            thread: Some(thread),
+        };
+        // On an error `installed` is dropped, which ends and joins the thread.
+        ready
+            .recv()
+            .unwrap_or_else(|_| Err(std::io::Error::other("the signal thread ended in setup")))
+            .map(|()| installed)
+    }
+
+    fn end(&mut self) {
+        if let Some(done) = self.done.take() {
+            let _ = done.send(());
+        }
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+impl Drop for StopOnSignal {
+    fn drop(&mut self) {
+        self.end();
     }
 }

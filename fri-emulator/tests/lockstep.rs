@@ -293,3 +293,28 @@ fn soak_real_time_at_1ms_stays_perfect() {
     );
     assert!(share >= 0.999, "PERFECT share {share}");
 }
+
+/// SIGTERM and SIGINT end a run that has no duration: exit 0, report written, end "signal".
+#[test]
+fn a_signal_ends_the_run_with_its_report() {
+    for sig in ["TERM", "INT"] {
+        // Real time and no remote answering: the run lasts until the signal.
+        let mut emu = start(&format!("signal-{sig}"), &[], None, true);
+        let ok = std::process::Command::new("kill")
+            .args([&format!("-{sig}"), &emu.child.id().to_string()])
+            .status()
+            .expect("kill")
+            .success();
+        assert!(ok, "kill -{sig}");
+        let deadline = std::time::Instant::now() + Duration::from_secs(20);
+        while emu.child.try_wait().expect("wait").is_none() {
+            if std::time::Instant::now() > deadline {
+                let _ = emu.child.kill();
+                panic!("SIG{sig} did not end the emulator within 20 s");
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let report = finish(&mut emu);
+        assert_eq!(report["run"]["end"], "signal", "SIG{sig}: {report}");
+    }
+}

@@ -159,14 +159,10 @@ fn responder(
                     .record(sys::realtime_ns().saturating_sub(rx_ns));
                 out.sent += 1;
             }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                ) => {}
+            Err(e) if e.is_timeout() => {}
             // ICMP errors some kernels report on UDP: keep listening.
-            Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => {}
-            Err(e) => return Err(e),
+            Err(e) if e.errno() == Some(sys::Errno::ECONNREFUSED) => {}
+            Err(e) => return Err(e.into()),
         }
     }
     Ok(out)

@@ -19,12 +19,13 @@
 
 mod recv;
 
-use nix::errno::Errno;
 use nix::sched::CpuSet;
 use nix::sys::mman::{MlockAllFlags, mlockall};
 use nix::time::{ClockId, clock_gettime};
 use nix::unistd::Pid;
 
+/// The error numbers in [`Error::Os`].
+pub use nix::errno::Errno;
 pub use recv::{RecvBatch, enable_timestamps, recv_timestamped, wait_readable};
 
 /// What failed, and how.

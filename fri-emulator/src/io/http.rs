@@ -5,10 +5,10 @@
 
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
-use std::sync::mpsc::SyncSender;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use crossbeam_channel::Sender;
 use netft::NetFtConfig;
 
 use super::net::Incoming;
@@ -35,7 +35,7 @@ pub struct HttpView {
 pub fn spawn_http(
     listener: TcpListener,
     view: Arc<Mutex<HttpView>>,
-    tx: SyncSender<Incoming>,
+    tx: Sender<Incoming>,
 ) -> std::io::Result<std::thread::JoinHandle<()>> {
     std::thread::Builder::new()
         .name("http".into())
@@ -50,7 +50,7 @@ pub fn spawn_http(
 fn serve(
     mut stream: TcpStream,
     view: &Mutex<HttpView>,
-    tx: &SyncSender<Incoming>,
+    tx: &Sender<Incoming>,
 ) -> std::io::Result<()> {
     stream.set_read_timeout(Some(Duration::from_secs(2)))?;
     let mut buf = [0u8; 4096];
@@ -92,7 +92,7 @@ fn redirect() -> String {
         .to_string()
 }
 
-fn route(path: &str, query: &str, view: &Mutex<HttpView>, tx: &SyncSender<Incoming>) -> String {
+fn route(path: &str, query: &str, view: &Mutex<HttpView>, tx: &Sender<Incoming>) -> String {
     let snapshot = match view.lock() {
         Ok(v) => v.clone(),
         Err(poisoned) => poisoned.into_inner().clone(),

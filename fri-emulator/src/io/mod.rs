@@ -10,17 +10,16 @@
 pub mod http;
 mod model;
 pub mod net;
-pub mod realtime;
 
 use std::io::Write as _;
 use std::net::{SocketAddr, TcpListener, UdpSocket};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{RecvTimeoutError, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
+use crossbeam_channel::{RecvTimeoutError, bounded};
 
 use crate::config::EmulatorConfig;
 use crate::report::Report;
@@ -117,14 +116,14 @@ pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Repor
     let fifo = (!lockstep && config.timing.realtime_priority > 0)
         .then_some(config.timing.realtime_priority);
     if let Some(p) = fifo {
-        match realtime::set_fifo(p) {
+        match rt_sys::set_fifo(i32::from(p)) {
             Ok(()) => realtime_ok = true,
             Err(e) => tracing::warn!("SCHED_FIFO {p} not permitted ({e}); running without it"),
         }
     }
     let rx_priority = if realtime_ok { fifo } else { None };
 
-    let (tx, rx) = sync_channel::<Incoming>(CHANNEL_CAPACITY);
+    let (tx, rx) = bounded::<Incoming>(CHANNEL_CAPACITY);
     let mut model = Model::new(&config, &settings.scenario, bound)?;
     model.set_quiet_events(settings.quiet);
     let view = Arc::new(Mutex::new(model.http_view()));

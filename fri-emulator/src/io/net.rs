@@ -5,9 +5,10 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::SyncSender;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+use crossbeam_channel::Sender;
 
 use super::http::HttpChange;
 
@@ -53,7 +54,7 @@ pub enum Incoming {
 pub fn spawn_receiver(
     port: Port,
     socket: UdpSocket,
-    tx: SyncSender<Incoming>,
+    tx: Sender<Incoming>,
     stop: Arc<AtomicBool>,
     fifo_priority: Option<u8>,
 ) -> std::io::Result<JoinHandle<()>> {
@@ -63,7 +64,7 @@ pub fn spawn_receiver(
         .spawn(move || {
             if let Some(p) = fifo_priority {
                 // The cycle thread already warned if this is not permitted.
-                let _ = super::realtime::set_fifo(p);
+                let _ = rt_sys::set_fifo(i32::from(p));
             }
             let mut buf = [0u8; RX_MAX];
             while !stop.load(Ordering::Relaxed) {

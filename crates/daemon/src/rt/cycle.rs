@@ -2,7 +2,6 @@
 //! around [`CycleCore`]. Built once by [`RtLoop::new`] (every buffer allocated and touched
 //! there); [`RtLoop::run`] then runs until a shutdown completes, without heap allocation.
 
-use std::io::ErrorKind;
 use std::sync::Arc;
 use std::sync::atomic::Ordering::Relaxed;
 
@@ -232,7 +231,7 @@ impl RtLoop {
                         }
                     }
                 }
-                Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                Err(e) if e.is_timeout() => {
                     self.timeouts_in_row = self.timeouts_in_row.saturating_add(1);
                     self.monitor.receive_timeouts.fetch_add(1, Relaxed);
                     if self.timeouts_in_row >= SHUTDOWN_TIMEOUTS {

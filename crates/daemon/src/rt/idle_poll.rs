@@ -31,13 +31,14 @@ impl IdlePoller {
     /// Spawning the thread, pinning it to `cpu` or setting `SCHED_IDLE` failed.
     pub fn start(cpu: usize) -> io::Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
-        let (setup_tx, setup_rx) = std::sync::mpsc::sync_channel::<io::Result<()>>(1);
+        let (setup_tx, setup_rx) = crossbeam_channel::bounded::<io::Result<()>>(1);
         let thread_stop = stop.clone();
         let thread = std::thread::Builder::new()
             .name("dq-idle-poll".into())
             .spawn(move || {
-                let setup =
-                    super::sys::set_affinity(cpu).and_then(|()| super::sys::set_sched_idle());
+                let setup = super::sys::set_affinity(cpu)
+                    .and_then(|()| super::sys::set_sched_idle())
+                    .map_err(io::Error::from);
                 let ok = setup.is_ok();
                 let _ = setup_tx.send(setup);
                 if !ok {

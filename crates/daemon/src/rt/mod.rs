@@ -10,7 +10,8 @@ mod derive;
 pub mod idle_poll;
 pub mod monitor;
 mod record;
-pub mod sys;
+/// The OS calls of real-time operation, shared with the emulator.
+pub use rt_sys as sys;
 
 use std::net::{IpAddr, SocketAddr, UdpSocket};
 use std::sync::Arc;
@@ -200,7 +201,9 @@ impl RtSockets {
         let n = &config.network;
         let fri = UdpSocket::bind(n.fri_bind)
             .map_err(err(format!("binding network.fri_bind {}", n.fri_bind)))?;
-        sys::enable_timestamps(&fri).map_err(err("SO_TIMESTAMPNS on the FRI socket".into()))?;
+        sys::enable_timestamps(&fri)
+            .map_err(std::io::Error::from)
+            .map_err(err("SO_TIMESTAMPNS on the FRI socket".into()))?;
         let timeout = Duration::from_secs_f64((4.0 * config.robot.sample_time_s).max(0.002));
         fri.set_read_timeout(Some(timeout))
             .map_err(err("SO_RCVTIMEO on the FRI socket".into()))?;
@@ -228,7 +231,7 @@ impl RtSockets {
 pub fn apply_realtime(config: &crate::config::RealtimeConfig) -> Result<Vec<String>, RtStartError> {
     let mut failures = Vec::new();
     #[allow(clippy::type_complexity)]
-    let steps: [(String, Box<dyn Fn() -> std::io::Result<()> + '_>); 3] = [
+    let steps: [(String, Box<dyn Fn() -> Result<(), sys::Error> + '_>); 3] = [
         (
             format!("SCHED_FIFO priority {}", config.priority),
             Box::new(|| sys::set_fifo(config.priority)),

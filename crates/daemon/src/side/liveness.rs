@@ -3,10 +3,8 @@
 //! back after a stop the calibration is read again from the box (on a thread of its own: the
 //! HTTP read blocks for up to seconds) and compared with the one in use.
 
+use crossbeam_channel::{Receiver, Sender, TryRecvError, bounded, unbounded};
 use std::net::SocketAddr;
-use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, channel, sync_channel};
-
-use crossbeam_channel::Sender;
 
 use crate::config::{Calibration as CalibrationSource, Config};
 use crate::rt::{MonitorSnapshot, RtCommand};
@@ -36,14 +34,14 @@ const READER_STACK_BYTES: usize = 256 * 1024;
 /// daemon's memory would grow at the first sensor reboot of a session.
 #[derive(Debug)]
 struct CalibrationReader {
-    requests: SyncSender<()>,
+    requests: Sender<()>,
     results: Receiver<anyhow::Result<netft::Calibration>>,
 }
 
 impl CalibrationReader {
     fn start(http: SocketAddr) -> std::io::Result<Self> {
-        let (requests, requested) = sync_channel::<()>(1);
-        let (answer, results) = channel();
+        let (requests, requested) = bounded::<()>(1);
+        let (answer, results) = unbounded();
         std::thread::Builder::new()
             .name("dq-calibration".into())
             .stack_size(READER_STACK_BYTES)
