@@ -12,7 +12,8 @@
 //! `SO_TIMESTAMPNS` with its control message, `recvmmsg`, `ppoll`, `sched_setaffinity`,
 //! `mlockall`, `clock_gettime`), while `rustix` lacks `recvmmsg`, the timestamp control
 //! message and a scheduling-policy call. The one call neither wraps, `pthread_setschedparam`,
-//! is the crate's one `unsafe` call.
+//! is the crate's one `unsafe` call; its only other `unsafe` is the `Send` impl of the
+//! `recvmmsg` headers inside [`RecvBatch`] (raw pointers into its own buffers).
 //!
 //! Nothing on the receive path allocates: [`RecvBatch`] allocates its buffers once, in
 //! [`RecvBatch::new`], and the errors are `Copy`.
