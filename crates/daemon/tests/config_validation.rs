@@ -419,3 +419,53 @@ fn idle_poll_is_optional_and_typed() {
     assert_eq!(at, Some(line(&text, "idle_poll")));
     assert_eq!(message, "expected true or false, found an integer (1)");
 }
+
+#[test]
+fn every_key_is_read_typed_and_all_type_errors_come_at_once() {
+    // Every `key = value` line of the shipped file given a datetime instead.
+    let text: String = SHIPPED_CONFIG
+        .lines()
+        .map(|l| match l.split_once(" = ") {
+            Some((key, _)) if !l.starts_with('#') => format!("{key} = 1979-05-27\n"),
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    let e = Config::from_toml_str(&text, "t").unwrap_err();
+    let keys = dq_admittance::config::schema::KEYS;
+    assert_eq!(e.issues.len(), keys.len(), "{e}");
+    for spec in keys {
+        let name = spec.key.split_once('.').unwrap().1;
+        let (at, message) = only(&e, spec.key);
+        assert!(text.lines().nth(at.unwrap() - 1).unwrap().starts_with(name));
+        assert!(
+            message.ends_with("found a datetime (1979-05-27)"),
+            "{message}"
+        );
+    }
+}
+
+#[test]
+fn numbers_beyond_64_bits_and_sections_of_the_wrong_kind_are_reported_with_the_rest() {
+    let text = edit(&[
+        ("priority = 80", "priority = 99999999999999999999"),
+        ("\n[reload]\n", "\n[[reload]]\n"),
+        ("law = \"aclog\"", "law = \"aclg\""),
+    ]);
+    let e = Config::from_toml_str(&text, "t").unwrap_err();
+    assert_eq!(e.issues.len(), 3, "{e}");
+    assert_eq!(
+        only(&e, "realtime.priority"),
+        (
+            Some(line(&text, "priority")),
+            "holds an integer outside the 64-bit range".to_owned()
+        )
+    );
+    assert_eq!(
+        only(&e, "reload"),
+        (
+            Some(line(&text, "[[reload]]")),
+            "expected a section [reload], found an array of 1".to_owned()
+        )
+    );
+    assert!(only(&e, "admittance.law").1.starts_with("must be one of"));
+}

@@ -6,8 +6,8 @@ use control::{GainError, GainSpec, Gains, Options};
 use dq::{Matrix3, Matrix6, Vector7};
 use nalgebra::SMatrix;
 
+use super::keys::Sink;
 use super::physical::MAX_GAIN;
-use super::reader::Sink;
 
 /// The configuration key holding the controller's matrix or field `name`.
 pub(crate) fn config_key(name: &str) -> Option<&'static str> {

@@ -2,14 +2,16 @@
 //! the validated [`Config`], the derived behaviour `check-config` prints, and the reload
 //! classification (which keys are live, which need a restart).
 //!
-//! Reading walks the parsed document key by key instead of deserialising with serde, so one
-//! pass collects *every* problem (serde stops at the first) and each keeps its line.
+//! Reading deserialises the file with serde into typed keys that keep their spans, a value of
+//! the wrong type held as its reason instead of stopping the reading; a walk of the parsed
+//! document finds unknown and missing keys. One validation pass then collects *every* problem,
+//! each with its key and line.
 //! Units are SI (m, rad, s, N, Nm, kg) unless the key says otherwise.
 
 mod error;
+mod file;
 mod gains;
-mod reader;
-mod reader_ranges;
+mod keys;
 mod validate;
 
 pub mod derived;
@@ -23,7 +25,7 @@ use std::path::{Path, PathBuf};
 use dq::{DualQuaternion, Quaternion, Vector3, Vector7};
 
 pub use error::{ConfigErrors, ConfigIssue};
-pub use reader::QUATERNION_UNIT_TOLERANCE;
+pub use file::QUATERNION_UNIT_TOLERANCE;
 
 /// The configuration file shipped in `config/dq-admittance.toml` (the paper's gains).
 pub const SHIPPED_CONFIG: &str = include_str!("../../../../config/dq-admittance.toml");

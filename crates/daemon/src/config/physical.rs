@@ -5,7 +5,7 @@
 //! go through [`super::Config::from_toml_str`], which runs this check last.
 
 use super::derived::{AxisBehaviour, behaviour};
-use super::reader::Sink;
+use super::keys::Sink;
 use super::{Config, TarePolicy};
 
 /// Largest magnitude of any gain entry (inertia kg m², mass kg, damping N s/m or Nm s/rad,
