@@ -1,18 +1,22 @@
 //! `config/fri-emulator.toml`: the emulated KRC, arm, sensor and I/O settings. Every key has a
-//! default (the values in the shipped file), unknown keys are errors, and [`EmulatorConfig::validate`]
-//! names the offending key. The file itself documents each key.
+//! default (the values in the shipped file). Read with serde through
+//! [`config_file::keys::deserialize_all`], then checked in one pass: every key of the wrong
+//! type, unknown key (with a suggestion) and bad value is reported at once, each with its
+//! key and line. The file itself documents each key.
 
 use std::net::SocketAddr;
 use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::error::{ConfigError, invalid};
+use config_file::keys::{self, Issue};
+
+use crate::error::ConfigError;
 
 #[path = "config_checks.rs"]
 mod checks;
+use checks::{Bad, FINITE, NONNEG, finite, finite_nonneg, unit_quaternion};
 pub use checks::{MAX_ANSWER_TIMEOUT_S, MAX_DURATION_S, MAX_SERVO_BANDWIDTH_HZ};
-use checks::{finite, finite_nonneg, unit_quaternion};
 
 /// The whole file.
 #[derive(Debug, Clone, PartialEq, Default, Deserialize)]
@@ -388,8 +392,9 @@ impl EmulatorConfig {
     /// Reads and validates a file.
     ///
     /// # Errors
-    /// [`ConfigError::Io`], [`ConfigError::Toml`] (with the key TOML reports) or
-    /// [`ConfigError::Invalid`] naming the key.
+    /// [`ConfigError::Io`], or [`ConfigError::Problems`]: every syntax error, or every key of
+    /// the wrong type, unknown key (with a suggestion) and bad value, each with its key and
+    /// line.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         Self::from_toml(&crate::error::read_text(path)?)
     }
@@ -399,40 +404,70 @@ impl EmulatorConfig {
     /// # Errors
     /// As [`EmulatorConfig::load`].
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
-        let config: Self = crate::error::parse_toml(text)?;
-        config.validate()?;
-        Ok(config)
+        let read = keys::deserialize_all::<Self>(text).map_err(ConfigError::Problems)?;
+        let bad = read.value.problems();
+        if bad.is_empty() {
+            return Ok(read.value);
+        }
+        let issue = |(key, reason): Bad| Issue {
+            key: key.to_owned(),
+            line: read.line_of(key),
+            message: reason.to_owned(),
+        };
+        Err(ConfigError::Problems(bad.into_iter().map(issue).collect()))
     }
 
     /// Checks every value.
     ///
     /// # Errors
-    /// [`ConfigError::Invalid`] naming the first bad key.
+    /// [`ConfigError::Problems`] naming every bad key (without lines: the values may not come
+    /// from a file).
     pub fn validate(&self) -> Result<(), ConfigError> {
+        let bad = self.problems();
+        if bad.is_empty() {
+            return Ok(());
+        }
+        let issue = |(key, reason): Bad| Issue {
+            key: key.to_owned(),
+            line: None,
+            message: reason.to_owned(),
+        };
+        Err(ConfigError::Problems(bad.into_iter().map(issue).collect()))
+    }
+
+    /// Every bad value: `(dotted key, what is required)`, in file order.
+    fn problems(&self) -> Vec<Bad> {
+        let mut bad = Vec::new();
+        let mut check = |ok: bool, key: &'static str, reason: &'static str| {
+            if !ok {
+                bad.push((key, reason));
+            }
+        };
         let t = &self.timing;
-        if !(0.001..=0.1).contains(&t.sample_time_s) {
-            return Err(invalid(
-                "timing.sample_time_s",
-                "must be within 0.001..=0.1 s",
-            ));
-        }
-        if !(t.lockstep_answer_timeout_s > 0.0
-            && t.lockstep_answer_timeout_s <= MAX_ANSWER_TIMEOUT_S)
-        {
-            return Err(invalid(
-                "timing.lockstep_answer_timeout_s",
-                "must be within (0, 60] s",
-            ));
-        }
-        if t.realtime_priority > 99 {
-            return Err(invalid("timing.realtime_priority", "must be 0..=99"));
-        }
-        finite_nonneg("timing.duration_s", &[t.duration_s])?;
-        if t.duration_s > MAX_DURATION_S {
-            return Err(invalid(
+        check(
+            (0.001..=0.1).contains(&t.sample_time_s),
+            "timing.sample_time_s",
+            "must be within 0.001..=0.1 s",
+        );
+        check(
+            t.lockstep_answer_timeout_s > 0.0
+                && t.lockstep_answer_timeout_s <= MAX_ANSWER_TIMEOUT_S,
+            "timing.lockstep_answer_timeout_s",
+            "must be within (0, 60] s",
+        );
+        check(
+            t.realtime_priority <= 99,
+            "timing.realtime_priority",
+            "must be 0..=99",
+        );
+        if finite_nonneg(&[t.duration_s]) {
+            check(
+                t.duration_s <= MAX_DURATION_S,
                 "timing.duration_s",
                 "must be at most 604800 s (a week)",
-            ));
+            );
+        } else {
+            check(false, "timing.duration_s", NONNEG);
         }
 
         let q = &self.krc.quality;
@@ -457,95 +492,150 @@ impl EmulatorConfig {
             ),
         ];
         for (key, miss, lat, jit) in levels {
-            finite_nonneg(key, &[miss, lat, jit])?;
-            if miss > 1.0 {
-                return Err(invalid(key, "miss rate must be <= 1"));
+            if finite_nonneg(&[miss, lat, jit]) {
+                check(miss <= 1.0, key, "miss rate must be <= 1");
+            } else {
+                check(false, key, NONNEG);
             }
         }
-        if q.perfect_miss_rate > q.ok_miss_rate || q.ok_miss_rate > q.bad_miss_rate {
-            return Err(invalid(
-                "krc.quality",
-                "miss rates must grow from perfect to ok to bad",
-            ));
-        }
-        if q.min_packets == 0 || q.min_packets > 100 {
-            return Err(invalid("krc.quality.min_packets", "must be 1..=100"));
-        }
+        check(
+            q.perfect_miss_rate <= q.ok_miss_rate && q.ok_miss_rate <= q.bad_miss_rate,
+            "krc.quality",
+            "miss rates must grow from perfect to ok to bad",
+        );
+        check(
+            (1..=100).contains(&q.min_packets),
+            "krc.quality.min_packets",
+            "must be 1..=100",
+        );
         let k = &self.krc;
-        finite_nonneg("krc.mirror_tolerance_rad", &[k.mirror_tolerance_rad])?;
-        finite_nonneg(
-            "krc.position_limit_margin_rad",
-            &[k.position_limit_margin_rad],
-        )?;
-        finite_nonneg("krc.cart_frame_tolerance", &[k.cart_frame_tolerance])?;
-        if !(k.velocity_limit_scale > 0.0 && k.velocity_limit_scale <= 1.0) {
-            return Err(invalid("krc.velocity_limit_scale", "must be in (0, 1]"));
+        for (key, value) in [
+            ("krc.mirror_tolerance_rad", k.mirror_tolerance_rad),
+            ("krc.position_limit_margin_rad", k.position_limit_margin_rad),
+            ("krc.cart_frame_tolerance", k.cart_frame_tolerance),
+        ] {
+            check(finite_nonneg(&[value]), key, NONNEG);
         }
+        check(
+            k.velocity_limit_scale > 0.0 && k.velocity_limit_scale <= 1.0,
+            "krc.velocity_limit_scale",
+            "must be in (0, 1]",
+        );
 
-        if self.krl.strategy != 10 && self.krl.strategy != 30 {
-            return Err(invalid(
-                "krl.strategy",
-                "must be 10 (joint position) or 30 (joint impedance)",
-            ));
-        }
-        if self.krl.stanford_close_code != 30 && self.krl.stanford_close_code != 40 {
-            return Err(invalid("krl.stanford_close_code", "must be 30 or 40"));
-        }
+        check(
+            [10, 30].contains(&self.krl.strategy),
+            "krl.strategy",
+            "must be 10 (joint position) or 30 (joint impedance)",
+        );
+        check(
+            [30, 40].contains(&self.krl.stanford_close_code),
+            "krl.stanford_close_code",
+            "must be 30 or 40",
+        );
 
         let r = &self.robot;
-        finite("robot.initial_joints_deg", &r.initial_joints_deg)?;
         let limits = kinematics::JointLimits::lwr4();
-        for i in 0..7 {
+        let inside = (0..7).all(|i| {
             let q = r.initial_joints_deg[i].to_radians();
-            if q <= limits.position_lower[i] || q >= limits.position_upper[i] {
-                return Err(invalid(
-                    "robot.initial_joints_deg",
-                    "outside the joint position limits",
-                ));
-            }
+            q > limits.position_lower[i] && q < limits.position_upper[i]
+        });
+        if finite(&r.initial_joints_deg) {
+            check(
+                inside,
+                "robot.initial_joints_deg",
+                "outside the joint position limits",
+            );
+        } else {
+            check(false, "robot.initial_joints_deg", FINITE);
         }
-        finite("robot.tcp_translation_m", &r.tcp_translation_m)?;
-        unit_quaternion("robot.tcp_rotation", &r.tcp_rotation)?;
-        finite_nonneg("robot.encoder_noise_rad", &[r.encoder_noise_rad])?;
-        finite_nonneg("robot.torque_noise_nm", &[r.torque_noise_nm])?;
-        finite("robot.temperature_c", &[r.temperature_c])?;
+        check(
+            finite(&r.tcp_translation_m),
+            "robot.tcp_translation_m",
+            FINITE,
+        );
+        if let Some(reason) = unit_quaternion(&r.tcp_rotation) {
+            check(false, "robot.tcp_rotation", reason);
+        }
+        check(
+            finite_nonneg(&[r.encoder_noise_rad]),
+            "robot.encoder_noise_rad",
+            NONNEG,
+        );
+        check(
+            finite_nonneg(&[r.torque_noise_nm]),
+            "robot.torque_noise_nm",
+            NONNEG,
+        );
+        check(finite(&[r.temperature_c]), "robot.temperature_c", FINITE);
 
         let s = &self.servo;
         if s.model == ServoModelKind::SecondOrder {
-            if !(s.bandwidth_hz > 0.0 && s.bandwidth_hz <= MAX_SERVO_BANDWIDTH_HZ) {
-                return Err(invalid("servo.bandwidth_hz", "must be within (0, 1000] Hz"));
-            }
-            if !(s.damping_ratio.is_finite() && s.damping_ratio > 0.0) {
-                return Err(invalid("servo.damping_ratio", "must be > 0"));
-            }
+            check(
+                s.bandwidth_hz > 0.0 && s.bandwidth_hz <= MAX_SERVO_BANDWIDTH_HZ,
+                "servo.bandwidth_hz",
+                "must be within (0, 1000] Hz",
+            );
+            check(
+                s.damping_ratio.is_finite() && s.damping_ratio > 0.0,
+                "servo.damping_ratio",
+                "must be > 0",
+            );
         }
 
         let n = &self.sensor;
-        if !(n.counts_per_force.is_finite() && n.counts_per_force > 0.0) {
-            return Err(invalid("sensor.counts_per_force", "must be > 0"));
+        for (key, value) in [
+            ("sensor.counts_per_force", n.counts_per_force),
+            ("sensor.counts_per_torque", n.counts_per_torque),
+        ] {
+            check(value.is_finite() && value > 0.0, key, "must be > 0");
         }
-        if !(n.counts_per_torque.is_finite() && n.counts_per_torque > 0.0) {
-            return Err(invalid("sensor.counts_per_torque", "must be > 0"));
+        check(
+            netft::config::RDT_RATE_RANGE.contains(&n.rdt_rate_hz),
+            "sensor.rdt_rate_hz",
+            "must be 1..=7000",
+        );
+        check(
+            netft::config::RDT_BUFFER_RANGE.contains(&n.rdt_buffer_size),
+            "sensor.rdt_buffer_size",
+            "must be 1..=40",
+        );
+        if let Some(reason) = unit_quaternion(&n.mount_rotation) {
+            check(false, "sensor.mount_rotation", reason);
         }
-        if !netft::config::RDT_RATE_RANGE.contains(&n.rdt_rate_hz) {
-            return Err(invalid("sensor.rdt_rate_hz", "must be 1..=7000"));
+        check(
+            finite(&n.mount_translation_m),
+            "sensor.mount_translation_m",
+            FINITE,
+        );
+        check(
+            finite_nonneg(&[n.tool_mass_kg]),
+            "sensor.tool_mass_kg",
+            NONNEG,
+        );
+        check(finite(&n.tool_com_m), "sensor.tool_com_m", FINITE);
+        check(
+            finite_nonneg(&n.force_noise_n),
+            "sensor.force_noise_n",
+            NONNEG,
+        );
+        check(
+            finite_nonneg(&n.torque_noise_nm),
+            "sensor.torque_noise_nm",
+            NONNEG,
+        );
+        for (key, values) in [
+            ("sensor.force_offset_n", n.force_offset_n),
+            ("sensor.torque_offset_nm", n.torque_offset_nm),
+            ("sensor.force_drift_n_per_min", n.force_drift_n_per_min),
+        ] {
+            check(finite(&values), key, FINITE);
         }
-        if !netft::config::RDT_BUFFER_RANGE.contains(&n.rdt_buffer_size) {
-            return Err(invalid("sensor.rdt_buffer_size", "must be 1..=40"));
-        }
-        unit_quaternion("sensor.mount_rotation", &n.mount_rotation)?;
-        finite("sensor.mount_translation_m", &n.mount_translation_m)?;
-        finite_nonneg("sensor.tool_mass_kg", &[n.tool_mass_kg])?;
-        finite("sensor.tool_com_m", &n.tool_com_m)?;
-        finite_nonneg("sensor.force_noise_n", &n.force_noise_n)?;
-        finite_nonneg("sensor.torque_noise_nm", &n.torque_noise_nm)?;
-        finite("sensor.force_offset_n", &n.force_offset_n)?;
-        finite("sensor.torque_offset_nm", &n.torque_offset_nm)?;
-        finite("sensor.force_drift_n_per_min", &n.force_drift_n_per_min)?;
-        if !(n.saturation_factor.is_finite() && n.saturation_factor > 0.0) {
-            return Err(invalid("sensor.saturation_factor", "must be > 0"));
-        }
-        Ok(())
+        check(
+            n.saturation_factor.is_finite() && n.saturation_factor > 0.0,
+            "sensor.saturation_factor",
+            "must be > 0",
+        );
+        bad
     }
 }
 
@@ -587,6 +677,35 @@ mod tests {
         assert!(
             err.to_string().contains("robot.initial_joints_deg"),
             "{err}"
+        );
+    }
+
+    #[test]
+    fn every_problem_is_reported_at_once_with_its_line() {
+        let text = "[timing]\nsample_time_s = 0.5\nlockstep = \"yes\"\n[krc]\nbogus = 1\n\
+                    [krc.quality]\nmin_packet = 3\n[sensor]\nmount_rotation = [2.0, 0.0, 0.0, 0.0]\n";
+        let shown = EmulatorConfig::from_toml(text).unwrap_err().to_string();
+        let lines: Vec<&str> = shown.lines().collect();
+        assert_eq!(lines.len(), 3, "{shown}");
+        assert!(
+            lines[0]
+                .starts_with("timing.lockstep: invalid type: string \"yes\", expected a boolean"),
+            "{shown}"
+        );
+        assert!(lines[0].ends_with("(line 3)"), "{shown}");
+        assert_eq!(lines[1], "krc.bogus: unknown key `bogus` in [krc] (line 5)");
+        assert_eq!(
+            lines[2],
+            "krc.quality.min_packet: unknown key `min_packet` in [krc.quality] (did you mean `min_packets`?) (line 7)"
+        );
+        // Values are checked once every key has the right type and name.
+        let text =
+            "[timing]\nsample_time_s = 0.5\n[sensor]\nmount_rotation = [2.0, 0.0, 0.0, 0.0]\n";
+        let shown = EmulatorConfig::from_toml(text).unwrap_err().to_string();
+        assert_eq!(
+            shown,
+            "timing.sample_time_s: must be within 0.001..=0.1 s (line 2)\n\
+             sensor.mount_rotation: must be a unit quaternion [w, x, y, z] (line 4)"
         );
     }
 }

@@ -1,30 +1,31 @@
 //! Value checks and range bounds of the emulator's configuration ([`super::EmulatorConfig`]).
 
-use crate::error::{ConfigError, invalid};
+/// A bad value: `(dotted key, what is required)`.
+pub(super) type Bad = (&'static str, &'static str);
 
-pub(super) fn finite_nonneg(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
-    if values.iter().all(|v| v.is_finite() && *v >= 0.0) {
-        Ok(())
-    } else {
-        Err(invalid(key, "must be finite and >= 0"))
-    }
+/// The reason for a value that is not finite.
+pub(super) const FINITE: &str = "must be finite";
+/// The reason for a value that is negative or not finite.
+pub(super) const NONNEG: &str = "must be finite and >= 0";
+
+pub(super) fn finite_nonneg(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite() && *v >= 0.0)
 }
 
-pub(super) fn finite(key: &'static str, values: &[f64]) -> Result<(), ConfigError> {
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(invalid(key, "must be finite"))
-    }
+pub(super) fn finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
 }
 
-pub(super) fn unit_quaternion(key: &'static str, q: &[f64; 4]) -> Result<(), ConfigError> {
-    finite(key, q)?;
+/// Why `q` is not a unit quaternion (to 1e-6), if it is not.
+pub(super) fn unit_quaternion(q: &[f64; 4]) -> Option<&'static str> {
     let norm = q.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if (norm - 1.0).abs() > 1e-6 {
-        return Err(invalid(key, "must be a unit quaternion [w, x, y, z]"));
+    if !finite(q) {
+        Some(FINITE)
+    } else if (norm - 1.0).abs() > 1e-6 {
+        Some("must be a unit quaternion [w, x, y, z]")
+    } else {
+        None
     }
-    Ok(())
 }
 
 /// Longest run or scenario time, s (a week): longer values would overflow the timers.

@@ -16,6 +16,10 @@ pub enum ConfigError {
     /// Not valid TOML, a wrong type, or an unknown key (the message names it).
     #[error("{0}")]
     Toml(String),
+    /// Every problem found in a configuration file (syntax, types, unknown keys, values),
+    /// each with its key and line; one per line of the message.
+    #[error("{}", lines(.0))]
+    Problems(Vec<config_file::keys::Issue>),
     /// A value outside its allowed range.
     #[error("{key}: {reason}")]
     Invalid {
@@ -24,6 +28,11 @@ pub enum ConfigError {
         /// What is required.
         reason: &'static str,
     },
+}
+
+fn lines(issues: &[config_file::keys::Issue]) -> String {
+    let lines: Vec<String> = issues.iter().map(ToString::to_string).collect();
+    lines.join("\n")
 }
 
 /// Shorthand for [`ConfigError::Invalid`].

@@ -7,6 +7,8 @@
 //! bound, so a file that grows while read (or a device such as `/dev/zero`) stops at the
 //! limit instead of filling memory.
 
+pub mod keys;
+
 use std::fs::{File, OpenOptions};
 use std::io::Read;
 use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
