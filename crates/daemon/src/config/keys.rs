@@ -8,28 +8,11 @@ use serde::Deserialize;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 
+use config_file::keys::{LineIndex, did_you_mean, suggest};
+
 use super::error::ConfigIssue;
 use super::file::{File, Key, describe};
 use super::schema::{self, KeySpec};
-
-/// Byte offset to 1-based line.
-#[derive(Debug, Default)]
-pub(crate) struct LineIndex {
-    starts: Vec<usize>,
-}
-
-impl LineIndex {
-    pub(crate) fn new(text: &str) -> Self {
-        let starts = std::iter::once(0)
-            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
-            .collect();
-        Self { starts }
-    }
-
-    pub(crate) fn line(&self, offset: usize) -> usize {
-        self.starts.partition_point(|&s| s <= offset).max(1)
-    }
-}
 
 /// Issues found so far, and where each key of the file is.
 #[derive(Debug, Default)]
@@ -78,14 +61,6 @@ pub(crate) fn read(text: &str) -> Result<(File, Sink), Vec<ConfigIssue>> {
     }
 }
 
-fn did_you_mean(suggestions: &[&str], open: &str, close: &str) -> String {
-    match suggestions {
-        [] => String::new(),
-        [one] => format!(" (did you mean {open}{one}{close}?)"),
-        [one, two, ..] => format!(" (did you mean {open}{one}{close} or {open}{two}{close}?)"),
-    }
-}
-
 fn describe_raw(v: &Spanned<DeValue<'_>>) -> String {
     toml::Value::deserialize(ValueDeserializer::from(v.clone()))
         .map_or_else(|_| v.get_ref().type_str().to_owned(), |v| describe(&v))
@@ -99,7 +74,7 @@ impl Sink {
             let header = self.index.line(key.span().start);
             let line = Some(header);
             let Some(&section) = schema::SECTIONS.iter().find(|s| **s == name) else {
-                let hint = did_you_mean(&schema::suggest(name, schema::SECTIONS), "[", "]");
+                let hint = did_you_mean(&suggest(name, schema::SECTIONS), "[", "]");
                 let message = format!("unknown section [{name}]{hint}");
                 self.issues.push(ConfigIssue::new(name, line, message));
                 continue;
@@ -119,7 +94,7 @@ impl Sink {
                     continue;
                 }
                 let known = schema::keys_of(section).map(KeySpec::name);
-                let hint = did_you_mean(&schema::suggest(key_name, known), "`", "`");
+                let hint = did_you_mean(&suggest(key_name, known), "`", "`");
                 let what = if value.get_ref().is_table() {
                     "unknown table"
                 } else {
@@ -268,15 +243,6 @@ pub(crate) fn show(x: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn line_index_is_one_based() {
-        let idx = LineIndex::new("a = 1\nb = 2\n\nc = 3");
-        assert_eq!(idx.line(0), 1);
-        assert_eq!(idx.line(6), 2);
-        assert_eq!(idx.line(12), 3);
-        assert_eq!(idx.line(13), 4);
-    }
 
     #[test]
     fn numbers_cover_toml_forms_and_keep_their_key() {

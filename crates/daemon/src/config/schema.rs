@@ -160,51 +160,6 @@ pub fn keys_of(section: &str) -> impl Iterator<Item = &'static KeySpec> + '_ {
     KEYS.iter().filter(move |k| k.section() == section)
 }
 
-/// Up to two known names close to `unknown` (a typo, a missing or extra word part), best
-/// first; empty if nothing is close.
-pub fn suggest<'c>(unknown: &str, candidates: impl IntoIterator<Item = &'c str>) -> Vec<&'c str> {
-    let threshold = (unknown.chars().count() / 3).max(1);
-    let mut scored: Vec<(usize, &str)> = candidates
-        .into_iter()
-        .map(|c| (similarity_distance(unknown, c), c))
-        .filter(|(d, _)| *d <= threshold)
-        .collect();
-    // Stable: ties keep file order.
-    scored.sort_by_key(|(d, _)| *d);
-    let best = scored.first().map(|(d, _)| *d);
-    scored
-        .into_iter()
-        .filter(|(d, _)| Some(*d) == best)
-        .take(2)
-        .map(|(_, c)| c)
-        .collect()
-}
-
-/// Edit distance to `candidate` or (plus one) to any `_`-prefix of it, so `stifness` is
-/// close to `stiffness_translation`.
-fn similarity_distance(unknown: &str, candidate: &str) -> usize {
-    let mut best = levenshtein(unknown, candidate);
-    for (i, _) in candidate.match_indices('_') {
-        best = best.min(levenshtein(unknown, &candidate[..i]) + 1);
-    }
-    best
-}
-
-fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut previous: Vec<usize> = (0..=b.len()).collect();
-    let mut current = vec![0; b.len() + 1];
-    for (i, ca) in a.chars().enumerate() {
-        current[0] = i + 1;
-        for (j, cb) in b.iter().enumerate() {
-            let substitution = previous[j] + usize::from(ca != *cb);
-            current[j + 1] = substitution.min(previous[j + 1] + 1).min(current[j] + 1);
-        }
-        std::mem::swap(&mut previous, &mut current);
-    }
-    previous[b.len()]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -226,14 +181,13 @@ mod tests {
 
     #[test]
     fn suggestions_catch_typos_and_prefixes() {
-        let admittance: Vec<&str> = keys_of("admittance").map(|k| k.name()).collect();
+        let suggest =
+            |name| config_file::keys::suggest(name, keys_of("admittance").map(|k| k.name()));
         assert_eq!(
-            suggest("stifness", admittance.iter().copied()),
+            suggest("stifness"),
             ["stiffness_translation", "stiffness_rotation"]
         );
-        assert_eq!(suggest("mas_kg", admittance.iter().copied()), ["mass_kg"]);
-        assert!(suggest("banana", admittance.iter().copied()).is_empty());
-        assert_eq!(levenshtein("kitten", "sitting"), 3);
-        assert_eq!(levenshtein("", "abc"), 3);
+        assert_eq!(suggest("mas_kg"), ["mass_kg"]);
+        assert!(suggest("banana").is_empty());
     }
 }
