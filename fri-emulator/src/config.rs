@@ -15,7 +15,7 @@ use crate::error::ConfigError;
 
 #[path = "config_checks.rs"]
 mod checks;
-use checks::{Bad, FINITE, NONNEG, finite, finite_nonneg, unit_quaternion};
+use checks::Bad;
 pub use checks::{MAX_ANSWER_TIMEOUT_S, MAX_DURATION_S, MAX_SERVO_BANDWIDTH_HZ};
 
 /// The whole file.
@@ -405,7 +405,7 @@ impl EmulatorConfig {
     /// As [`EmulatorConfig::load`].
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
         let read = keys::deserialize_all::<Self>(text).map_err(ConfigError::Problems)?;
-        let bad = read.value.problems();
+        let bad = checks::problems(&read.value);
         if bad.is_empty() {
             return Ok(read.value);
         }
@@ -423,7 +423,7 @@ impl EmulatorConfig {
     /// [`ConfigError::Problems`] naming every bad key (without lines: the values may not come
     /// from a file).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = self.problems();
+        let bad = checks::problems(self);
         if bad.is_empty() {
             return Ok(());
         }
@@ -433,209 +433,6 @@ impl EmulatorConfig {
             message: reason.to_owned(),
         };
         Err(ConfigError::Problems(bad.into_iter().map(issue).collect()))
-    }
-
-    /// Every bad value: `(dotted key, what is required)`, in file order.
-    fn problems(&self) -> Vec<Bad> {
-        let mut bad = Vec::new();
-        let mut check = |ok: bool, key: &'static str, reason: &'static str| {
-            if !ok {
-                bad.push((key, reason));
-            }
-        };
-        let t = &self.timing;
-        check(
-            (0.001..=0.1).contains(&t.sample_time_s),
-            "timing.sample_time_s",
-            "must be within 0.001..=0.1 s",
-        );
-        check(
-            t.lockstep_answer_timeout_s > 0.0
-                && t.lockstep_answer_timeout_s <= MAX_ANSWER_TIMEOUT_S,
-            "timing.lockstep_answer_timeout_s",
-            "must be within (0, 60] s",
-        );
-        check(
-            t.realtime_priority <= 99,
-            "timing.realtime_priority",
-            "must be 0..=99",
-        );
-        if finite_nonneg(&[t.duration_s]) {
-            check(
-                t.duration_s <= MAX_DURATION_S,
-                "timing.duration_s",
-                "must be at most 604800 s (a week)",
-            );
-        } else {
-            check(false, "timing.duration_s", NONNEG);
-        }
-
-        let q = &self.krc.quality;
-        let levels = [
-            (
-                "krc.quality.perfect_*",
-                q.perfect_miss_rate,
-                q.perfect_latency,
-                q.perfect_jitter,
-            ),
-            (
-                "krc.quality.ok_*",
-                q.ok_miss_rate,
-                q.ok_latency,
-                q.ok_jitter,
-            ),
-            (
-                "krc.quality.bad_*",
-                q.bad_miss_rate,
-                q.bad_latency,
-                q.bad_jitter,
-            ),
-        ];
-        for (key, miss, lat, jit) in levels {
-            if finite_nonneg(&[miss, lat, jit]) {
-                check(miss <= 1.0, key, "miss rate must be <= 1");
-            } else {
-                check(false, key, NONNEG);
-            }
-        }
-        check(
-            q.perfect_miss_rate <= q.ok_miss_rate && q.ok_miss_rate <= q.bad_miss_rate,
-            "krc.quality",
-            "miss rates must grow from perfect to ok to bad",
-        );
-        check(
-            (1..=100).contains(&q.min_packets),
-            "krc.quality.min_packets",
-            "must be 1..=100",
-        );
-        let k = &self.krc;
-        for (key, value) in [
-            ("krc.mirror_tolerance_rad", k.mirror_tolerance_rad),
-            ("krc.position_limit_margin_rad", k.position_limit_margin_rad),
-            ("krc.cart_frame_tolerance", k.cart_frame_tolerance),
-        ] {
-            check(finite_nonneg(&[value]), key, NONNEG);
-        }
-        check(
-            k.velocity_limit_scale > 0.0 && k.velocity_limit_scale <= 1.0,
-            "krc.velocity_limit_scale",
-            "must be in (0, 1]",
-        );
-
-        check(
-            [10, 30].contains(&self.krl.strategy),
-            "krl.strategy",
-            "must be 10 (joint position) or 30 (joint impedance)",
-        );
-        check(
-            [30, 40].contains(&self.krl.stanford_close_code),
-            "krl.stanford_close_code",
-            "must be 30 or 40",
-        );
-
-        let r = &self.robot;
-        let limits = kinematics::JointLimits::lwr4();
-        let inside = (0..7).all(|i| {
-            let q = r.initial_joints_deg[i].to_radians();
-            q > limits.position_lower[i] && q < limits.position_upper[i]
-        });
-        if finite(&r.initial_joints_deg) {
-            check(
-                inside,
-                "robot.initial_joints_deg",
-                "outside the joint position limits",
-            );
-        } else {
-            check(false, "robot.initial_joints_deg", FINITE);
-        }
-        check(
-            finite(&r.tcp_translation_m),
-            "robot.tcp_translation_m",
-            FINITE,
-        );
-        if let Some(reason) = unit_quaternion(&r.tcp_rotation) {
-            check(false, "robot.tcp_rotation", reason);
-        }
-        check(
-            finite_nonneg(&[r.encoder_noise_rad]),
-            "robot.encoder_noise_rad",
-            NONNEG,
-        );
-        check(
-            finite_nonneg(&[r.torque_noise_nm]),
-            "robot.torque_noise_nm",
-            NONNEG,
-        );
-        check(finite(&[r.temperature_c]), "robot.temperature_c", FINITE);
-
-        let s = &self.servo;
-        if s.model == ServoModelKind::SecondOrder {
-            check(
-                s.bandwidth_hz > 0.0 && s.bandwidth_hz <= MAX_SERVO_BANDWIDTH_HZ,
-                "servo.bandwidth_hz",
-                "must be within (0, 1000] Hz",
-            );
-            check(
-                s.damping_ratio.is_finite() && s.damping_ratio > 0.0,
-                "servo.damping_ratio",
-                "must be > 0",
-            );
-        }
-
-        let n = &self.sensor;
-        for (key, value) in [
-            ("sensor.counts_per_force", n.counts_per_force),
-            ("sensor.counts_per_torque", n.counts_per_torque),
-        ] {
-            check(value.is_finite() && value > 0.0, key, "must be > 0");
-        }
-        check(
-            netft::config::RDT_RATE_RANGE.contains(&n.rdt_rate_hz),
-            "sensor.rdt_rate_hz",
-            "must be 1..=7000",
-        );
-        check(
-            netft::config::RDT_BUFFER_RANGE.contains(&n.rdt_buffer_size),
-            "sensor.rdt_buffer_size",
-            "must be 1..=40",
-        );
-        if let Some(reason) = unit_quaternion(&n.mount_rotation) {
-            check(false, "sensor.mount_rotation", reason);
-        }
-        check(
-            finite(&n.mount_translation_m),
-            "sensor.mount_translation_m",
-            FINITE,
-        );
-        check(
-            finite_nonneg(&[n.tool_mass_kg]),
-            "sensor.tool_mass_kg",
-            NONNEG,
-        );
-        check(finite(&n.tool_com_m), "sensor.tool_com_m", FINITE);
-        check(
-            finite_nonneg(&n.force_noise_n),
-            "sensor.force_noise_n",
-            NONNEG,
-        );
-        check(
-            finite_nonneg(&n.torque_noise_nm),
-            "sensor.torque_noise_nm",
-            NONNEG,
-        );
-        for (key, values) in [
-            ("sensor.force_offset_n", n.force_offset_n),
-            ("sensor.torque_offset_nm", n.torque_offset_nm),
-            ("sensor.force_drift_n_per_min", n.force_drift_n_per_min),
-        ] {
-            check(finite(&values), key, FINITE);
-        }
-        check(
-            n.saturation_factor.is_finite() && n.saturation_factor > 0.0,
-            "sensor.saturation_factor",
-            "must be > 0",
-        );
-        bad
     }
 }
 
