@@ -161,9 +161,43 @@ pub fn lock_memory() -> Result<(), Error> {
     mlockall(MlockAllFlags::MCL_CURRENT | MlockAllFlags::MCL_FUTURE).map_err(Error::os("mlockall"))
 }
 
+/// Keeps glibc's allocator to one arena for the whole process (`mallopt(M_ARENA_MAX, 1)`).
+/// Call it first thing, before any thread allocates.
+///
+/// Why: by default every thread that allocates gets its own arena, reserved 64 MiB at a
+/// time. Under `mlockall` each becomes locked memory (hundreds of MB of VmLck) and the first
+/// allocation of a thread late in a session adds resident memory then. The service's RT
+/// thread does not allocate, so the threads that share the one arena (side, calibration
+/// reader) never contend with the loop.
+///
+/// # Errors
+/// [`Error::Os`] (`EINVAL`) when the C library refuses the setting.
+#[allow(unsafe_code)]
+pub fn single_allocator_arena() -> Result<(), Error> {
+    // SAFETY: mallopt only sets a tuning parameter of the allocator; it takes two integers,
+    // touches no memory of ours and is safe to call from any thread.
+    let ok = unsafe { libc::mallopt(libc::M_ARENA_MAX, 1) };
+    if ok == 1 {
+        Ok(())
+    } else {
+        Err(Error::Os {
+            call: "mallopt(M_ARENA_MAX)",
+            errno: Errno::EINVAL,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_arena_is_accepted() {
+        assert_eq!(single_allocator_arena(), Ok(()));
+        // Allocation still works after it, from another thread too.
+        let v = std::thread::spawn(|| vec![1u8; 1 << 20]).join().unwrap();
+        assert_eq!(v.len(), 1 << 20);
+    }
 
     /// The calling thread's scheduling policy, from /proc (field 41 of `stat`).
     fn own_policy() -> i32 {

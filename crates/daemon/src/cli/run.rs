@@ -53,6 +53,10 @@ pub(crate) fn parse_robot(text: &str) -> Result<(std::net::IpAddr, Option<u16>),
 }
 
 pub(crate) fn run(args: &RunArgs) -> ExitCode {
+    // Before any other thread exists: one allocator arena, so locked memory is memory used.
+    if let Err(e) = rt_sys::single_allocator_arena() {
+        tracing::warn!("{e}; each thread keeps its own allocator arena");
+    }
     let text = match Config::read_text(&args.config) {
         Ok(t) => t,
         Err(e) => {

@@ -41,8 +41,13 @@ fn set_in_rt_loop(on: bool) {
     let _ = IN_RT_LOOP.try_with(|c| c.set(on));
 }
 
-/// Records buffered between the RT and the side thread: more than a second at 1 kHz.
-pub const LOG_CHANNEL_CAPACITY: usize = 4096;
+/// Records buffered between the RT and the side thread: 2 s at 1 kHz, 10 s at 5 ms, for a
+/// disk that stalls. Under `mlockall` the whole buffer is resident (about 1 kB a record).
+pub const LOG_CHANNEL_CAPACITY: usize = 2048;
+/// Stack of the RT thread. The cycle keeps its matrices on the stack (fixed-size nalgebra
+/// types) but nests shallowly; under `mlockall` every byte of a stack is resident, so the
+/// default 2 MiB would cost 2 MiB of RAM. The debug-build tests run the same loop with it.
+pub const RT_STACK_BYTES: usize = 512 * 1024;
 /// Events buffered (faults, mode changes).
 pub const EVENT_CHANNEL_CAPACITY: usize = 256;
 
@@ -305,6 +310,7 @@ pub fn start(settings: RtSettings, sockets: RtSockets) -> Result<RtHandles, RtSt
     let thread_monitor = monitor.clone();
     let thread = std::thread::Builder::new()
         .name("dq-rt".into())
+        .stack_size(RT_STACK_BYTES)
         .spawn(move || {
             let realtime = apply_realtime(&settings.config.realtime);
             // Held for the loop's lifetime; dropping it stops the spinning thread.

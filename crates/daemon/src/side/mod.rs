@@ -77,9 +77,11 @@ pub fn start(
     let thread_state = state.clone();
     let runtime = tokio::runtime::Builder::new_current_thread()
         .enable_all()
+        .thread_stack_size(SIDE_STACK_BYTES)
         .build()?;
     let thread = std::thread::Builder::new()
         .name("dq-side".into())
+        .stack_size(SIDE_STACK_BYTES)
         .spawn(move || runtime.block_on(side_main(settings, rt, listener, thread_state)))?;
     Ok(SideHandle {
         thread,
@@ -88,6 +90,11 @@ pub fn start(
         monitor,
     })
 }
+
+/// Stack of the side thread (and of any blocking thread tokio would start): the log writer,
+/// the control socket and the reload run here. Under `mlockall` all of it is resident, so it
+/// is sized rather than left at the 2 MiB default.
+const SIDE_STACK_BYTES: usize = 1024 * 1024;
 
 async fn side_main(
     mut settings: SideSettings,

@@ -68,6 +68,20 @@ impl Default for LogOptions {
     }
 }
 
+/// Capacity of the encode buffer: the largest message, a flight-recorder dump of `cycles`
+/// records, fits from the start. Growing it at the first fault instead would, under
+/// `mlockall`, add the difference to the daemon's resident memory mid-session.
+fn encode_buffer_bytes(cycles: usize) -> usize {
+    let size_of = |n: usize| {
+        let mut buf = Vec::new();
+        let rec = CycleRecord::default();
+        crate::messages::flight_recorder(&mut buf, 0, 0, 0, std::iter::repeat_n(&rec, n));
+        buf.len()
+    };
+    let (empty, one) = (size_of(0), size_of(1));
+    (empty + cycles * (one - empty) + 4096).max(64 * 1024)
+}
+
 impl LogOptions {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), TelemetryError> {
@@ -204,6 +218,7 @@ impl SessionLogWriter {
         let config_metadata = flatten_toml(config_toml)?;
         std::fs::create_dir_all(dir).map_err(|e| TelemetryError::from_io(dir, e))?;
         let recorder = VecDeque::with_capacity(options.flight_recorder_cycles);
+        let buf = Vec::with_capacity(encode_buffer_bytes(options.flight_recorder_cycles));
         let mut writer = Self {
             dir: dir.to_path_buf(),
             session_stamp: naming::utc_stamp(start),
@@ -215,7 +230,7 @@ impl SessionLogWriter {
             urdf: urdf.to_owned(),
             segment: None,
             stopped: false,
-            buf: Vec::with_capacity(64 * 1024),
+            buf,
             recorder,
             stats: WriterStats::default(),
             last_cycle: None,
