@@ -171,6 +171,10 @@ pub fn run_reporting(
     let mut sim_now = 0.0f64;
     let mut last_status = Instant::now();
     let mut last_view = Instant::now();
+    // Wall-clock origin of a wall-paced stretch of lockstep (simulated time, instant): its
+    // deadlines are absolute from there, so the wake-up overshoot of every event (thousands in
+    // a 3 s silence) does not add up to seconds.
+    let mut paced_from: Option<(f64, Instant)> = None;
     let out = model::Out {
         fri: &sockets.fri,
         fri_foreign: &sockets.fri_foreign,
@@ -240,7 +244,8 @@ pub fn run_reporting(
             if model.wall_paced(sim_now) {
                 // The remote's liveness checks run on its own clock: a silence or a reboot
                 // takes as long in wall time as in simulated time.
-                let deadline = Instant::now() + Duration::from_secs_f64((next - sim_now).max(0.0));
+                let (sim0, wall0) = *paced_from.get_or_insert((sim_now, Instant::now()));
+                let deadline = wall0 + Duration::from_secs_f64((next - sim0).max(0.0));
                 loop {
                     let left = deadline.saturating_duration_since(Instant::now());
                     if left.is_zero() || stop.load(Ordering::Relaxed) {
@@ -251,6 +256,8 @@ pub fn run_reporting(
                         Err(_) => break,
                     }
                 }
+            } else {
+                paced_from = None;
             }
             sim_now = sim_now.max(next);
         } else {
