@@ -1,6 +1,8 @@
 //! The `fri-emulator` command line. See `config/fri-emulator.toml` for every setting; the
 //! flags override the file. The first line on stdout is `ready fri=ADDR netft=ADDR http=ADDR`
-//! once every socket is bound; status and events go to stderr.
+//! once every socket is bound; status and events go to stderr. With `--remote wait` the
+//! emulator then reads one line `remote ADDR` from stdin and only then starts cycling towards
+//! that address: the remote can bind port 0 and pass on what it got.
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -23,9 +25,10 @@ struct Cli {
     /// Scenario file (config/scenarios/*.toml).
     #[arg(long, value_name = "FILE")]
     scenario: Option<PathBuf>,
-    /// Where measurements go (the daemon's FRI socket).
-    #[arg(long, value_name = "ADDR")]
-    remote: Option<SocketAddr>,
+    /// Where measurements go (the daemon's FRI socket); `wait`: read a line `remote ADDR`
+    /// from stdin after the ready line, then start.
+    #[arg(long, value_name = "ADDR|wait", value_parser = remote)]
+    remote: Option<Remote>,
     /// The KRC's FRI socket (port 0: the OS picks; see the ready line).
     #[arg(long, value_name = "ADDR")]
     fri_bind: Option<SocketAddr>,
@@ -73,6 +76,22 @@ fn seconds_in(text: &str, lo: f64, hi: f64, open_lo: bool) -> Result<f64, String
     }
 }
 
+/// `--remote`: an address, or `wait` for one on stdin.
+#[derive(Debug, Clone, Copy)]
+enum Remote {
+    At(SocketAddr),
+    Wait,
+}
+
+fn remote(text: &str) -> Result<Remote, String> {
+    if text == "wait" {
+        return Ok(Remote::Wait);
+    }
+    text.parse()
+        .map(Remote::At)
+        .map_err(|_| format!("expected IP:PORT or `wait`, found {text:?}"))
+}
+
 fn sample_time(text: &str) -> Result<f64, String> {
     seconds_in(text, 0.001, 0.1, false)
 }
@@ -91,7 +110,9 @@ fn settings(cli: Cli) -> anyhow::Result<RunSettings> {
         None => Scenario::default(),
     };
     let n = &mut config.network;
-    n.remote = cli.remote.unwrap_or(n.remote);
+    if let Some(Remote::At(a)) = cli.remote {
+        n.remote = a;
+    }
     n.fri_bind = cli.fri_bind.unwrap_or(n.fri_bind);
     n.netft_bind = cli.netft_bind.unwrap_or(n.netft_bind);
     n.http_bind = cli.http_bind.unwrap_or(n.http_bind);
@@ -106,6 +127,7 @@ fn settings(cli: Cli) -> anyhow::Result<RunSettings> {
         scenario,
         report: cli.report,
         quiet: cli.quiet,
+        remote_from_stdin: matches!(cli.remote, Some(Remote::Wait)),
     })
 }
 

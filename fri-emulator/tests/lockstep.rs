@@ -318,3 +318,75 @@ fn a_signal_ends_the_run_with_its_report() {
         assert_eq!(report["run"]["end"], "signal", "SIG{sig}: {report}");
     }
 }
+
+/// Starts the built emulator with `--remote wait` (stdin and stdout piped); returns it and
+/// its ready line's FRI address.
+fn start_waiting() -> (std::process::Child, std::net::SocketAddr) {
+    use std::io::BufRead as _;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fri-emulator"))
+        .args([
+            "--remote",
+            "wait",
+            "--lockstep",
+            "--duration",
+            "2",
+            "--quiet",
+        ])
+        .args(["--fri-bind", "127.0.0.1:0", "--netft-bind", "127.0.0.1:0"])
+        .args(["--http-bind", "127.0.0.1:0"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let fri = line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix("fri="))
+        .and_then(|a| a.parse().ok())
+        .unwrap_or_else(|| panic!("ready line: {line:?}"));
+    (child, fri)
+}
+
+/// `--remote wait`: the ready line comes first, then the `remote ADDR` line says where the
+/// measurements go.
+#[test]
+fn remote_wait_cycles_towards_the_address_given_on_stdin() {
+    use std::io::Write as _;
+    let (mut child, fri) = start_waiting();
+    let remote = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut buf = [0u8; 2048];
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "remote {}", remote.local_addr().unwrap()).unwrap();
+    remote
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let (n, from) = remote
+        .recv_from(&mut buf)
+        .expect("a measurement after the remote line");
+    assert_eq!(from, fri);
+    assert!(fri::Measurement::parse(&buf[..n]).is_ok());
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+#[test]
+fn remote_wait_refuses_a_line_of_another_form() {
+    use std::io::{Read as _, Write as _};
+    let (mut child, _) = start_waiting();
+    writeln!(child.stdin.take().unwrap(), "127.0.0.1:1").unwrap();
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(!status.success(), "{status}");
+    assert!(err.contains("expected `remote ADDR`"), "{err}");
+    assert!(err.contains("\"127.0.0.1:1\""), "{err}");
+}

@@ -1,60 +1,33 @@
-//! No heap allocation on the RT thread over more than 10 000 cycles against the emulator
-//! (lockstep, loopback): a counting global allocator counts only where
-//! `dq_admittance::rt::in_rt_loop()` holds.
-#![allow(unsafe_code)]
+//! No heap operation on the RT thread: over more than 10 000 cycles against the emulator
+//! (lockstep and real time, loopback), counted by `alloc-count` wherever
+//! `dq_admittance::rt::in_rt_loop()` holds; and the rehearsal (the dry run of a cycle that
+//! warms the caches) driven directly, since the real loop rehearses only when it has time.
 
 mod daemon_common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-
-use std::net::UdpSocket;
-
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::net::{IpAddr, Ipv4Addr};
 use std::time::{Duration, Instant};
 
 use dq_admittance::config::Config;
-use dq_admittance::rt::KrlChoice;
+use dq_admittance::rt::core::{CycleCore, CycleInput};
+use dq_admittance::rt::{KrlChoice, RobotFilter, RtSettings};
 use dq_admittance::side::launch::{LaunchOptions, Overrides, launch};
-
-struct Counting;
-
-static RT_ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
-
-// SAFETY: forwards to the system allocator; the count is a relaxed atomic add.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if dq_admittance::rt::in_rt_loop() {
-            RT_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        if dq_admittance::rt::in_rt_loop() {
-            RT_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if dq_admittance::rt::in_rt_loop() {
-            RT_ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        // SAFETY: same contract as ours.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+use fri::{FriQuality, FriState, Measurement};
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
+
+/// Heap operations on the RT thread (inside its loop) so far.
+fn rt_heap_operations() -> u64 {
+    // Registered once per process; later calls find it in place.
+    let _ = alloc_count::count_where(dq_admittance::rt::in_rt_loop);
+    alloc_count::counted_where()
+}
 
 /// Runs the daemon in-process against the emulator (lockstep at 5 ms, or real time at 1 ms)
 /// until `cycles` cycles; returns the final counters and the RT thread's heap operations.
 fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSnapshot, u64) {
     let dir = tempfile::tempdir().unwrap();
-    let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
-    let daemon_addr = probe.local_addr().unwrap();
-    drop(probe);
     let mut args: Vec<String> = [
         "--scenario",
         concat!(
@@ -73,42 +46,35 @@ fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSn
     ]
     .map(String::from)
     .to_vec();
-    args.extend(["--remote".into(), daemon_addr.to_string()]);
     if realtime_1ms {
         args.extend(["--sample-time".into(), "0.001".into()]);
     } else {
         args.push("--lockstep".into());
     }
-    let (mut emulator, bound) = daemon_common::Emulator::start(&args);
-    let addr = |key: &str| -> std::net::SocketAddr {
-        match key {
-            "fri" => bound.fri,
-            "netft" => bound.netft,
-            _ => bound.http,
-        }
-    };
+    let (mut emulator, bound) = daemon_common::start_emulator(&args);
     let mut text = daemon_common::config_text(dir.path());
     if realtime_1ms {
         text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
     }
     let config = Config::from_toml_str(&text, "test").unwrap();
     let overrides = Overrides {
-        fri_bind: Some(daemon_addr),
-        netft: Some(addr("netft")),
-        netft_http: Some(addr("http")),
+        fri_bind: Some("127.0.0.1:0".parse().unwrap()),
+        netft: Some(bound.netft),
+        netft_http: Some(bound.http),
         ..Overrides::default()
     };
     let config = overrides.apply(config);
-    let before = RT_ALLOCATIONS.load(Ordering::Relaxed);
+    let before = rt_heap_operations();
     let daemon = launch(LaunchOptions {
         config_path: None,
         config,
         config_text: text,
         overrides,
-        robot_port: Some(addr("fri").port()),
+        robot_port: Some(bound.fri.port()),
         krl: KrlChoice::Auto,
     })
     .unwrap();
+    emulator.connect(daemon.fri_addr.expect("the daemon's FRI address"));
     let t0 = Instant::now();
     while daemon.snapshot().cycles < cycles {
         assert!(
@@ -124,27 +90,98 @@ fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSn
         std::thread::sleep(Duration::from_millis(50));
     }
     let snapshot = daemon.snapshot();
-    let allocations = RT_ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let operations = rt_heap_operations() - before;
     daemon.shutdown();
     let _ = emulator.stop();
     let _ = daemon.wait();
-    (snapshot, allocations)
+    (snapshot, operations)
 }
 
 #[test]
 fn rt_loop_does_not_allocate_over_10000_cycles() {
-    let (snapshot, allocations) = run_counted(false, 10_500);
+    let (snapshot, operations) = run_counted(false, 10_500);
     assert!(snapshot.command_cycles > 10_000, "{snapshot:?}");
     assert_eq!(snapshot.fault_bits, 0, "{snapshot:?}");
-    assert_eq!(allocations, 0, "heap operations on the RT thread");
+    assert_eq!(operations, 0, "heap operations on the RT thread");
 }
 
-/// In real time the loop also rehearses each cycle before its measurement is due (in
-/// lockstep the next measurement is always already there): that path allocates nothing
-/// either.
+/// In real time the loop also waits for each measurement (and rehearses when it has time
+/// before one is due: how often depends on the machine, so the rehearsal has its own test).
 #[test]
-fn rt_loop_does_not_allocate_in_real_time_with_rehearsals() {
-    let (snapshot, allocations) = run_counted(true, 3_000);
-    assert!(snapshot.rehearsals > 1_000, "{snapshot:?}");
-    assert_eq!(allocations, 0, "heap operations on the RT thread");
+fn rt_loop_does_not_allocate_in_real_time() {
+    let (snapshot, operations) = run_counted(true, 3_000);
+    assert!(snapshot.command_cycles > 0, "{snapshot:?}");
+    assert_eq!(operations, 0, "heap operations on the RT thread");
+}
+
+/// A measurement in `state` (quality PERFECT, drives on, 5 ms), numbered `seq`.
+fn measurement(seq: u16, state: FriState) -> Measurement {
+    let q = [0.0, 0.5, 0.0, -1.0, 0.0, 0.5, 0.0];
+    let mut msr = Measurement::default();
+    msr.head.send_seq_count = seq;
+    msr.intf.state = state;
+    msr.intf.quality = FriQuality::Perfect;
+    msr.intf.desired_msr_sample_time = 0.005;
+    msr.intf.desired_cmd_sample_time = 0.005;
+    msr.robot.power = 0x7f;
+    msr.data.msr_jnt_pos = q;
+    msr.data.cmd_jnt_pos = q;
+    msr
+}
+
+/// Both branches of the rehearsal (before command mode, and with the controller running)
+/// allocate nothing; driven on this thread, so the count is exact.
+#[test]
+fn rehearsing_a_cycle_allocates_nothing() {
+    let config = Config::shipped().unwrap();
+    let mut core = CycleCore::new(RtSettings {
+        config,
+        robot: RobotFilter {
+            ip: IpAddr::V4(Ipv4Addr::LOCALHOST),
+            port: None,
+        },
+        krl: KrlChoice::Auto,
+        calibration: netft::Calibration::mini45_si_145_5(),
+    })
+    .unwrap();
+    let mut tx = [0u8; 512];
+    let mut scratch = [0u8; 512];
+    let mut step = |core: &mut CycleCore, seq: u16, state: FriState| {
+        let msr = measurement(seq, state);
+        let sample = netft::RdtRecord {
+            rdt_sequence: u32::from(seq),
+            ft_sequence: u32::from(seq),
+            ..netft::RdtRecord::default()
+        };
+        let outcome = core.step(
+            &CycleInput {
+                msr: &msr,
+                sample: Some(sample),
+                sensor_lost_total: 0,
+                rx_ns: u64::from(seq) * 5_000_000,
+            },
+            &mut tx,
+        );
+        (msr, outcome)
+    };
+    let (monitor_msr, _) = step(&mut core, 1, FriState::Monitor);
+    let before_command =
+        alloc_count::allocations_during(|| core.rehearse(&monitor_msr, &mut scratch));
+    assert_eq!(before_command, 0, "rehearsal in monitor mode");
+    // Command mode: the controller runs once the tare at start has its samples.
+    let mut commanding = None;
+    for seq in 2..400 {
+        let (msr, outcome) = step(&mut core, seq, FriState::Command);
+        if outcome.commanded {
+            commanding = Some(msr);
+            break;
+        }
+    }
+    let msr = commanding.expect("the core reached command mode within 400 cycles");
+    let n = alloc_count::allocations_during(|| {
+        for _ in 0..100 {
+            core.rehearse(&msr, &mut scratch);
+        }
+    });
+    assert_eq!(n, 0, "rehearsals in command mode");
 }

@@ -202,6 +202,12 @@ fn a_late_copy_and_a_sequence_jump_of_1000_are_counted_once_each() {
     assert!(u(&s["command_cycles"]) > 1000, "{s}");
     let human = human_status(&rig);
     assert!(human.contains("1 resyncs, 1 stray measurements"), "{human}");
+    let bound = daemon_common::fri_bind(&s).expect("fri_bind in the status");
+    assert_ne!(bound.port(), 0, "{s}");
+    assert!(
+        human.contains(&format!("FRI socket:       {bound}\n")),
+        "{human}"
+    );
 }
 
 #[test]

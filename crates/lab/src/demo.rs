@@ -1,10 +1,9 @@
-//! `dq-lab demo`: the emulator as a child process on loopback (ports the OS picks),
-//! the daemon in this process against it, progress once a second, and a summary.
+//! `dq-lab demo`: the emulator and the daemon in this process, on loopback with ports the OS
+//! picks (each binds port 0 and reports what it got: the emulator first, then the daemon
+//! against its addresses, then the emulator learns the daemon's), progress once a second, and
+//! a summary.
 
-use std::io::{BufRead as _, BufReader};
-use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
 use std::path::PathBuf;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
@@ -13,6 +12,7 @@ use dq_admittance::config::Config;
 use dq_admittance::rt::monitor::f64_of;
 use dq_admittance::rt::{KrlChoice, MonitorSnapshot};
 use dq_admittance::side::launch::{LaunchOptions, Overrides, launch};
+use fri_emulator::io::InProcess;
 
 /// Scenarios shipped in `config/scenarios/`.
 pub const SCENARIOS: [(&str, &str); 12] = [
@@ -198,48 +198,6 @@ impl DemoSummary {
     }
 }
 
-/// The emulator command: `fri-emulator` next to this executable, else this executable's
-/// hidden `emulator` subcommand.
-fn emulator_command() -> anyhow::Result<Command> {
-    let exe = std::env::current_exe().context("locating the current executable")?;
-    let sibling = exe.with_file_name("fri-emulator");
-    if sibling.is_file() {
-        return Ok(Command::new(sibling));
-    }
-    let mut c = Command::new(exe);
-    c.arg("emulator");
-    Ok(c)
-}
-
-/// Addresses from the emulator's `ready fri=.. netft=.. http=..` line.
-fn parse_ready(line: &str) -> Option<(SocketAddr, SocketAddr, SocketAddr)> {
-    let mut fri = None;
-    let mut netft = None;
-    let mut http = None;
-    for part in line.strip_prefix("ready ")?.split_whitespace() {
-        let (k, v) = part.split_once('=')?;
-        let a = v.parse().ok()?;
-        match k {
-            "fri" => fri = Some(a),
-            "netft" => netft = Some(a),
-            "http" => http = Some(a),
-            _ => {}
-        }
-    }
-    Some((fri?, netft?, http?))
-}
-
-struct KillOnDrop(Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if matches!(self.0.try_wait(), Ok(None)) {
-            let _ = self.0.kill();
-        }
-        let _ = self.0.wait();
-    }
-}
-
 /// Runs the demo.
 ///
 /// # Errors
@@ -255,42 +213,37 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         .clone()
         .unwrap_or_else(|| std::env::temp_dir().join("dq-admittance-demo"));
 
-    // The daemon's port, picked by the OS, is handed to the emulator as its remote.
-    let probe = UdpSocket::bind((Ipv4Addr::LOCALHOST, 0))?;
-    let daemon_addr = probe.local_addr()?;
-    drop(probe);
-
-    let mut cmd = emulator_command()?;
-    cmd.args(["--scenario"]).arg(&scenario_path);
-    cmd.args(["--remote", &daemon_addr.to_string()]);
-    cmd.args([
+    let scenario_arg = scenario_path.display().to_string();
+    let mut args = vec![
+        "fri-emulator",
+        "--scenario",
+        &scenario_arg,
         "--fri-bind",
         "127.0.0.1:0",
         "--netft-bind",
         "127.0.0.1:0",
         "--http-bind",
         "127.0.0.1:0",
-    ]);
-    cmd.args(["--sample-time", "0.005", "--quiet"]);
+        "--sample-time",
+        "0.005",
+        "--quiet",
+    ];
     if options.lockstep {
-        cmd.arg("--lockstep");
+        args.push("--lockstep");
     }
-    if let Some(s) = options.seconds {
-        cmd.args(["--duration", &s.to_string()]);
+    let seconds = options.seconds.map(|s| s.to_string());
+    if let Some(s) = &seconds {
+        args.extend(["--duration", s]);
     }
-    cmd.stdout(Stdio::piped()).stderr(Stdio::inherit());
-    let mut child = KillOnDrop(cmd.spawn().context("starting the emulator")?);
-    let stdout = child.0.stdout.take().context("emulator stdout")?;
-    let mut line = String::new();
-    BufReader::new(stdout).read_line(&mut line)?;
-    let (fri, netft, http) = parse_ready(line.trim())
-        .with_context(|| format!("emulator did not report ready: {line:?}"))?;
+    let settings = fri_emulator::cli::settings_from(args).context("emulator settings")?;
+    let (mut emulator, bound) = InProcess::start(settings).context("starting the emulator")?;
+    let (fri, netft, http) = (bound.fri, bound.netft, bound.http);
 
     let text = dq_admittance::config::SHIPPED_CONFIG.replace("require = true", "require = false");
     let config = Config::from_toml_str(&text, "demo (shipped config)")
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let overrides = Overrides {
-        fri_bind: Some(daemon_addr),
+        fri_bind: Some((std::net::Ipv4Addr::LOCALHOST, 0).into()),
         robot: Some(fri.ip()),
         netft: Some(netft),
         netft_http: Some(http),
@@ -307,6 +260,8 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         robot_port: Some(fri.port()),
         krl: KrlChoice::Auto,
     })?;
+    let daemon_addr = daemon.fri_addr.context("the daemon's FRI address")?;
+    emulator.connect(daemon_addr);
     if options.progress {
         tracing::info!(
             "demo: emulator {fri} (RDT {netft}), daemon {daemon_addr}; scenario {}",
@@ -318,7 +273,7 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     let mut last = Instant::now();
     while !daemon.is_finished() {
         std::thread::sleep(Duration::from_millis(50));
-        let emulator_done = !matches!(child.0.try_wait(), Ok(None));
+        let emulator_done = !emulator.running();
         if emulator_done || started.elapsed() > limit {
             break;
         }
@@ -337,7 +292,7 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     }
     let snapshot = daemon.snapshot();
     daemon.shutdown();
-    drop(child);
+    let _ = emulator.stop();
     let outcome = daemon.wait();
     let _ = std::fs::remove_dir_all(&work);
     Ok(DemoSummary {

@@ -6,12 +6,18 @@
 //! - real time: until the next event's absolute deadline (so nothing drifts);
 //! - lockstep: not at all, except for the answer to the measurement just sent (with a
 //!   wall-clock timeout that counts as a miss); simulated time then jumps to the next event.
+//!
+//! The remote (where measurements go) may be learnt only after every socket is bound and
+//! the web server answers: a daemon started against the emulator's addresses binds its own
+//! FRI port (port 0 too) and reports it, and then the emulator starts cycling towards it. So
+//! no port is ever picked, released and bound again ([`run_reporting`], `--remote wait`).
 
 pub mod http;
+mod in_process;
 mod model;
 pub mod net;
 
-use std::io::Write as _;
+use std::io::{BufRead as _, Write as _};
 use std::net::{SocketAddr, TcpListener, UdpSocket};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -24,6 +30,7 @@ use crossbeam_channel::{RecvTimeoutError, bounded};
 use crate::config::EmulatorConfig;
 use crate::report::Report;
 use crate::scenario::Scenario;
+pub use in_process::InProcess;
 pub use model::Model;
 use net::{Incoming, Port, spawn_receiver};
 
@@ -41,6 +48,9 @@ pub struct RunSettings {
     pub report: Option<PathBuf>,
     /// No status lines.
     pub quiet: bool,
+    /// `--remote wait`: [`run`] reads the remote from stdin after the ready line
+    /// ([`read_remote`]). [`run_reporting`] ignores it (its `ready` gives the remote).
+    pub remote_from_stdin: bool,
 }
 
 /// Addresses actually bound (port 0 resolved).
@@ -102,27 +112,63 @@ fn bind(config: &EmulatorConfig) -> anyhow::Result<(Sockets, Bound)> {
     ))
 }
 
-/// Binds, prints the ready line, runs until the duration, a signal (`stop`) or friClose,
-/// writes the report. Returns it.
+/// Binds, prints the ready line, (with `--remote wait`) reads the remote from stdin, runs
+/// until the duration, a signal (`stop`) or friClose, writes the report. Returns it.
 ///
 /// # Errors
-/// Binding, spawning threads or writing the report failed.
+/// Binding, spawning threads, reading the remote or writing the report failed.
 pub fn run(settings: RunSettings, stop: Arc<AtomicBool>) -> anyhow::Result<Report> {
-    run_reporting(settings, stop, |bound| {
+    let from_stdin = settings.remote_from_stdin;
+    run_reporting(settings, stop, move |bound| {
         println!("{}", bound.ready_line());
         let _ = std::io::stdout().flush();
+        if from_stdin {
+            read_remote(std::io::stdin().lock()).map(Some)
+        } else {
+            Ok(None)
+        }
     })
 }
 
-/// [`run`], telling `ready` the bound addresses instead of printing the ready line (an
-/// emulator run in-process, e.g. by a test rig).
+/// The line `--remote wait` expects on stdin after the ready line: `remote ADDR` (e.g.
+/// `remote 127.0.0.1:49938`), ended by a newline.
 ///
 /// # Errors
-/// Binding, spawning threads or writing the report failed.
+/// End of input before the line, or a line of another form (quoted in the message).
+pub fn read_remote(input: impl std::io::BufRead) -> anyhow::Result<SocketAddr> {
+    let mut line = String::new();
+    // At most 256 bytes: an address, not a stream to buffer.
+    let n = input
+        .take(256)
+        .read_line(&mut line)
+        .context("--remote wait: reading the remote from stdin")?;
+    if n == 0 {
+        anyhow::bail!("--remote wait: stdin ended before a `remote ADDR` line");
+    }
+    line.trim()
+        .strip_prefix("remote ")
+        .and_then(|a| a.trim().parse().ok())
+        .with_context(|| {
+            format!(
+                "--remote wait: expected `remote ADDR` (e.g. remote 127.0.0.1:49938) on stdin, \
+                 found {:?}",
+                line.trim_end()
+            )
+        })
+}
+
+/// [`run`], telling `ready` the bound addresses instead of printing the ready line (an
+/// emulator run in-process, e.g. by [`InProcess`]). `ready` runs once every socket is bound
+/// and the receive threads and the web server run, before the first cycle; it returns the
+/// remote (`None`: `network.remote` as configured). Whatever arrives meanwhile (e.g. an RDT
+/// start request) is taken in at the start of the run.
+///
+/// # Errors
+/// Binding, spawning threads, `ready`'s error or writing the report failed.
 pub fn run_reporting(
     settings: RunSettings,
     stop: Arc<AtomicBool>,
-    ready: impl FnOnce(Bound),
+    ready: impl FnOnce(Bound) -> anyhow::Result<Option<SocketAddr>>,
 ) -> anyhow::Result<Report> {
     let config = settings.config.clone();
     let (sockets, bound) = bind(&config)?;
@@ -159,7 +205,15 @@ pub fn run_reporting(
     )?;
     http::spawn_http(sockets.http, view.clone(), tx)?;
 
-    ready(bound);
+    match ready(bound) {
+        Ok(Some(remote)) => model.set_remote(remote),
+        Ok(None) => {}
+        Err(e) => {
+            // Ends the receive threads.
+            stop.store(true, Ordering::Relaxed);
+            return Err(e);
+        }
+    }
 
     let duration = if config.timing.duration_s > 0.0 {
         Some(config.timing.duration_s)

@@ -501,6 +501,11 @@ impl Model {
         self.quiet_events = quiet;
     }
 
+    /// Where measurements go from now on (learnt after binding, before the first cycle).
+    pub(crate) fn set_remote(&mut self, remote: SocketAddr) {
+        self.remote = remote;
+    }
+
     /// The status line now.
     pub(crate) fn status_line(&self) -> String {
         status_line(

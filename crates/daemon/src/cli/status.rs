@@ -117,6 +117,9 @@ fn print_status(s: &Value) -> std::io::Result<()> {
             sensor["stream_restarts"]
         )?;
     }
+    if let Some(Value::String(a)) = s.get("fri_bind") {
+        outln!("FRI socket:       {a}")?;
+    }
     outln!(
         "FRI sequence:     {} resyncs, {} stray measurements",
         g("fri_resyncs"),

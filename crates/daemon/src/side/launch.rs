@@ -198,6 +198,7 @@ fn start_threads(
             config_text: options.config_text,
             overrides: options.overrides,
             session_info,
+            fri_bind: fri_addr,
         },
         handles,
         listener,

@@ -37,6 +37,8 @@ pub struct SideSettings {
     pub overrides: launch::Overrides,
     /// Facts a replay needs besides the config ([`crate::session_info`]).
     pub session_info: std::collections::BTreeMap<String, String>,
+    /// The FRI socket's bound address (shown by `status`).
+    pub fri_bind: Option<std::net::SocketAddr>,
 }
 
 /// How the side thread ended.
@@ -71,7 +73,10 @@ pub fn start(
     rt: RtHandles,
     listener: std::os::unix::net::UnixListener,
 ) -> anyhow::Result<SideHandle> {
-    let state = Arc::new(Mutex::new(SideState::new(&settings.config)));
+    let state = Arc::new(Mutex::new(SideState::new(
+        &settings.config,
+        settings.fri_bind,
+    )));
     let commands = rt.commands.clone();
     let monitor = rt.monitor.clone();
     let thread_state = state.clone();

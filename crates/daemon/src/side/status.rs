@@ -33,17 +33,20 @@ pub struct SideState {
     pub log_error: Option<String>,
     /// Control-socket counters.
     pub control_socket: std::sync::Arc<super::control_socket::Stats>,
+    /// The address the FRI socket bound (port 0 in `network.fri_bind` resolved).
+    pub fri_bind: Option<std::net::SocketAddr>,
 }
 
 impl SideState {
-    /// From the starting configuration.
-    pub fn new(config: &Config) -> Self {
+    /// From the starting configuration and the FRI socket's bound address.
+    pub fn new(config: &Config, fri_bind: Option<std::net::SocketAddr>) -> Self {
         let mut s = Self {
             gains: Value::Null,
             last_reload: None,
             log_files: Vec::new(),
             log_error: None,
             control_socket: std::sync::Arc::default(),
+            fri_bind,
         };
         s.set_gains(config);
         s
@@ -207,6 +210,10 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         map.insert("stray_measurements".into(), json!(s.stray_measurements));
         map.insert("sensor".into(), sensor);
         map.insert("robot".into(), robot);
+        map.insert(
+            "fri_bind".into(),
+            json!(side.fri_bind.map(|a| a.to_string())),
+        );
     }
     value
 }

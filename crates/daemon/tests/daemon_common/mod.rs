@@ -4,16 +4,12 @@
 #![allow(dead_code, unreachable_pub)]
 
 use std::io::{BufRead as _, BufReader};
-use std::net::UdpSocket;
+use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use fri_emulator::io::Bound;
-use fri_emulator::report::Report;
 
 use serde_json::Value;
 
@@ -21,65 +17,16 @@ pub const EXE: &str = env!("CARGO_BIN_EXE_dq-admittance");
 const SHIPPED: &str = include_str!("../../../../config/dq-admittance.toml");
 const SCENARIOS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/scenarios/");
 
-/// The emulator running on a thread of the test (`fri-emulator`'s own command line).
-pub struct Emulator {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<anyhow::Result<Report>>>,
-}
+/// The emulator running on a thread of the test (`fri-emulator`'s own command line), bound
+/// and serving but sending nothing until [`Emulator::connect`] names the daemon's address.
+pub type Emulator = fri_emulator::io::InProcess;
 
-impl Emulator {
-    /// Starts the emulator with these command-line arguments; returns it and the addresses it
-    /// bound.
-    pub fn start(args: &[String]) -> (Emulator, Bound) {
-        let argv = std::iter::once("fri-emulator".to_owned()).chain(args.iter().cloned());
-        let settings = fri_emulator::cli::settings_from(argv).expect("emulator arguments");
-        let stop = Arc::new(AtomicBool::new(false));
-        let (tx, rx) = std::sync::mpsc::channel();
-        let thread = std::thread::Builder::new()
-            .name("emulator".into())
-            .spawn({
-                let stop = stop.clone();
-                move || {
-                    fri_emulator::io::run_reporting(settings, stop, move |bound| {
-                        let _ = tx.send(bound);
-                    })
-                }
-            })
-            .unwrap();
-        let mut emulator = Emulator {
-            stop,
-            thread: Some(thread),
-        };
-        match rx.recv_timeout(Duration::from_secs(30)) {
-            Ok(bound) => (emulator, bound),
-            Err(_) => panic!("emulator did not start: {:?}", emulator.stop()),
-        }
-    }
-
-    /// The emulator still runs (its scenario or duration has not ended).
-    pub fn running(&self) -> bool {
-        self.thread.as_ref().is_some_and(|t| !t.is_finished())
-    }
-
-    /// Stops it (if still running) and returns how its run ended (`None`: stopped before).
-    pub fn stop(&mut self) -> Option<anyhow::Result<Report>> {
-        self.stop.store(true, Ordering::Relaxed);
-        let thread = self.thread.take()?;
-        Some(
-            thread
-                .join()
-                .unwrap_or_else(|_| Err(anyhow::anyhow!("the emulator thread panicked"))),
-        )
-    }
-}
-
-impl Drop for Emulator {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
+/// Starts the emulator with these command-line arguments (no `--remote`: see
+/// [`Emulator::connect`]); returns it and the addresses it bound.
+pub fn start_emulator(args: &[String]) -> (Emulator, Bound) {
+    let argv = std::iter::once("fri-emulator".to_owned()).chain(args.iter().cloned());
+    let settings = fri_emulator::cli::settings_from(argv).expect("emulator arguments");
+    Emulator::start(settings).expect("the emulator starts")
 }
 
 pub struct Rig {
@@ -148,16 +95,12 @@ pub fn config_text(dir: &std::path::Path) -> String {
 impl Rig {
     pub fn start(o: RigOptions<'_>) -> Rig {
         let dir = tempfile::tempdir().unwrap();
-        let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
-        let daemon_addr = probe.local_addr().unwrap();
-        drop(probe);
         let mut args: Vec<String> = vec!["--scenario".into()];
         args.push(if o.scenario.contains('/') {
             o.scenario.to_owned()
         } else {
             format!("{SCENARIOS}{}.toml", o.scenario)
         });
-        args.extend(["--remote".into(), daemon_addr.to_string()]);
         for flag in ["--fri-bind", "--netft-bind", "--http-bind"] {
             args.extend([flag.into(), "127.0.0.1:0".into()]);
         }
@@ -179,7 +122,7 @@ impl Rig {
         if let Some(d) = o.duration_s {
             args.extend(["--duration".into(), d.to_string()]);
         }
-        let (emulator, bound) = Emulator::start(&args);
+        let (emulator, bound) = start_emulator(&args);
         let (fri, netft, http) = (bound.fri, bound.netft, bound.http);
         let mut text = (o.edit)(config_text(dir.path()));
         if o.realtime_1ms {
@@ -191,7 +134,7 @@ impl Rig {
             .arg("run")
             .arg("--config")
             .arg(&config_path)
-            .args(["--fri-bind", &daemon_addr.to_string()])
+            .args(["--fri-bind", "127.0.0.1:0"])
             .args([
                 "--netft",
                 &netft.to_string(),
@@ -212,8 +155,13 @@ impl Rig {
             config_path,
             config_text: text,
         };
+        // The daemon bound its FRI port itself; its status says which (then the emulator
+        // starts cycling towards it).
         let t0 = Instant::now();
-        while rig.try_status().is_none() {
+        let fri_bind = loop {
+            if let Some(a) = rig.try_status().and_then(|s| fri_bind(&s)) {
+                break a;
+            }
             assert!(
                 t0.elapsed() < Duration::from_secs(60),
                 "daemon did not come up"
@@ -221,8 +169,9 @@ impl Rig {
             if let Ok(Some(s)) = rig.daemon.try_wait() {
                 panic!("daemon exited early: {s}: {}", rig.daemon_stderr());
             }
-            std::thread::sleep(Duration::from_millis(50));
-        }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        rig.emulator.connect(fri_bind);
         rig
     }
 
@@ -301,6 +250,11 @@ impl Drop for Rig {
         let _ = self.daemon.wait();
         let _ = self.emulator.stop();
     }
+}
+
+/// The daemon's bound FRI address from its status.
+pub fn fri_bind(status: &Value) -> Option<SocketAddr> {
+    status["fri_bind"].as_str()?.parse().ok()
 }
 
 pub fn f(v: &Value) -> f64 {
