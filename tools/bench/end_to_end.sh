@@ -69,10 +69,6 @@ trap cleanup EXIT
 # is another machine. The shipped config's priority (80) is raised for the run.
 daemon_priority=$((emulator_priority + 10))
 
-free_udp_port() {
-    python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
-}
-
 # "p50 / p99 / p99.9 / max" of a latency summary.
 quantiles() { jq -r "$1 | \"\(.p50) / \(.p99) / \(.p99_9) / \(.max * 10 | round / 10)\"" "$2"; }
 yes_no() { if [[ $1 == true ]]; then echo yes; else echo no; fi; }
@@ -116,15 +112,19 @@ for placement in $placements; do
                 { print }' "$repo/config/dq-admittance.toml" > "$run/daemon.toml"
             "$bin/dq-admittance" check-config "$run/daemon.toml" > /dev/null
 
-            daemon_port=$(free_udp_port)
+            # No port is picked and released for another process to bind: the emulator
+            # binds port 0 everywhere, prints its addresses and waits (`--remote wait`); the
+            # daemon binds its FRI port 0 against them and `status` reports which port it got;
+            # that goes to the emulator's stdin.
+            mkfifo "$run/emulator.in"
             taskset -c "$emulator_cpu" "$bin/fri-emulator" \
-                --scenario "$repo/config/scenarios/$scenario.toml" \
-                --remote "127.0.0.1:$daemon_port" \
+                --scenario "$repo/config/scenarios/$scenario.toml" --remote wait \
                 --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
                 --sample-time "$period" --duration "$((seconds + startup))" --quiet \
-                --report "$run/emulator.json" > "$run/emulator.out" 2> "$run/emulator.err" &
+                --report "$run/emulator.json" < "$run/emulator.in" > "$run/emulator.out" 2> "$run/emulator.err" &
             emulator=$!
             pids+=("$emulator")
+            exec 3> "$run/emulator.in"
             for _ in $(seq 100); do
                 grep -q '^ready ' "$run/emulator.out" 2>/dev/null && break
                 sleep 0.1
@@ -132,11 +132,22 @@ for placement in $placements; do
             read -r _ fri netft http < "$run/emulator.out" \
                 || { echo "end_to_end: the emulator did not start:" >&2; cat "$run/emulator.err" >&2; exit 1; }
             taskset -c "$daemon_mask" "$bin/dq-admittance" run --config "$run/daemon.toml" \
-                --fri-bind "127.0.0.1:$daemon_port" --robot-address "${fri#fri=}" \
+                --fri-bind 127.0.0.1:0 --robot-address "${fri#fri=}" \
                 --netft "${netft#netft=}" --netft-http "${http#http=}" \
                 --log-dir "$run/log" --control-socket "$run/control.sock" 2> "$run/daemon.err" &
             daemon=$!
             pids+=("$daemon")
+            fri_bind=""
+            for _ in $(seq 100); do
+                fri_bind=$("$bin/dq-admittance" status --json --socket "$run/control.sock" 2>/dev/null \
+                    | jq -r '.status.fri_bind // empty') && [[ -n $fri_bind ]] && break
+                kill -0 "$daemon" 2>/dev/null || break
+                sleep 0.1
+            done
+            [[ -n $fri_bind ]] \
+                || { echo "end_to_end: the daemon did not come up:" >&2; cat "$run/daemon.err" >&2; exit 1; }
+            echo "remote $fri_bind" >&3
+            exec 3>&-
             wait "$emulator" || { echo "end_to_end: the emulator failed:" >&2; cat "$run/emulator.err" >&2; exit 1; }
             # CPU time per daemon thread (utime + stime, clock ticks) before it stops: the side
             # thread's share is the log writer's cost.

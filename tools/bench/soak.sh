@@ -88,17 +88,17 @@ awk -v p="$period" -v prio="$daemon_priority" -v cpu="$cpu" '
 stiffness_a=$(awk '/^\[admittance\]/ { s = 1 } s && /^stiffness_translation *=/ { print $3; exit }' "$work/daemon.toml")
 stiffness_b=120.0
 
-free_udp_port() {
-    python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
-}
-daemon_port=$(free_udp_port)
-taskset -c "$cpu" "$bin/fri-emulator" --scenario "$work/soak.toml" \
-    --remote "127.0.0.1:$daemon_port" \
+# No port is picked and released for another process to bind: the emulator binds port 0
+# everywhere, prints its addresses and waits (`--remote wait`); the daemon binds its FRI port 0
+# against them and `status` reports which port it got; that goes to the emulator's stdin.
+mkfifo "$work/emulator.in"
+taskset -c "$cpu" "$bin/fri-emulator" --scenario "$work/soak.toml" --remote wait \
     --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
     --sample-time "$period" --duration "$((seconds + startup))" --quiet \
-    --report "$work/emulator.json" > "$work/emulator.out" 2> "$work/emulator.err" &
+    --report "$work/emulator.json" < "$work/emulator.in" > "$work/emulator.out" 2> "$work/emulator.err" &
 emulator=$!
 pids+=("$emulator")
+exec 3> "$work/emulator.in"
 for _ in $(seq 100); do
     grep -q '^ready ' "$work/emulator.out" 2>/dev/null && break
     sleep 0.1
@@ -107,11 +107,21 @@ read -r _ fri netft http < "$work/emulator.out" \
     || { echo "soak: the emulator did not start:" >&2; cat "$work/emulator.err" >&2; exit 1; }
 socket=$work/control.sock
 taskset -c "$cpu" "$bin/dq-admittance" run --config "$work/daemon.toml" \
-    --fri-bind "127.0.0.1:$daemon_port" --robot-address "${fri#fri=}" \
+    --fri-bind 127.0.0.1:0 --robot-address "${fri#fri=}" \
     --netft "${netft#netft=}" --netft-http "${http#http=}" \
     --log-dir "$work/log" --control-socket "$socket" 2> "$work/daemon.err" &
 daemon=$!
 pids+=("$daemon")
+fri_bind=""
+for _ in $(seq 100); do
+    fri_bind=$("$bin/dq-admittance" status --json --socket "$socket" 2>/dev/null \
+        | jq -r '.status.fri_bind // empty') && [[ -n $fri_bind ]] && break
+    kill -0 "$daemon" 2>/dev/null || break
+    sleep 0.1
+done
+[[ -n $fri_bind ]] || { echo "soak: the daemon did not come up:" >&2; cat "$work/daemon.err" >&2; exit 1; }
+echo "remote $fri_bind" >&3
+exec 3>&-
 
 memory() { awk '/^VmRSS|^VmLck/ { printf "%s %s kB  ", $1, $2 }' "/proc/$daemon/status"; }
 started=$(date +%s)

@@ -225,6 +225,10 @@ pub fn run_reporting(
     let mut sim_now = 0.0f64;
     let mut last_status = Instant::now();
     let mut last_view = Instant::now();
+    // Lockstep, wall-paced stretch: the wall instant and simulated time it began at. Each step
+    // waits until an absolute instant from this anchor, so the overshoot of one wait (a
+    // loaded machine's scheduling delay) is not added up over hundreds of steps.
+    let mut paced_from: Option<(Instant, f64)> = None;
     let out = model::Out {
         fri: &sockets.fri,
         fri_foreign: &sockets.fri_foreign,
@@ -294,7 +298,8 @@ pub fn run_reporting(
             if model.wall_paced(sim_now) {
                 // The remote's liveness checks run on its own clock: a silence or a reboot
                 // takes as long in wall time as in simulated time.
-                let deadline = Instant::now() + Duration::from_secs_f64((next - sim_now).max(0.0));
+                let (wall0, sim0) = *paced_from.get_or_insert((Instant::now(), sim_now));
+                let deadline = wall0 + Duration::from_secs_f64((next - sim0).max(0.0));
                 loop {
                     let left = deadline.saturating_duration_since(Instant::now());
                     if left.is_zero() || stop.load(Ordering::Relaxed) {
@@ -305,6 +310,8 @@ pub fn run_reporting(
                         Err(_) => break,
                     }
                 }
+            } else {
+                paced_from = None;
             }
             sim_now = sim_now.max(next);
         } else {

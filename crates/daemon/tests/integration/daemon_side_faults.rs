@@ -2,7 +2,7 @@
 //! a closed stderr, a closed stdout, a full log disk, a connection flood at the file-descriptor
 //! limit, an oversized control-socket line, a control-socket path that is not a socket.
 
-mod daemon_common;
+use crate::daemon_common;
 
 use std::io::{BufRead as _, BufReader, Read as _, Write as _};
 use std::os::unix::net::UnixStream;
@@ -230,43 +230,21 @@ fn log_disk_full_is_in_status_and_control_goes_on() {
     assert!(!items.is_empty());
 }
 
-/// utime + stime of `pid`, clock ticks.
-fn cpu_ticks(pid: u32) -> u64 {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
-    // Fields after the command name (which is in parentheses and may hold spaces).
-    let rest = &stat[stat.rfind(')').unwrap() + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    f[11].parse::<u64>().unwrap() + f[12].parse::<u64>().unwrap()
-}
-
-fn clock_ticks_per_s() -> f64 {
-    let out = Command::new("getconf").arg("CLK_TCK").output().unwrap();
-    String::from_utf8_lossy(&out.stdout).trim().parse().unwrap()
-}
-
-/// CPU used by `pid` over `span`, in CPUs (1.0: one CPU busy throughout).
-fn cpu_over(pid: u32, span: Duration) -> f64 {
-    let t0 = Instant::now();
-    let c0 = cpu_ticks(pid);
-    std::thread::sleep(span);
-    let c1 = cpu_ticks(pid);
-    (c1 - c0) as f64 / clock_ticks_per_s() / t0.elapsed().as_secs_f64()
-}
-
 fn status_field(status: &Value, key: &str) -> u64 {
     u(&status["control_socket"][key])
 }
 
 /// Issue 11, seen 5: with file descriptors exhausted, the accept loop spun on EMFILE (half a
-/// CPU). Now a failed accept pauses (10-100 ms), the RT loop keeps cycling, and once the flood
-/// is gone `status` answers again.
+/// CPU). Now a failed accept pauses (10-100 ms), so the failed accepts over the flood are at
+/// most one per 10 ms of it (a spinning loop makes millions), the RT loop keeps cycling, and
+/// once the flood is gone `status` answers again.
 #[test]
 fn fd_limit_in_a_connection_flood_does_not_spin() {
+    use dq_admittance::side::control_socket::ACCEPT_BACKOFF_MIN as MIN_PAUSE;
     let scenarios = tempfile::tempdir().unwrap();
     let rig = long_push_rig(scenarios.path(), true, &daemon_common::no_change);
     let pid = rig.daemon.id();
     rig.wait_for("cycles", LONG, |s| u(&s["cycles"]) > 500);
-    let baseline = cpu_over(pid, Duration::from_secs(2));
     let open = std::fs::read_dir(format!("/proc/{pid}/fd"))
         .unwrap()
         .count();
@@ -279,29 +257,36 @@ fn fd_limit_in_a_connection_flood_does_not_spin() {
         .success();
     assert!(ok, "prlimit");
     let before = rig.status();
+    assert_eq!(status_field(&before, "accept_errors"), 0, "{before}");
     // More than the limit leaves room for, fewer than the listen backlog (connect never waits).
+    let flood_start = Instant::now();
     let flood: Vec<UnixStream> = (0..60)
         .map(|_| UnixStream::connect(&rig.socket).unwrap())
         .collect();
-    let flooded = cpu_over(pid, Duration::from_secs(3));
+    std::thread::sleep(Duration::from_secs(1));
     drop(flood);
     // The status request itself holds one place.
     let after = rig.wait_for("status after the flood", LONG, |s| {
         status_field(s, "open") == 1
     });
+    // Accepts can fail from the first connection to this answer, no longer.
+    let window = flood_start.elapsed();
     println!(
-        "daemon CPU: {baseline:.3} before the flood, {flooded:.3} during it; control socket {}",
+        "control socket after the flood: {}",
         after["control_socket"]
     );
-    assert!(
-        flooded < baseline + 0.2,
-        "CPU {flooded:.3} during the flood, {baseline:.3} before"
-    );
     let errors = status_field(&after, "accept_errors");
-    // At most one failed accept per 10 ms pause while the flood lasted (3 s and change).
-    assert!((1..=500).contains(&errors), "{after}");
-    let cycled = u(&after["cycles"]) - u(&before["cycles"]);
-    assert!(cycled > 500, "{cycled} cycles over the flood");
+    let most = window.as_millis() / MIN_PAUSE.as_millis() + 1;
+    assert!(
+        (1..=most as u64).contains(&errors),
+        "{errors} failed accepts in {window:?} (at most {most}): {after}"
+    );
+    // The RT loop went on (bounded by LONG only).
+    let cycles = u(&after["cycles"]);
+    rig.wait_for("cycling after the flood", LONG, |s| {
+        u(&s["cycles"]) > cycles
+    });
+    assert!(after["fault"].is_null(), "{after}");
 }
 
 /// VmHWM (peak resident set) of `pid`, kB.

@@ -4,7 +4,7 @@
 use dq_admittance::config::schema::{KEYS, ReloadClass};
 use dq_admittance::config::{Config, SHIPPED_CONFIG};
 
-const OPERATIONS: &str = include_str!("../../../docs/operations.md");
+const OPERATIONS: &str = include_str!("../../../../docs/operations.md");
 
 #[test]
 fn reload_table_matches_the_schema() {

@@ -1,6 +1,6 @@
 //! The daemon against the emulator over real loopback UDP, in lockstep.
 
-mod daemon_common;
+use crate::daemon_common;
 
 use std::time::Duration;
 
@@ -239,7 +239,7 @@ fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refu
 }
 
 #[test]
-#[ignore = "60 s of wall time at 1 ms; run on a quiet machine: cargo test -p dq-admittance --test daemon_loopback -- --ignored"]
+#[ignore = "60 s of wall time at 1 ms; run on a quiet machine: cargo test -p dq-admittance --test integration -- --ignored realtime_60_s"]
 fn realtime_60_s_at_1_ms_reports_latency_and_misses() {
     let mut rig = Rig::start(RigOptions {
         scenario: "push-release",

@@ -5,7 +5,7 @@ use dq_lab::experiment::wilcoxon::{RankSumMethod, rank_sum_test};
 
 #[test]
 fn p_values_match_scipy() {
-    let text = include_str!("fixtures/wilcoxon_scipy.json");
+    let text = include_str!("../fixtures/wilcoxon_scipy.json");
     let fixture: serde_json::Value = serde_json::from_str(text).expect("fixture is JSON");
     let cases = fixture["cases"].as_array().expect("cases array");
     assert!(cases.len() >= 8);

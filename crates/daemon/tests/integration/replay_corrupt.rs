@@ -12,7 +12,7 @@
 //! and renamed (a name outside the session scheme is read alone). The copies are derived from
 //! it with a seeded generator, so every run tries the same ones.
 
-mod daemon_common;
+use crate::daemon_common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,6 +1,6 @@
 //! Faults against the emulator (lockstep, loopback UDP).
 
-mod daemon_common;
+use crate::daemon_common;
 
 use std::time::Duration;
 

@@ -1,7 +1,7 @@
 //! `dq-admittance replay` on real session logs: the daemon (`dq-admittance run`) against the
 //! emulator in lockstep writes a log, then the replay reads it back as a separate process.
 
-mod daemon_common;
+use crate::daemon_common;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -3,7 +3,7 @@
 //! command cycle), a stale check that would never fire, and a configuration path that became a
 //! FIFO (read without blocking).
 
-mod daemon_common;
+use crate::daemon_common;
 
 use std::time::Duration;
 

@@ -1,0 +1,20 @@
+//! The daemon's integration tests, in one test binary (each test binary links the whole
+//! library: one link instead of twelve). `daemon_alloc` is a binary of its own: it installs a
+//! counting global allocator. Run one group with its module path, e.g.
+//! `cargo test -p dq-admittance --test integration daemon_faults::`.
+
+#[path = "../daemon_common/mod.rs"]
+mod daemon_common;
+
+mod config_check_cli;
+mod config_docs;
+mod config_ranges;
+mod config_validation;
+mod daemon_faults;
+mod daemon_liveness;
+mod daemon_loopback;
+mod daemon_side_faults;
+mod daemon_systemd;
+mod reload_ranges;
+mod replay_cli;
+mod replay_corrupt;
