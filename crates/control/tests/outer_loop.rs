@@ -61,10 +61,16 @@ fn free_motion_follows_the_desired_linear_dynamics() {
         "discrepancy {worst:e} > bound {:e}",
         5e-4 * e0
     );
-    // Exponential decay: the log of the norm falls at the slow rate λ₁ = -0.26702 /s.
+    // Exponential decay: the log of the norm falls at the slow rate, the root of
+    // m s² + d s + k = 0 nearer zero: λ₁ = (-d + √(d² - 4 m k)) / 2m = -0.26702 /s.
+    let (m, d, k) = (1.5, 300.0, 80.0);
+    let slow = (-d + f64::sqrt(d * d - 4.0 * m * k)) / (2.0 * m);
     for w in log_tail.windows(2) {
         let rate = (w[1].1 / w[0].1).ln() / (w[1].0 - w[0].0);
-        assert!((rate + 0.26702).abs() < 0.003, "decay rate {rate}");
+        assert!(
+            (rate - slow).abs() < 0.003,
+            "decay rate {rate}, expected {slow}"
+        );
     }
     // The end-effector itself (through the inner loop) follows within the inner loop's lag.
     assert!(worst_ee < 0.05 * e0, "end-effector discrepancy {worst_ee}");
