@@ -123,7 +123,7 @@ fn a_stale_check_that_never_fires_is_refused() {
 fn other_magnitudes_are_bounded() {
     for (from, to, key, prefix) in [
         (
-            "rotate_duration_s = 3600",
+            "rotate_duration_s = 600",
             "rotate_duration_s = 1e300",
             "logging.rotate_duration_s",
             "rotate_duration_s",
