@@ -64,8 +64,15 @@ fn shipped_config_passes_with_the_papers_behaviour() {
         .filter(|l| l.contains("overdamped"))
         .collect();
     assert_eq!(rows.len(), 6, "{out}");
+    // The shipped M = 1.5, B = 300, K = 80 on every axis: w_n = sqrt(K/M), zeta = B/(2 sqrt(KM)).
+    let (m, b, k) = (1.5f64, 300.0f64, 80.0f64);
+    let w_n = format!(" {:.3} ", (k / m).sqrt());
+    let zeta = format!(" {:.3} ", b / (2.0 * (k * m).sqrt()));
     for row in rows {
-        assert!(row.contains(" 7.303 ") && row.contains(" 13.693 "), "{row}");
+        assert!(
+            row.contains(&w_n) && row.contains(&zeta),
+            "{row}: {w_n} {zeta}"
+        );
     }
     assert_eq!(
         out.lines()
