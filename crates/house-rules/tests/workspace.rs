@@ -70,14 +70,8 @@ fn nothing_refers_to_files_outside_the_repository() {
         "{} files found under {ROOT}",
         files.len()
     );
-    let this = Path::new(file!()).file_name().unwrap();
-    let lib = Path::new(ROOT).join("crates/house-rules/src/lib.rs");
     let mut found = Vec::new();
     for f in files {
-        // The rule's own markers and tests name what they look for.
-        if f.file_name() == Some(this) || f == lib {
-            continue;
-        }
         let Ok(text) = std::fs::read_to_string(&f) else {
             continue;
         };
