@@ -145,7 +145,7 @@ where
 }
 
 /// Runs the emulator with command-line arguments (`args[0]` is the program name), as the
-/// `fri-emulator` binary does; `dq-lab emulator ...` calls it in-process.
+/// `fri-emulator` binary does.
 pub fn main_from<I, T>(args: I) -> ExitCode
 where
     I: IntoIterator<Item = T>,

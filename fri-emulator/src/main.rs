@@ -1,5 +1,6 @@
-//! `fri-emulator`: the command line lives in [`fri_emulator::cli`] so that `dq-admittance
-//! emulator ...` can run the same emulator in-process.
+//! `fri-emulator`: the command line lives in [`fri_emulator::cli`], whose settings an
+//! in-process emulator (`fri_emulator::io::InProcess`, used by the test rig and `dq-lab demo`)
+//! parses the same way.
 
 fn main() -> std::process::ExitCode {
     diag::init("fri-emulator");

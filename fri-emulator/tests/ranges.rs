@@ -51,3 +51,22 @@ fn a_scenario_that_is_not_a_regular_file_is_refused() {
     let e = EmulatorConfig::load(std::path::Path::new("/dev/zero")).unwrap_err();
     assert!(e.to_string().contains("not a regular file"), "{e}");
 }
+
+/// The command line's numbers out of range: exit 2, naming the flag and its range, before
+/// anything binds.
+#[test]
+fn out_of_range_flags_are_refused_naming_the_flag() {
+    for (args, flag, range) in [
+        (["--duration", "1e300"], "--duration", "(0, 604800] s"),
+        (["--sample-time", "0"], "--sample-time", "[0.001, 0.1] s"),
+    ] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_fri-emulator"))
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(flag) && err.contains(range), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

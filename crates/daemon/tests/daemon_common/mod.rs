@@ -220,6 +220,12 @@ impl Rig {
         }
     }
 
+    /// Replaces the config file with `text` and asks for a reload (SIGHUP).
+    pub fn reload_with(&self, text: &str) {
+        std::fs::write(&self.config_path, text).unwrap();
+        self.signal("HUP");
+    }
+
     pub fn signal(&self, sig: &str) {
         let ok = Command::new("kill")
             .args([&format!("-{sig}"), &self.daemon.id().to_string()])

@@ -183,8 +183,7 @@ fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refu
         "stiffness_translation = 80.0",
         "stiffness_translation = 160.0",
     );
-    std::fs::write(&rig.config_path, text).unwrap();
-    rig.signal("HUP");
+    rig.reload_with(&text);
     let applied = rig.wait_for("reload", LONG, |s| u(&s["gain_updates"]) == 1);
     assert_eq!(applied["last_reload"]["accepted"], true, "{applied}");
     assert_eq!(applied["gains"]["stiffness_translation_diag"][0], 160.0);
@@ -208,8 +207,7 @@ fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refu
         "stiffness_translation = 80.0",
         "stiffness_translation = -1.0",
     );
-    std::fs::write(&rig.config_path, bad).unwrap();
-    rig.signal("HUP");
+    rig.reload_with(&bad);
     let refused = rig.wait_for("refusal", LONG, |s| s["last_reload"]["accepted"] == false);
     let message = refused["last_reload"]["message"].as_str().unwrap();
     assert!(
@@ -226,8 +224,7 @@ fn sighup_new_stiffness_changes_displacement_without_a_jump_and_bad_file_is_refu
             "stiffness_translation = 160.0",
         )
         .replace("law = \"aclog\"", "law = \"acim\"");
-    std::fs::write(&rig.config_path, restart).unwrap();
-    rig.signal("HUP");
+    rig.reload_with(&restart);
     let refused = rig.wait_for("restart refusal", LONG, |s| {
         s["last_reload"]["message"]
             .as_str()

@@ -30,8 +30,7 @@ fn a_reload_refuses_out_of_range_values_and_non_regular_files() {
         ),
     ] {
         assert!(rig.config_text.contains(from));
-        std::fs::write(&rig.config_path, rig.config_text.replacen(from, to, 1)).unwrap();
-        rig.signal("HUP");
+        rig.reload_with(&rig.config_text.replacen(from, to, 1));
         refusals += 1;
         let s = rig.wait_for("refusal", LONG, |s| {
             s["last_reload"]["accepted"] == false

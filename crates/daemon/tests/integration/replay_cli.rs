@@ -426,8 +426,7 @@ fn a_session_with_a_reload_and_a_tare_verifies_bit_exact() {
         "stiffness_translation = 80.0",
         "stiffness_translation = 160.0",
     );
-    std::fs::write(&rig.config_path, text).unwrap();
-    rig.signal("HUP");
+    rig.reload_with(&text);
     let applied = rig.wait_for("reload", LONG, |s| u(&s["gain_updates"]) == 1);
     let reply = rig.request("tare").expect("no reply to tare");
     assert_eq!(reply["ok"], true, "{reply}");

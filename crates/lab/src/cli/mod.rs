@@ -2,7 +2,6 @@
 //! own module.
 
 mod demo;
-mod emulator;
 mod kinematics;
 mod latency_bench;
 mod replay;
@@ -38,9 +37,6 @@ enum Command {
     /// Read joint vectors from stdin and print the LWR4+ pose, pose Jacobian (and its
     /// derivative) as one JSON object per line.
     Kinematics(kinematics::KinematicsArgs),
-    /// The fri-emulator, in this process (used by `demo`).
-    #[command(hide = true)]
-    Emulator(emulator::EmulatorArgs),
     /// Bare UDP echo with the shape of FRI: the floor of the end-to-end latency benchmark.
     #[command(hide = true)]
     LatencyFloor(latency_bench::FloorArgs),
@@ -56,7 +52,6 @@ pub(crate) fn run(cli: Cli) -> ExitCode {
         Command::Experiment(args) => dq_lab::experiment::run_cli(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Kinematics(args) => kinematics::run(&args),
-        Command::Emulator(args) => emulator::run(&args),
         Command::LatencyFloor(args) => latency_bench::run_floor(&args),
         Command::LogTiming(args) => latency_bench::run_log_timing(&args),
     }

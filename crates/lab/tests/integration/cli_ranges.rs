@@ -57,16 +57,6 @@ fn out_of_range_numbers_are_refused_naming_the_flag() {
             "--skip-s",
             "[0, 86400] s",
         ),
-        (
-            &["emulator", "--duration", "1e300"][..],
-            "--duration",
-            "(0, 604800] s",
-        ),
-        (
-            &["emulator", "--sample-time", "0"][..],
-            "--sample-time",
-            "[0.001, 0.1] s",
-        ),
     ] {
         let (code, err) = run(args);
         assert_eq!(code, Some(2), "{args:?}: {err}");
