@@ -26,7 +26,12 @@ fn rt_heap_operations() -> u64 {
 
 /// Runs the daemon in-process against the emulator (lockstep at 5 ms, or real time at 1 ms)
 /// until `cycles` cycles; returns the final counters and the RT thread's heap operations.
-fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSnapshot, u64) {
+/// `answer` is `realtime.answer`'s value.
+fn run_counted(
+    realtime_1ms: bool,
+    answer: &str,
+    cycles: u64,
+) -> (dq_admittance::rt::MonitorSnapshot, u64) {
     let dir = tempfile::tempdir().unwrap();
     let mut args: Vec<String> = [
         "--scenario",
@@ -58,6 +63,10 @@ fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSn
     if realtime_1ms {
         text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
     }
+    text = text.replace(
+        "\nanswer = \"on_arrival\"\n",
+        &format!("\nanswer = \"{answer}\"\n"),
+    );
     let config = Config::from_toml_str(&text, "test").unwrap();
     let overrides = Overrides {
         fri_bind: Some("127.0.0.1:0".parse().unwrap()),
@@ -100,8 +109,17 @@ fn run_counted(realtime_1ms: bool, cycles: u64) -> (dq_admittance::rt::MonitorSn
 
 #[test]
 fn rt_loop_does_not_allocate_over_10000_cycles() {
-    let (snapshot, operations) = run_counted(false, 10_500);
+    let (snapshot, operations) = run_counted(false, "on_arrival", 10_500);
     assert!(snapshot.command_cycles > 10_000, "{snapshot:?}");
+    assert_eq!(snapshot.fault_bits, 0, "{snapshot:?}");
+    assert_eq!(operations, 0, "heap operations on the RT thread");
+}
+
+#[test]
+fn rt_loop_answering_ahead_does_not_allocate_over_10000_cycles() {
+    let (snapshot, operations) = run_counted(false, "ahead", 10_500);
+    assert!(snapshot.command_cycles > 10_000, "{snapshot:?}");
+    assert!(snapshot.answered_ahead > 10_000, "{snapshot:?}");
     assert_eq!(snapshot.fault_bits, 0, "{snapshot:?}");
     assert_eq!(operations, 0, "heap operations on the RT thread");
 }
@@ -110,7 +128,7 @@ fn rt_loop_does_not_allocate_over_10000_cycles() {
 /// before one is due: how often depends on the machine, so the rehearsal has its own test).
 #[test]
 fn rt_loop_does_not_allocate_in_real_time() {
-    let (snapshot, operations) = run_counted(true, 3_000);
+    let (snapshot, operations) = run_counted(true, "on_arrival", 3_000);
     assert!(snapshot.command_cycles > 0, "{snapshot:?}");
     assert_eq!(operations, 0, "heap operations on the RT thread");
 }

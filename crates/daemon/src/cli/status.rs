@@ -159,11 +159,12 @@ fn print_status(s: &Value) -> std::io::Result<()> {
         g("command_cycles")
     )?;
     outln!(
-        "latency (us):     p50 {} p99 {} p99.9 {} max {}",
+        "latency (us):     p50 {} p99 {} p99.9 {} max {} (answer {})",
         lat["p50"],
         lat["p99"],
         lat["p99_9"],
-        lat["max"]
+        lat["max"],
+        t("answer")
     )?;
     outln!("deadline misses:  {}", g("deadline_misses"))?;
     outln!(

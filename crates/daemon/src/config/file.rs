@@ -14,7 +14,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Deserializer};
 use toml::{Spanned, Value};
 
-use super::{DeadbandMode, KrlChoice, TarePolicy};
+use super::{AnswerMode, DeadbandMode, KrlChoice, TarePolicy};
 
 /// A quaternion read from the file must have `| ‖q‖ - 1 | ≤` this before it is normalised.
 pub const QUATERNION_UNIT_TOLERANCE: f64 = 1e-6;
@@ -147,6 +147,7 @@ pub(crate) struct Realtime {
     pub(crate) cpu: Key<i64>,
     pub(crate) lock_memory: Key<bool>,
     pub(crate) idle_poll: Key<bool>,
+    pub(crate) answer: Key<AnswerMode>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -344,6 +345,15 @@ impl Form for TarePolicy {
         choice(
             v,
             &[("on_request", Self::OnRequest), ("at_start", Self::AtStart)],
+        )
+    }
+}
+
+impl Form for AnswerMode {
+    fn read(v: &Value) -> Result<Self, String> {
+        choice(
+            v,
+            &[("on_arrival", Self::OnArrival), ("ahead", Self::Ahead)],
         )
     }
 }

@@ -264,6 +264,32 @@ pub struct RealtimeConfig {
     /// Keep `cpu` from halting between cycles with a `SCHED_IDLE` spinning thread
     /// ([`crate::rt::idle_poll`]); `false` when the key is absent.
     pub idle_poll: bool,
+    /// When the answer to a measurement is computed; `on_arrival` when the key is absent
+    /// (as every log from before the key existed ran).
+    pub answer: AnswerMode,
+}
+
+/// `[realtime] answer`: when the command sent in answer to a measurement is computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AnswerMode {
+    /// From this measurement and the newest wrench, between its arrival and the send.
+    #[default]
+    OnArrival,
+    /// In the previous cycle, right after its send, from the measurement and wrench of that
+    /// cycle; on arrival only the checks that must see the new measurement run before the
+    /// send (one cycle more delay, a shorter answer). Anything those checks reject is
+    /// answered as `on_arrival` would.
+    Ahead,
+}
+
+impl AnswerMode {
+    /// The key's value in the configuration file.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::OnArrival => "on_arrival",
+            Self::Ahead => "ahead",
+        }
+    }
 }
 
 /// `[control_socket]`.

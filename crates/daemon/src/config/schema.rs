@@ -138,6 +138,7 @@ pub const KEYS: &[KeySpec] = &[
     restart("realtime.cpu"),
     restart("realtime.lock_memory"),
     restart_optional("realtime.idle_poll"),
+    restart_optional("realtime.answer"),
     restart("control_socket.path"),
     restart("logging.dir"),
     restart("logging.enabled"),

@@ -15,8 +15,9 @@ use super::physical::{
     MAX_TRANSLATION_M, ROTATE_DURATION_RANGE_S,
 };
 use super::{
-    Calibration, Conditioning, Config, ControlSocketConfig, DesiredPose, LiveConfig, LoggingConfig,
-    NetworkConfig, RealtimeConfig, ReloadConfig, RobotConfig, SafetyLimits, SensorConfig,
+    AnswerMode, Calibration, Conditioning, Config, ControlSocketConfig, DesiredPose, LiveConfig,
+    LoggingConfig, NetworkConfig, RealtimeConfig, ReloadConfig, RobotConfig, SafetyLimits,
+    SensorConfig,
 };
 
 /// FRI cycle times the KRC supports (s).
@@ -400,6 +401,10 @@ fn realtime(r: &file::Realtime, s: &mut Sink) -> Option<RealtimeConfig> {
         None => Some(false),
         k => s.value(k),
     };
+    let answer = match &r.answer {
+        None => Some(AnswerMode::OnArrival),
+        k => s.value(k),
+    };
     if require == Some(true) && lock_memory == Some(false) {
         let message = "must be true when realtime.require = true (page faults break the deadline)";
         s.report(&r.lock_memory, message);
@@ -411,6 +416,7 @@ fn realtime(r: &file::Realtime, s: &mut Sink) -> Option<RealtimeConfig> {
         cpu: cpu?,
         lock_memory: lock_memory?,
         idle_poll: idle_poll?,
+        answer: answer?,
     })
 }
 

@@ -11,9 +11,10 @@ use netft::{LinkState, RdtClient, RdtPlausibility, RdtRequest, SensorLink};
 use telemetry::{CycleRecord, Event, EventKind};
 
 use super::arrival::ArrivalPhase;
-use super::core::{CycleCore, CycleInput, EventList};
+use super::core::{Arrival, CycleCore, CycleInput, CycleOutcome, EventList};
 use super::monitor::Monitor;
 use super::{RtCommand, RtSettings, RtSockets, RtStartError, sys};
+use crate::config::AnswerMode;
 use latency::Histogram;
 
 /// Channels of the loop.
@@ -201,12 +202,12 @@ impl RtLoop {
 
     /// The core's stages on one measurement ([`CycleCore::step_answer`], with the command
     /// stage timed for the record's `compute_ns`); returns the outcome and that time, ns.
-    fn decide(&mut self, input: &CycleInput<'_>) -> (super::core::CycleOutcome, u64) {
+    fn decide(&mut self, input: &CycleInput<'_>) -> (CycleOutcome, u64) {
         let Some(sensed) = self.core.sense(input) else {
             return (self.core.stale(), 0);
         };
         let mut compute_ns = 0;
-        let command = self.core.supervise(&sensed).then(|| {
+        let command = self.core.supervise(&sensed.arrived()).then(|| {
             let t0 = sys::realtime_ns();
             let command = self.core.command(&sensed);
             compute_ns = sys::realtime_ns().saturating_sub(t0);
@@ -389,22 +390,10 @@ impl RtLoop {
     }
 
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
-        // The measurement's receive stamp stands for "now" (no clock read on the answer's path).
-        self.drain_sensor(rx_ns);
-        let sample = self.rdt.take_newest();
-        let sensor_lost_total = self.rdt.stats().sequence.lost;
-        self.monitor.sensor_losses.store(sensor_lost_total, Relaxed);
-        let input = CycleInput {
-            msr,
-            sample,
-            sensor_lost_total,
-            rx_ns,
+        let (outcome, compute_ns, sent_ns) = match self.core.answer_mode() {
+            AnswerMode::OnArrival => self.answer_on_arrival(msr, source, rx_ns),
+            AnswerMode::Ahead => self.answer_ahead(msr, source, rx_ns),
         };
-        let (outcome, compute_ns) = self.decide(&input);
-        if let Some(n) = outcome.answer {
-            let _ = self.sockets.fri.send_to(&self.tx[..n], source);
-        }
-        let sent_ns = sys::realtime_ns();
         // Off the answer's path from here on.
         self.send_events(&outcome.events);
         self.sensor_link(sent_ns);
@@ -436,6 +425,72 @@ impl RtLoop {
         self.monitor
             .deadline_misses
             .store(self.deadline_misses, Relaxed);
+    }
+
+    /// The newest sensor record and the loss count, after taking every RDT datagram waiting
+    /// (`now_ns` for the sensor link).
+    fn newest_sample(&mut self, now_ns: u64) -> (Option<netft::RdtRecord>, u64) {
+        self.drain_sensor(now_ns);
+        let sample = self.rdt.take_newest();
+        let lost = self.rdt.stats().sequence.lost;
+        self.monitor.sensor_losses.store(lost, Relaxed);
+        (sample, lost)
+    }
+
+    /// `realtime.answer = "on_arrival"`: sensor, checks and controller, then the send.
+    /// Returns the outcome, the controller's time (ns) and the send time.
+    fn answer_on_arrival(
+        &mut self,
+        msr: &Measurement,
+        source: std::net::SocketAddr,
+        rx_ns: u64,
+    ) -> (CycleOutcome, u64, u64) {
+        // The measurement's receive stamp stands for "now" (no clock read on the answer's path).
+        let (sample, sensor_lost_total) = self.newest_sample(rx_ns);
+        let input = CycleInput {
+            msr,
+            sample,
+            sensor_lost_total,
+            rx_ns,
+        };
+        let (outcome, compute_ns) = self.decide(&input);
+        if let Some(n) = outcome.answer {
+            let _ = self.sockets.fri.send_to(&self.tx[..n], source);
+        }
+        (outcome, compute_ns, sys::realtime_ns())
+    }
+
+    /// `realtime.answer = "ahead"`: the checks on arrival and the send of the prepared
+    /// command (or, when it cannot be used, the `on_arrival` cycle); then the sensor and the
+    /// command for the next measurement. Returns as [`Self::answer_on_arrival`].
+    fn answer_ahead(
+        &mut self,
+        msr: &Measurement,
+        source: std::net::SocketAddr,
+        rx_ns: u64,
+    ) -> (CycleOutcome, u64, u64) {
+        let mut outcome = match self.core.arrive_ahead(msr, rx_ns, &mut self.tx[..]) {
+            Arrival::Stale(outcome) => return (outcome, 0, sys::realtime_ns()),
+            Arrival::Answered(outcome) => outcome,
+            Arrival::OnArrival { arrived, commands } => {
+                let (sample, lost) = self.newest_sample(rx_ns);
+                let sensed = self.core.sense_sensor(&arrived, sample, lost);
+                let command = commands.then(|| self.core.command(&sensed));
+                self.core
+                    .answer(&sensed, command.as_ref(), &mut self.tx[..])
+            }
+        };
+        if let Some(n) = outcome.answer {
+            let _ = self.sockets.fri.send_to(&self.tx[..n], source);
+        }
+        let sent_ns = sys::realtime_ns();
+        let (sample, lost) = self.newest_sample(sent_ns);
+        let (events, _) = self.core.prepare_next(sample, lost);
+        let compute_ns = sys::realtime_ns().saturating_sub(sent_ns);
+        for event in events.iter() {
+            outcome.events.push(*event);
+        }
+        (outcome, compute_ns, sent_ns)
     }
 
     fn publish_latency(&self) {

@@ -138,6 +138,9 @@ monitor! {
     ramping,
     /// Tares completed.
     tares,
+    /// `realtime.answer = "ahead"`: cycles answered with the command prepared in the cycle
+    /// before (the others in command mode were answered on arrival).
+    answered_ahead,
     /// Translation of x from x_d, base x/y/z (f64 bits), m.
     displacement_x,
     /// y.
@@ -209,6 +212,7 @@ impl Monitor {
         self.gain_updates.store(c.gain_updates, Relaxed);
         self.ramping.store(u64::from(c.ramping), Relaxed);
         self.tares.store(c.tares, Relaxed);
+        self.answered_ahead.store(c.answered_ahead, Relaxed);
         let [x, y, z] = c.displacement_m;
         store_f64(&self.displacement_x, x);
         store_f64(&self.displacement_y, y);
@@ -264,6 +268,7 @@ mod tests {
             gain_updates: 20,
             ramping: true,
             tares: 21,
+            answered_ahead: 22,
             displacement_m: [0.1, 0.2, 0.3],
             rotation_rad: 0.4,
             force_n: [1.0, 2.0, 3.0],
@@ -287,6 +292,7 @@ mod tests {
         assert_eq!((s.stale_measurements, s.stray_measurements), (16, 17));
         assert_eq!((s.fri_resyncs, s.sensor_held_cycles), (18, 19));
         assert_eq!((s.gain_updates, s.ramping, s.tares), (20, 1, 21));
+        assert_eq!(s.answered_ahead, 22);
         let d = [s.displacement_x, s.displacement_y, s.displacement_z].map(f64_of);
         assert_eq!(d, [0.1, 0.2, 0.3]);
         assert_eq!(f64_of(s.rotation_rad), 0.4);

@@ -39,6 +39,8 @@ pub struct SideState {
     pub waiting: Option<super::waiting::Waiting>,
     /// The live view.
     pub live: super::live::LiveStatus,
+    /// `realtime.answer` (a restart setting: fixed for the process).
+    pub answer: crate::config::AnswerMode,
 }
 
 impl SideState {
@@ -56,6 +58,7 @@ impl SideState {
                 enabled: config.live.enabled,
                 ..Default::default()
             },
+            answer: config.realtime.answer,
         };
         s.set_gains(config);
         s
@@ -246,6 +249,8 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
             map.insert("state".into(), json!("waiting"));
         }
         map.insert("live".into(), side.live.to_json());
+        map.insert("answer".into(), json!(side.answer.as_str()));
+        map.insert("answered_ahead".into(), json!(s.answered_ahead));
     }
     value
 }

@@ -465,6 +465,25 @@ fn idle_poll_is_optional_and_typed() {
 }
 
 #[test]
+fn answer_is_optional_and_one_of_two_words() {
+    use dq_admittance::config::AnswerMode;
+    let from = |text: &str| Config::from_toml_str(text, "t");
+    let ahead = from(&edit(&[("answer = \"on_arrival\"", "answer = \"ahead\"")])).unwrap();
+    assert_eq!(ahead.realtime.answer, AnswerMode::Ahead);
+    // Files and logs written before the key existed ran on arrival, and still do.
+    let absent = from(&edit(&[("answer = \"on_arrival\"\n", "")])).unwrap();
+    assert_eq!(absent.realtime.answer, AnswerMode::OnArrival);
+    let text = edit(&[("answer = \"on_arrival\"", "answer = \"early\"")]);
+    let e = from(&text).expect_err("not a mode");
+    let (at, message) = only(&e, "realtime.answer");
+    assert_eq!(at, Some(line(&text, "answer = ")));
+    assert!(
+        message.contains("on_arrival") && message.contains("ahead"),
+        "{message}"
+    );
+}
+
+#[test]
 fn every_key_is_read_typed_and_all_type_errors_come_at_once() {
     // Every `key = value` line of the shipped file given a datetime instead.
     let text: String = SHIPPED_CONFIG

@@ -10,6 +10,7 @@ mod config_check_cli;
 mod config_docs;
 mod config_ranges;
 mod config_validation;
+mod daemon_answer;
 mod daemon_faults;
 mod daemon_journal;
 mod daemon_liveness;

@@ -32,6 +32,8 @@ impl CycleCore {
     /// (with the cycles processed before it, for replay). Returns the events it raised.
     pub fn apply(&mut self, command: RtCommand) -> EventList {
         let after = self.cycles_processed;
+        // A command prepared ahead was made for the state before this one.
+        self.prepared = None;
         match command {
             RtCommand::Update {
                 gains,

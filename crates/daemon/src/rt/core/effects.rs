@@ -132,6 +132,8 @@ pub struct CoreCounters {
     pub ramping: bool,
     /// Tares completed.
     pub tares: u64,
+    /// Cycles answered with a command prepared ahead.
+    pub answered_ahead: u64,
     /// Translation of x from x_d, base frame, m (zero until x_d is known).
     pub displacement_m: [f64; 3],
     /// Rotation angle of x from x_d, rad.
@@ -165,6 +167,7 @@ impl Default for CoreCounters {
             gain_updates: 0,
             ramping: false,
             tares: 0,
+            answered_ahead: 0,
             displacement_m: [0.0; 3],
             rotation_rad: 0.0,
             force_n: [0.0; 3],

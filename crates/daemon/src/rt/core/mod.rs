@@ -25,17 +25,19 @@ use telemetry::{CycleRecord, Event, EventKind};
 
 use super::derive::conditioner_config;
 
+mod ahead;
 mod commands;
 mod effects;
 mod modes;
 mod rehearse;
 mod stages;
+pub use ahead::Arrival;
 pub use effects::{CoreCounters, EVENT_CAPACITY, EventList, PublishedFault};
-pub use stages::Sensed;
+pub use stages::{Arrived, Sensed};
 
 use super::monitor::RtState;
 use super::{KrlChoice, RtSettings, RtStartError, safety_config};
-use crate::config::DesiredPose;
+use crate::config::{AnswerMode, DesiredPose};
 
 /// A gain blend in progress (`control::GainSpec::blend` from `from` to `to`).
 #[derive(Debug, Clone, Copy)]
@@ -108,6 +110,12 @@ pub struct CycleCore {
     cycles_processed: u64,
     record: CycleRecord,
     pending: Option<Sensed>,
+    /// `realtime.answer`.
+    answer_mode: AnswerMode,
+    /// `ahead`: the command prepared for the next measurement.
+    prepared: Option<ahead::Prepared>,
+    /// `ahead`: a measurement answered before its sensor part was read.
+    awaiting_sense: Option<Arrived>,
     /// The sensor sample of the last cycle (for [`Self::rehearse`]).
     last_sample: Option<RdtRecord>,
     last_fri_state: u16,
@@ -167,6 +175,9 @@ impl CycleCore {
             cycles_processed: 0,
             record: CycleRecord::default(),
             pending: None,
+            answer_mode: c.realtime.answer,
+            prepared: None,
+            awaiting_sense: None,
             last_sample: None,
             last_fri_state: 0,
             last_quality: 0,
@@ -190,6 +201,11 @@ impl CycleCore {
                 &self.gains,
             );
         }
+    }
+
+    /// `realtime.answer` of the settings.
+    pub fn answer_mode(&self) -> AnswerMode {
+        self.answer_mode
     }
 
     /// The settings the core was built from.
@@ -258,10 +274,14 @@ impl CycleCore {
         self.take_events()
     }
 
-    /// One whole cycle: [`Self::step_answer`] then [`Self::finish_cycle`] (replay and tests;
-    /// the RT loop sends the answer in between).
+    /// One whole cycle in the configured answer mode: [`Self::step_answer`] (or, `ahead`,
+    /// [`Self::arrive_ahead`] and [`Self::prepare_next`]), then [`Self::finish_cycle`] (replay
+    /// and tests; the RT loop sends the answer in between).
     pub fn step(&mut self, input: &CycleInput<'_>, tx: &mut [u8]) -> CycleOutcome {
-        let outcome = self.step_answer(input, tx);
+        let outcome = match self.answer_mode {
+            AnswerMode::OnArrival => self.step_answer(input, tx),
+            AnswerMode::Ahead => self.step_ahead(input, tx),
+        };
         self.finish_cycle(input.msr);
         outcome
     }
@@ -302,6 +322,8 @@ impl CycleCore {
     }
 }
 
+#[cfg(test)]
+mod ahead_tests;
 #[cfg(test)]
 #[path = "ramp_tests.rs"]
 mod ramp_tests;

@@ -75,10 +75,7 @@ impl CycleCore {
                     {
                         Some(f) => self.on_fault(f),
                         None => {
-                            self.set_state(RtState::Commanding);
-                            self.track_step(&out.q_cmd);
-                            self.last_command = out.q_cmd;
-                            self.last_qdot = out.qdot_cmd;
+                            self.commit_command(&out);
                             return out.q_cmd;
                         }
                     }
@@ -105,6 +102,14 @@ impl CycleCore {
             self.stop_when_still();
         }
         next
+    }
+
+    /// The controller's command `out` passed every check and is sent this cycle.
+    pub(super) fn commit_command(&mut self, out: &control::ControlOutput) {
+        self.set_state(RtState::Commanding);
+        self.track_step(&out.q_cmd);
+        self.last_command = out.q_cmd;
+        self.last_qdot = out.qdot_cmd;
     }
 
     /// At a hold during a shutdown. Stanford KRL: ask to leave command mode and wait for

@@ -66,7 +66,7 @@ fn supervise_latches_a_foreign_sample_time_and_reports_it() {
     msr.intf.desired_msr_sample_time = 0.002;
     let sensed = core.sense(&input(&msr, Some(sample(1)))).expect("fresh");
     assert!(
-        core.supervise(&sensed),
+        core.supervise(&sensed.arrived()),
         "command mode commands, held or not"
     );
     let c = core.counters();
@@ -94,7 +94,7 @@ fn supervise_in_monitor_mode_does_not_command() {
     let (mut core, _) = core();
     let msr = measurement(1, FriState::Monitor);
     let sensed = core.sense(&input(&msr, Some(sample(1)))).expect("fresh");
-    assert!(!core.supervise(&sensed));
+    assert!(!core.supervise(&sensed.arrived()));
     assert_eq!(core.counters().state, RtState::Monitor);
     assert_eq!(core.counters().fault.bits, 0);
 }
@@ -104,7 +104,7 @@ fn command_runs_the_controller_from_the_measured_pose() {
     let (mut core, _) = core();
     let msr = measurement(1, FriState::Command);
     let sensed = core.sense(&input(&msr, Some(sample(1)))).expect("fresh");
-    assert!(core.supervise(&sensed));
+    assert!(core.supervise(&sensed.arrived()));
     let q_cmd = core.command(&sensed);
     // At rest at the start pose with no force the command stays at the pose.
     for (c, q) in q_cmd.iter().zip(q64()) {
@@ -151,7 +151,7 @@ fn answer_hands_over_the_events_of_the_cycle_once() {
     let (mut core, _) = core();
     let msr = measurement(1, FriState::Monitor);
     let sensed = core.sense(&input(&msr, None)).expect("fresh");
-    let _ = core.supervise(&sensed);
+    let _ = core.supervise(&sensed.arrived());
     let mut tx = [0; 512];
     let outcome = core.answer(&sensed, None, &mut tx);
     assert!(outcome.answer.is_some() && outcome.recorded && !outcome.commanded);

@@ -18,6 +18,29 @@ use crate::rt::record::fill_record;
 /// it as `f32`, so equal settings agree to about 1e-7).
 const SAMPLE_TIME_TOLERANCE: f64 = 1e-3;
 
+/// What [`CycleCore::receive`] made of a fresh measurement: everything the checks on
+/// arrival need, before the sensor is read.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrived {
+    /// The session's view of the cycle.
+    pub status: CycleStatus,
+    /// Measured joint positions, rad.
+    pub q: [f64; 7],
+    /// Kernel receive time of the measurement, ns since the epoch.
+    pub rx_ns: u64,
+    /// Time since the previous fresh measurement, ns.
+    pub period_ns: u64,
+    /// The KRC's measurement sample time (`intf.desiredMsrSampleTime`), s.
+    pub krc_sample_time_s: f32,
+}
+
+impl Arrived {
+    /// The cycle index (the session's count of fresh measurements).
+    pub fn cycle(&self) -> u64 {
+        self.status.cycle
+    }
+}
+
 /// What [`CycleCore::sense`] made of a fresh measurement: the input of the later stages and
 /// of the record.
 #[derive(Debug, Clone, Copy)]
@@ -49,6 +72,17 @@ impl Sensed {
     pub fn cycle(&self) -> u64 {
         self.status.cycle
     }
+
+    /// The part the checks on arrival see.
+    pub fn arrived(&self) -> Arrived {
+        Arrived {
+            status: self.status,
+            q: self.q,
+            rx_ns: self.rx_ns,
+            period_ns: self.period_ns,
+            krc_sample_time_s: self.krc_sample_time_s,
+        }
+    }
 }
 
 impl CycleCore {
@@ -59,7 +93,9 @@ impl CycleCore {
         let Some(sensed) = self.sense(input) else {
             return self.stale();
         };
-        let command = self.supervise(&sensed).then(|| self.command(&sensed));
+        let command = self
+            .supervise(&sensed.arrived())
+            .then(|| self.command(&sensed));
         self.answer(&sensed, command.as_ref(), tx)
     }
 
@@ -71,31 +107,52 @@ impl CycleCore {
         }
     }
 
-    /// Sense: the measurement through the session, the newest sensor record through the
-    /// conditioner at the measured pose (a tare at start once records arrive). `None` for a
-    /// stale measurement, which changes nothing else.
+    /// Sense: [`Self::receive`] then [`Self::sense_sensor`]. `None` for a stale
+    /// measurement, which changes nothing else.
     pub fn sense(&mut self, input: &CycleInput<'_>) -> Option<Sensed> {
-        let msr = input.msr;
+        let arrived = self.receive(input.msr, input.rx_ns)?;
+        Some(self.sense_sensor(&arrived, input.sample, input.sensor_lost_total))
+    }
+
+    /// The measurement (received at `rx_ns`) through the session: stale or fresh, the cycle
+    /// index, lost measurements, FRI state and quality events. `None` for a stale
+    /// measurement, which changes nothing else.
+    pub fn receive(&mut self, msr: &Measurement, rx_ns: u64) -> Option<Arrived> {
         let status = self.session.on_measurement(msr);
         if status.stale {
             return None;
         }
         self.cycles_processed += 1;
-        let period_ns = input.rx_ns.saturating_sub(self.last_rx_ns);
-        self.last_rx_ns = input.rx_ns;
+        let period_ns = rx_ns.saturating_sub(self.last_rx_ns);
+        self.last_rx_ns = rx_ns;
         self.counters.cycle = status.cycle;
         self.counters.lost_measurements += u64::from(status.lost_measurements);
         self.fri_events(msr);
+        Some(Arrived {
+            status,
+            q: msr.measured_joint_positions(),
+            rx_ns,
+            period_ns,
+            krc_sample_time_s: msr.intf.desired_msr_sample_time,
+        })
+    }
 
-        let newest = input.sample;
-        if newest.is_some() {
-            self.last_sample = newest;
+    /// The newest sensor record (`sample`; `None`: none arrived) through the conditioner at
+    /// the measured pose of `arrived` (a tare at start once records arrive).
+    pub fn sense_sensor(
+        &mut self,
+        arrived: &Arrived,
+        sample: Option<RdtRecord>,
+        sensor_lost_total: u64,
+    ) -> Sensed {
+        if sample.is_some() {
+            self.last_sample = sample;
         }
-        let q = msr.measured_joint_positions();
+        let q = arrived.q;
         let (x, r_bt) = self.effector_pose(&q);
         if self.settings.config.sensor.conditioning.tare == TarePolicy::AtStart
             && !self.tare_at_start_done
-            && newest.is_some()
+            && sample.is_some()
         {
             self.tare_at_start_done = true;
             let samples = self.settings.config.sensor.conditioning.tare_samples;
@@ -103,7 +160,7 @@ impl CycleCore {
                 .request_tare(samples, netft::TareTool::Attached);
         }
         let tares_before = self.conditioner.stats().tares;
-        let (wrench_base, health) = match self.conditioner.step(newest.as_ref(), &r_bt, self.dt()) {
+        let (wrench_base, health) = match self.conditioner.step(sample.as_ref(), &r_bt, self.dt()) {
             Ok(w) => (in_base(&r_bt, &w), SensorHealth::Ok),
             Err(ConditionFault::NoSample | ConditionFault::Stale { .. }) => {
                 (Wrench::ZERO, SensorHealth::Stale)
@@ -119,29 +176,29 @@ impl CycleCore {
                 bias: self.conditioner.bias().to_array(),
             });
         }
-        Some(Sensed {
-            status,
+        Sensed {
+            status: arrived.status,
             q,
             x,
             wrench_base,
             health,
-            sample: newest,
-            sensor_lost_total: input.sensor_lost_total,
-            rx_ns: input.rx_ns,
-            period_ns,
-            krc_sample_time_s: msr.intf.desired_msr_sample_time,
-        })
+            sample,
+            sensor_lost_total,
+            rx_ns: arrived.rx_ns,
+            period_ns: arrived.period_ns,
+            krc_sample_time_s: arrived.krc_sample_time_s,
+        }
     }
 
     /// Supervise the session: the KRC's sample time must be ours (the gains were tuned for
     /// it, and `dt` is taken from it), a fallback out of command mode latches, and the mode
     /// decides the rest: entering command mode seeds the controller, monitor mode runs the
     /// monitor cycle. True: this cycle commands ([`Self::command`]).
-    pub fn supervise(&mut self, sensed: &Sensed) -> bool {
-        let status = &sensed.status;
-        let cycle = sensed.cycle();
+    pub fn supervise(&mut self, arrived: &Arrived) -> bool {
+        let status = &arrived.status;
+        let cycle = arrived.cycle();
         let dt = self.dt();
-        let krc_dt = f64::from(sensed.krc_sample_time_s);
+        let krc_dt = f64::from(arrived.krc_sample_time_s);
         if (krc_dt - dt).abs() > SAMPLE_TIME_TOLERANCE * dt && self.supervisor.fault().is_none() {
             self.latch(Fault {
                 kind: FaultKind::SampleTime,
@@ -160,7 +217,7 @@ impl CycleCore {
         }
         if status.mode == Mode::Command {
             if status.entered_command_mode {
-                self.enter_command_mode(sensed.q);
+                self.enter_command_mode(arrived.q);
             }
             true
         } else {
@@ -190,24 +247,35 @@ impl CycleCore {
         command: Option<&[f64; 7]>,
         tx: &mut [u8],
     ) -> CycleOutcome {
+        let outcome = self.answer_arrived(&sensed.arrived(), command, tx);
+        self.pending = Some(*sensed);
+        outcome
+    }
+
+    /// [`Self::answer`] before the sensor is read (the record's sensor part follows).
+    pub(super) fn answer_arrived(
+        &mut self,
+        arrived: &Arrived,
+        command: Option<&[f64; 7]>,
+        tx: &mut [u8],
+    ) -> CycleOutcome {
         let answer = match self.session.answer(command, tx) {
             Ok(n) => Ok(n),
             Err(_) => {
                 self.latch(Fault {
                     kind: FaultKind::NonFinite,
-                    cycle: sensed.cycle(),
+                    cycle: arrived.cycle(),
                     value: f64::NAN,
                     limit: f64::NAN,
                 });
                 self.session.answer(None, tx)
             }
         };
-        self.pending = Some(*sensed);
         CycleOutcome {
             answer: answer.ok().filter(|_| !self.silent),
-            lost_measurements: u32::from(sensed.status.lost_measurements),
+            lost_measurements: u32::from(arrived.status.lost_measurements),
             recorded: true,
-            commanded: sensed.status.mode == Mode::Command,
+            commanded: arrived.status.mode == Mode::Command,
             events: self.take_events(),
         }
     }

@@ -90,3 +90,14 @@ impl Driver {
         self.cycle_in(FriState::Command, with_sample)
     }
 }
+
+/// A core as [`core`], with `realtime.answer = answer`.
+pub(super) fn core_answering(answer: crate::config::AnswerMode) -> (CycleCore, Config) {
+    let (core, mut config) = core();
+    config.realtime.answer = answer;
+    let settings = RtSettings {
+        config: config.clone(),
+        ..core.settings().clone()
+    };
+    (CycleCore::new(settings).unwrap(), config)
+}

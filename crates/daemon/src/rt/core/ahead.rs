@@ -1,0 +1,198 @@
+//! `realtime.answer = "ahead"`: the command for the next measurement is computed right after
+//! this cycle's send, from this cycle's measurement and wrench ([`CycleCore::prepare_next`]).
+//! When the next measurement arrives, [`CycleCore::arrive_ahead`] runs only what must see it
+//! before the send: the session (stale or duplicated, lost measurements, mode changes, a
+//! fallback), the sample time, and the supervisor's input checks against the new joint state
+//! and FRI quality. If all pass and nothing changed since the preparation, the prepared
+//! command is the answer and its state becomes the core's; otherwise the cycle runs as
+//! `on_arrival` would, from the state before the preparation.
+//!
+//! The preparation steps copies (controller, gains, ramp): a command that is never sent
+//! leaves no trace, so a fallback cycle is exactly the `on_arrival` cycle of the same state.
+//! A fault the preparation finds (the wrench over its bound, a command over a joint limit) is
+//! latched at once, in the cycle whose data showed it, and the next answer is the hold.
+
+use control::safety::{PreCheck, SensorHealth};
+use control::{ControlInput, ControlOutput, Controller, Gains, Wrench};
+use fri::{FriQuality, Measurement, Mode};
+use netft::RdtRecord;
+
+use super::stages::Arrived;
+use super::{CycleCore, CycleOutcome, EventList, Ramp, Sensed};
+
+/// A command computed one cycle ahead, and the state that computing it left.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Prepared {
+    /// Cycle index of the measurement it was computed from; it answers the next one only.
+    from_cycle: u64,
+    /// The wrench and sensor state it was computed with (the checks on arrival see them).
+    wrench_base: Wrench,
+    /// The controller after the step.
+    controller: Controller,
+    /// The gains and ramp after the step's ramp advance.
+    gains: Gains,
+    ramp: Option<Ramp>,
+    /// The step's output (command, velocity).
+    out: ControlOutput,
+}
+
+/// What [`CycleCore::arrive_ahead`] made of a measurement.
+#[derive(Debug, Clone, Copy)]
+pub enum Arrival {
+    /// Stale or duplicated: no answer, no record.
+    Stale(CycleOutcome),
+    /// Answered with the prepared command (in the caller's buffer); after the send, the
+    /// sensor and the next command follow ([`CycleCore::prepare_next`]).
+    Answered(CycleOutcome),
+    /// No prepared command answers it: the cycle runs as on arrival from here, by
+    /// [`CycleCore::sense_sensor`], [`CycleCore::command`] when `commands`, and
+    /// [`CycleCore::answer`]; then [`CycleCore::prepare_next`] after the send.
+    OnArrival {
+        /// The measurement as received.
+        arrived: Arrived,
+        /// True: the cycle commands (the supervisor's verdict).
+        commands: bool,
+    },
+}
+
+impl CycleCore {
+    /// The first half of an `ahead` cycle: session and supervision of the new measurement,
+    /// then the prepared command as the answer (into `tx`) when everything allows it.
+    pub fn arrive_ahead(&mut self, msr: &Measurement, rx_ns: u64, tx: &mut [u8]) -> Arrival {
+        let prepared = self.prepared.take();
+        let Some(arrived) = self.receive(msr, rx_ns) else {
+            // A stale measurement changes nothing: the preparation still answers the next.
+            self.prepared = prepared;
+            return Arrival::Stale(self.stale());
+        };
+        let commands = self.supervise(&arrived);
+        let usable = prepared.filter(|p| {
+            commands
+                && p.from_cycle + 1 == arrived.cycle()
+                && arrived.status.lost_measurements == 0
+                && !arrived.status.entered_command_mode
+                && self.may_prepare()
+        });
+        let Some(p) = usable else {
+            return Arrival::OnArrival { arrived, commands };
+        };
+        let pre = PreCheck {
+            q_measured: arrived.q,
+            wrench: p.wrench_base,
+            sensor: SensorHealth::Ok,
+            quality_ok: arrived.status.quality >= FriQuality::Ok,
+            fallback: false,
+        };
+        if let Some(fault) = self.supervisor.check_inputs(arrived.cycle(), &pre) {
+            self.on_fault(fault);
+            return Arrival::OnArrival { arrived, commands };
+        }
+        self.counters.command_cycles += 1;
+        self.counters.answered_ahead += 1;
+        self.controller = Some(p.controller);
+        self.gains = p.gains;
+        self.ramp = p.ramp;
+        self.commit_command(&p.out);
+        self.awaiting_sense = Some(arrived);
+        Arrival::Answered(self.answer_arrived(&arrived, Some(&p.out.q_cmd), tx))
+    }
+
+    /// The second half of an `ahead` cycle, after the send: the sensor (when the cycle did not
+    /// read it before answering) and the command for the next measurement, computed on copies
+    /// (a fault it finds is latched). Returns the events raised.
+    pub fn prepare_next(
+        &mut self,
+        sample: Option<RdtRecord>,
+        sensor_lost_total: u64,
+    ) -> (EventList, Option<ControlOutput>) {
+        let sensed = match self.awaiting_sense.take() {
+            Some(arrived) => {
+                let sensed = self.sense_sensor(&arrived, sample, sensor_lost_total);
+                self.pending = Some(sensed);
+                Some(sensed)
+            }
+            None => self.pending,
+        };
+        let out = sensed.and_then(|s| self.prepare_from(&s));
+        (self.take_events(), out)
+    }
+
+    /// Whether the state lets a command be prepared (and used): commanding, no fault, no
+    /// hold, not shutting down.
+    fn may_prepare(&self) -> bool {
+        self.controller.is_some()
+            && self.hold.is_none()
+            && !self.shutting_down
+            && self.supervisor.fault().is_none()
+            && self.session.mode() == Mode::Command
+    }
+
+    /// The command for the measurement after `sensed`, on copies; `None` when the state does
+    /// not allow one or a check failed (then latched).
+    fn prepare_from(&mut self, sensed: &Sensed) -> Option<ControlOutput> {
+        if sensed.status.mode != Mode::Command || !self.may_prepare() {
+            return None;
+        }
+        let cycle = sensed.cycle();
+        let pre = PreCheck {
+            q_measured: sensed.q,
+            wrench: sensed.wrench_base,
+            sensor: sensed.health,
+            quality_ok: sensed.status.quality >= FriQuality::Ok,
+            fallback: false,
+        };
+        if let Some(fault) = self.supervisor.check_inputs(cycle, &pre) {
+            self.on_fault(fault);
+            return None;
+        }
+        let (gains_before, ramp_before) = (self.gains, self.ramp);
+        self.advance_ramp();
+        let (gains, ramp) = (self.gains, self.ramp);
+        (self.gains, self.ramp) = (gains_before, ramp_before);
+        let mut controller = self.controller?;
+        let input = ControlInput {
+            q_measured: sensed.q,
+            wrench_base: sensed.wrench_base,
+            dt: self.dt(),
+        };
+        let out = controller.step(&input, &gains);
+        if let Some(fault) = self
+            .supervisor
+            .check_command(cycle, &out, &self.last_qdot, self.dt())
+        {
+            self.on_fault(fault);
+            return None;
+        }
+        self.prepared = Some(Prepared {
+            from_cycle: cycle,
+            wrench_base: sensed.wrench_base,
+            controller,
+            gains,
+            ramp,
+            out,
+        });
+        Some(out)
+    }
+
+    /// A whole `ahead` cycle as the RT loop runs it, for replay and tests.
+    pub(super) fn step_ahead(
+        &mut self,
+        input: &super::CycleInput<'_>,
+        tx: &mut [u8],
+    ) -> CycleOutcome {
+        let mut outcome = match self.arrive_ahead(input.msr, input.rx_ns, tx) {
+            Arrival::Stale(outcome) => return outcome,
+            Arrival::Answered(outcome) => outcome,
+            Arrival::OnArrival { arrived, commands } => {
+                let sensed = self.sense_sensor(&arrived, input.sample, input.sensor_lost_total);
+                let command = commands.then(|| self.command(&sensed));
+                self.answer(&sensed, command.as_ref(), tx)
+            }
+        };
+        let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);
+        for event in events.iter() {
+            outcome.events.push(*event);
+        }
+        outcome
+    }
+}
