@@ -19,6 +19,7 @@
 #   E2E_REPEAT=1              pairs (echo, then emulator + daemon) per placement and sample
 #                             time; this VM's floor moves between minutes, so judge ratios
 #                             over several pairs
+#   E2E_ANSWERS="on_arrival ahead"  realtime.answer values; each runs after the same echo
 #   E2E_IDLE_POLL=1           realtime.idle_poll = true for the daemon and --idle-poll for the
 #                             echo (a SCHED_IDLE thread spinning on the responder's CPU)
 #   E2E_NO_BUILD=1            use the binaries already in $CARGO_TARGET_DIR/release
@@ -33,6 +34,7 @@ periods=${E2E_PERIODS:-0.001 0.005}
 placements=${E2E_PLACEMENTS:-one-vcpu}
 scenario=${E2E_SCENARIO:-push-release}
 repeat=${E2E_REPEAT:-1}
+answers=${E2E_ANSWERS:-on_arrival ahead}
 target=${CARGO_TARGET_DIR:-$repo/target}
 bin=$target/release
 idle_poll=${E2E_IDLE_POLL:+true}
@@ -100,35 +102,40 @@ for placement in $placements; do
                 --priority "$daemon_priority" --sender-priority "$emulator_priority" \
                 "${floor_idle_poll[@]}" --json "$run/floor.json" >&2
 
-            # (b) Emulator and daemon.
-            echo "end_to_end: $placement, $ms ms: emulator + daemon, $seconds s" >&2
-            awk -v p="$period" -v cpu="$daemon_cpu" -v prio="$daemon_priority" -v poll="$idle_poll" '
-                /^\[/ { section = $0 }
-                section == "[robot]" && /^sample_time_s *=/ { $0 = "sample_time_s = " p }
-                section == "[realtime]" && /^require *=/ { $0 = "require = false" }
-                section == "[realtime]" && /^cpu *=/ { $0 = "cpu = " cpu }
-                section == "[realtime]" && /^priority *=/ { $0 = "priority = " prio }
-                section == "[realtime]" && /^idle_poll *=/ { $0 = "idle_poll = " poll }
-                { print }' "$repo/config/dq-admittance.toml" > "$run/daemon.toml"
-            "$bin/dq-admittance" check-config "$run/daemon.toml" > /dev/null
+            for answer in $answers; do
+                run=$work/$placement-$period-$rep-$answer
+                mkdir -p "$run/log"
+                cp "$work/$placement-$period-$rep/floor.json" "$run/floor.json"
+                # (b) Emulator and daemon.
+                echo "end_to_end: $placement, $ms ms: emulator + daemon answering $answer, $seconds s" >&2
+                awk -v p="$period" -v cpu="$daemon_cpu" -v prio="$daemon_priority" -v poll="$idle_poll" -v answer="$answer" '
+                    /^\[/ { section = $0 }
+                    section == "[robot]" && /^sample_time_s *=/ { $0 = "sample_time_s = " p }
+                    section == "[realtime]" && /^require *=/ { $0 = "require = false" }
+                    section == "[realtime]" && /^cpu *=/ { $0 = "cpu = " cpu }
+                    section == "[realtime]" && /^priority *=/ { $0 = "priority = " prio }
+                    section == "[realtime]" && /^idle_poll *=/ { $0 = "idle_poll = " poll }
+                    section == "[realtime]" && /^answer *=/ { $0 = "answer = \"" answer "\"" }
+                    { print }' "$repo/config/dq-admittance.toml" > "$run/daemon.toml"
+                "$bin/dq-admittance" check-config "$run/daemon.toml" > /dev/null
 
-            # No port is picked and released for another process to bind: the emulator
-            # binds port 0 everywhere, prints its addresses and waits (`--remote wait`); the
-            # daemon binds its FRI port 0 against them and `status` reports which port it got;
-            # that goes to the emulator's stdin.
-            mkfifo "$run/emulator.in"
-            taskset -c "$emulator_cpu" "$bin/fri-emulator" \
-                --scenario "$repo/config/scenarios/$scenario.toml" --remote wait \
-                --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
-                --netft-tcp-bind 127.0.0.1:0 \
-                --sample-time "$period" --duration "$((seconds + startup))" --quiet \
-                --report "$run/emulator.json" < "$run/emulator.in" > "$run/emulator.out" 2> "$run/emulator.err" &
-            emulator=$!
-            pids+=("$emulator")
-            exec 3> "$run/emulator.in"
-            for _ in $(seq 100); do
-                grep -q '^ready ' "$run/emulator.out" 2>/dev/null && break
-                sleep 0.1
+                # No port is picked and released for another process to bind: the emulator
+                # binds port 0 everywhere, prints its addresses and waits (`--remote wait`); the
+                # daemon binds its FRI port 0 against them and `status` reports which port it got;
+                # that goes to the emulator's stdin.
+                mkfifo "$run/emulator.in"
+                taskset -c "$emulator_cpu" "$bin/fri-emulator" \
+                    --scenario "$repo/config/scenarios/$scenario.toml" --remote wait \
+                    --fri-bind 127.0.0.1:0 --netft-bind 127.0.0.1:0 --http-bind 127.0.0.1:0 \
+                    --netft-tcp-bind 127.0.0.1:0 \
+                    --sample-time "$period" --duration "$((seconds + startup))" --quiet \
+                    --report "$run/emulator.json" < "$run/emulator.in" > "$run/emulator.out" 2> "$run/emulator.err" &
+                emulator=$!
+                pids+=("$emulator")
+                exec 3> "$run/emulator.in"
+                for _ in $(seq 100); do
+                    grep -q '^ready ' "$run/emulator.out" 2>/dev/null && break
+                    sleep 0.1
             done
             read -r _ fri netft http _ < "$run/emulator.out" \
                 || { echo "end_to_end: the emulator did not start:" >&2; cat "$run/emulator.err" >&2; exit 1; }
@@ -172,14 +179,14 @@ for placement in $placements; do
             response_p99=$(jq -r .response_us.p99 "$run/log.json")
             floor_p99=$(jq -r .response_us.p99 "$run/floor.json")
             ratio=$(awk -v a="$response_p99" -v b="$floor_p99" 'BEGIN{ if (b > 0) printf "%.2f", a / b; else print "-" }')
-            rows+=("| $placement (emulator cpu $emulator_cpu, daemon RT thread cpu $daemon_cpu, daemon process cpus $daemon_mask)$pair | $ms ms \
+            rows+=("| $placement (emulator cpu $emulator_cpu, daemon RT thread cpu $daemon_cpu, daemon process cpus $daemon_mask)$pair | $ms ms | $answer \
 | $(quantiles .response_us "$run/floor.json") | $(quantiles .round_trip_us "$run/floor.json") \
 | $(quantiles .response_us "$run/log.json") | $(quantiles .round_trip_us "$run/emulator.json") \
 | $ratio \
 | $(jq -r .deadline_misses_after_warm_up "$run/log.json") / $(jq -r '.fri.misses' "$run/emulator.json") / $(jq -r .lost "$run/floor.json") \
 | daemon $daemon_fifo/$daemon_mlock/$(yes_no "$daemon_poll"), emulator $emulator_fifo/no/no, echo $floor_fifo/$floor_mlock/$floor_poll \
 | $(jq -r '.bytes_per_cycle | round' "$run/log.json") |")
-            details+=("$placement, $ms ms$pair: echo $(jq -r .sent "$run/floor.json") sent \
+            details+=("$placement, $ms ms$pair, $answer: echo $(jq -r .sent "$run/floor.json") sent \
 ($(jq -r .overruns "$run/floor.json") re-phased); daemon $(jq -r .cycles "$run/log.json") cycles logged, \
 the first $(jq -r .warm_up_cycles "$run/log.json") (${warm_up} s) left out as warm-up \
 ($(jq -r .deadline_misses "$run/log.json") deadline misses with them, $(jq -r .log_drops "$run/log.json") log drops; response with them \
@@ -187,6 +194,7 @@ $(quantiles .response_all_us "$run/log.json"); controller step $(quantiles .comp
 measurements, $(jq -r .round_trip_us.count "$run/emulator.json") round trips, \
 $(jq -r .fri.late_answers "$run/emulator.json") late answers, $(jq -r .run.overruns "$run/emulator.json") re-phased cycles; \
 daemon CPU per thread over the run (s): $(awk -v hz="$(getconf CLK_TCK)" '{printf "%s %.2f, ", $1, $2 / hz}' "$run/threads.txt")of $((seconds + startup)) s")
+            done
         done
     done
 done
@@ -194,8 +202,8 @@ done
 echo
 echo "End-to-end latency, $seconds s per run, scenario $scenario, $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg). Latencies in µs: p50 / p99 / p99.9 / max."
 echo
-echo "| placement | period | echo response | echo round trip | daemon response | round trip (emulator) | response p99 / echo p99 | misses: daemon / KRC / echo | SCHED_FIFO/mlockall/idle poll | log bytes per cycle |"
-echo "|---|---|---|---|---|---|---|---|---|---|"
+echo "| placement | period | answer | echo response | echo round trip | daemon response | round trip (emulator) | response p99 / echo p99 | misses: daemon / KRC / echo | SCHED_FIFO/mlockall/idle poll | log bytes per cycle |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"
 echo
 printf -- '- %s\n' "${details[@]}"

@@ -11,3 +11,4 @@ pub mod demo;
 pub mod experiment;
 pub mod export;
 pub mod latency_bench;
+pub mod margin;

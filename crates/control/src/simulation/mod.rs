@@ -3,11 +3,13 @@
 //! (paper Fig. 2), and external wrench inputs. Used by the tests, the experiment CLI and the
 //! emulator.
 
+mod answer_delay;
 mod closed_loop;
 mod free_body;
 mod plant;
 mod wrench_profile;
 
+pub use answer_delay::{AnswerDelay, AnswerTiming};
 pub use closed_loop::ClosedLoop;
 pub use free_body::FreeBody;
 pub use plant::{Lwr4Plant, ServoModel};

@@ -4,6 +4,7 @@
 mod demo;
 mod kinematics;
 mod latency_bench;
+mod margin;
 mod replay;
 
 use std::process::ExitCode;
@@ -31,6 +32,9 @@ enum Command {
     /// Reproduce the paper's section IV-A and IV-D in simulation: ACLog against ACIm on random
     /// desired poses (Wilcoxon rank-sum and equivalence tests), the special and unwinding cases.
     Experiment(dq_lab::experiment::ExperimentArgs),
+    /// The stability margin answering one cycle ahead (`realtime.answer = "ahead"`) costs the
+    /// shipped gains: the stiffest stable contact and the delay margin, linearised per axis.
+    Margin(margin::MarginArgs),
     /// `dq-admittance replay` (summary, --verify, --config what-if) plus --csv and --plot
     /// exports of every cycle.
     Replay(replay::LabReplayArgs),
@@ -50,6 +54,7 @@ pub(crate) fn run(cli: Cli) -> ExitCode {
     match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Experiment(args) => dq_lab::experiment::run_cli(&args),
+        Command::Margin(args) => margin::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Kinematics(args) => kinematics::run(&args),
         Command::LatencyFloor(args) => latency_bench::run_floor(&args),

@@ -111,6 +111,35 @@ pub enum DissipationArg {
     Printed,
 }
 
+/// When the command answering a measurement is computed (the daemon's `realtime.answer`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AnswerArg {
+    /// From that measurement (the paper's loop).
+    #[value(name = "on_arrival")]
+    OnArrival,
+    /// One cycle earlier, from the measurement before (one sample time more delay).
+    #[value(name = "ahead")]
+    Ahead,
+}
+
+impl AnswerArg {
+    /// The simulated loop's timing.
+    pub fn timing(self) -> control::simulation::AnswerTiming {
+        match self {
+            Self::OnArrival => control::simulation::AnswerTiming::OnArrival,
+            Self::Ahead => control::simulation::AnswerTiming::Ahead,
+        }
+    }
+
+    /// The value of `realtime.answer` (and of `--answer`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::OnArrival => "on_arrival",
+            Self::Ahead => "ahead",
+        }
+    }
+}
+
 /// Arguments of `dq-lab experiment`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ExperimentArgs {
@@ -147,6 +176,11 @@ pub struct ExperimentArgs {
     /// in-process twin.
     #[arg(long)]
     pub through_stack: bool,
+    /// When each command is computed: `on_arrival` (from the measurement it answers) or
+    /// `ahead` (from the one before: the daemon's `realtime.answer = "ahead"`, in the
+    /// simulated loop and, with --through-stack, in the daemon's configuration).
+    #[arg(long, value_enum, default_value_t = AnswerArg::OnArrival)]
+    pub answer: AnswerArg,
 }
 
 /// One closed-loop run of the comparison or the special cases: (law, x_d, label) to its

@@ -47,6 +47,8 @@ pub struct Settings {
     pub joint_acceleration_limit: f64,
     /// Inner-loop dissipative term.
     pub dissipation: &'static str,
+    /// When each command is computed (`--answer`: `on_arrival` or `ahead`).
+    pub answer: &'static str,
     /// How e and e_d are defined.
     pub error_definition: &'static str,
 }
@@ -98,6 +100,7 @@ impl ExperimentReport {
                 DissipationArg::NullSpace => "null-space: (I - N6# N6)(-k_dis q_dot)",
                 DissipationArg::Printed => "printed: k_dis (1 ||y_tilde|| - q_dot)",
             },
+            answer: args.answer.name(),
             error_definition: "e = 2 vec6(log x_d^r), x_d^r = x_r* x_d taken the short way (eq. 17); e_d solves \
                                M_d e'' + B_d e' + diag(K_phi, K_p) e = 0 exactly from e(0), e'(0) = 0",
         };
@@ -153,7 +156,7 @@ pub fn render_table(report: &ExperimentReport) -> String {
     };
     let _ = writeln!(
         s,
-        "Statistical comparison (section IV-D): {} desired poses, q ~ N(q0, {}) per joint with {} read as the {} (sd {:.4} rad), seed {}, {} s at {} ms ({} draws rejected at the joint limits)",
+        "Statistical comparison (section IV-D): {} desired poses, q ~ N(q0, {}) per joint with {} read as the {} (sd {:.4} rad), seed {}, {} s at {} ms, answer {} ({} draws rejected at the joint limits)",
         st.samples,
         st.spread_parameter,
         st.spread_parameter,
@@ -162,6 +165,7 @@ pub fn render_table(report: &ExperimentReport) -> String {
         set.seed,
         set.duration_s,
         set.dt_s * 1e3,
+        set.answer,
         st.rejected_draws
     );
     let _ = writeln!(

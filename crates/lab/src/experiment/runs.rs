@@ -6,6 +6,7 @@
 //! There is no wrench (free motion), so x_r evolves under the admittance law alone and the
 //! inner loop only follows it.
 
+use control::simulation::{AnswerDelay, AnswerTiming};
 use control::{
     Admittance, AdmittanceLaw, ControlInput, Controller, Dissipation, GainSpec, Gains, Wrench,
 };
@@ -38,6 +39,8 @@ pub struct Setup {
     pub q0: [f64; 7],
     /// x0 = FK(q0).
     pub x0: DualQuaternion,
+    /// Which measurement each command is computed from (`--answer`).
+    pub answer: AnswerTiming,
 }
 
 impl Setup {
@@ -73,6 +76,7 @@ impl Setup {
             duration: args.duration,
             q0: Q0,
             x0,
+            answer: args.answer.timing(),
         })
     }
 
@@ -319,13 +323,14 @@ pub fn closed_loop(
         .map_err(|f| fault(0.0, f.to_string()))?;
     let mut recorder = RunRecorder::new(setup, x_d, &controller.x_r(), &setup.x0, keep_series)?;
     let mut q_measured = setup.q0;
+    let mut delay = AnswerDelay::new(setup.answer);
     for k in 0..setup.steps() {
         recorder.before_step();
-        let input = ControlInput {
+        let input = delay.input(ControlInput {
             q_measured,
             wrench_base: Wrench::ZERO,
             dt: setup.dt,
-        };
+        });
         let output = controller.step(&input, &gains);
         if let Some(f) = output.fault {
             return Err(fault(k as f64 * setup.dt, f.to_string()));

@@ -126,7 +126,11 @@ pub fn config_text(
         control::Dissipation::NullSpace => "\"null_space\"",
         control::Dissipation::Printed => "\"printed\"",
     };
-    let edits: [(&str, &str, String); 20] = [
+    let answer = match setup.answer {
+        control::simulation::AnswerTiming::OnArrival => "\"on_arrival\"",
+        control::simulation::AnswerTiming::Ahead => "\"ahead\"",
+    };
+    let edits: [(&str, &str, String); 21] = [
         ("admittance", "law", law_name.into()),
         ("inner_loop", "dissipation", dissipation.into()),
         (
@@ -174,6 +178,7 @@ pub fn config_text(
         ("robot", "krl", "\"stanford\"".into()),
         ("realtime", "require", "false".into()),
         ("realtime", "lock_memory", "false".into()),
+        ("realtime", "answer", answer.into()),
         ("live", "enabled", "false".into()),
     ];
     let mut text = dq_admittance::config::SHIPPED_CONFIG.to_owned();

@@ -200,13 +200,14 @@ pub fn in_process(setup: &Setup, t0: f64) -> Result<StiffnessReport, ExperimentE
         Controller::new(setup.robot, setup.q0, Some(x_d)).map_err(|f| fault(0.0, f.to_string()))?;
     let mut q = setup.q0;
     let mut poses = vec![(t0, setup.x0)];
+    let mut delay = control::simulation::AnswerDelay::new(setup.answer);
     for k in 0..steps(setup) {
         let t = t0 + k as f64 * setup.dt;
-        let input = ControlInput {
+        let input = delay.input(ControlInput {
             q_measured: q,
             wrench_base: wrench_at(&PUSH, t),
             dt: setup.dt,
-        };
+        });
         let output = controller.step(&input, &gains);
         if let Some(f) = output.fault {
             return Err(fault(t, f.to_string()));

@@ -154,3 +154,82 @@ fn in_process_experiment_says_so_and_has_the_stiffness() {
     assert!(report["comparison"].is_null());
     assert_eq!(report["stiffness"]["within_tolerance"], true);
 }
+
+fn json_of(args: &[&str]) -> Value {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("report.json");
+    let output = Command::new(BIN)
+        .arg("experiment")
+        .args(args)
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .expect("binary runs");
+    assert!(
+        output.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap()
+}
+
+/// Answering ahead in the simulated loop: the outer loop never sees a measurement in free
+/// motion, so the discrepancy and the outer effort are those on arrival, to the bit; the inner
+/// loop steps from the pose one cycle older and its effort moves, a little.
+#[test]
+fn answering_ahead_moves_only_the_inner_loop() {
+    let short = ["--samples", "3", "--duration", "3"];
+    let on = json_of(&short);
+    let ahead = json_of(&[&short[..], &["--answer", "ahead"]].concat());
+    assert_eq!(on["settings"]["answer"], "on_arrival");
+    assert_eq!(ahead["settings"]["answer"], "ahead");
+    let (m_on, m_ahead) = (
+        &on["statistical"]["metrics"],
+        &ahead["statistical"]["metrics"],
+    );
+    for key in [
+        "discrepancy_integral",
+        "outer_effort_max",
+        "outer_effort_mean",
+    ] {
+        assert_eq!(m_on[key]["aclog"], m_ahead[key]["aclog"], "{key}");
+        assert_eq!(m_on[key]["acim"], m_ahead[key]["acim"], "{key}");
+    }
+    let inner = |m: &Value| number(&m["inner_effort_integral"]["aclog_median"]);
+    let moved = (inner(m_ahead) - inner(m_on)) / inner(m_on);
+    // 0.1-0.5 % over the full 35 s runs; these 3 s are mostly the start transient.
+    assert!(
+        moved != 0.0 && moved.abs() < 0.05,
+        "inner effort moved {moved}"
+    );
+    assert_eq!(ahead["stiffness"]["within_tolerance"], true);
+}
+
+/// Through the stack with `realtime.answer = "ahead"`: the in-process twins are the `ahead`
+/// simulation, and the daemon agrees with it.
+#[test]
+fn through_the_stack_ahead_agrees_with_the_ahead_simulation() {
+    let report = json_of(&[
+        "--through-stack",
+        "--answer",
+        "ahead",
+        "--samples",
+        "2",
+        "--duration",
+        "4",
+    ]);
+    assert_eq!(report["settings"]["answer"], "ahead");
+    let stack = &report["statistical"]["metrics"]["inner_effort_integral"];
+    let twin =
+        &report["comparison"]["in_process"]["statistical"]["metrics"]["inner_effort_integral"];
+    for law in ["aclog_median", "acim_median"] {
+        let (a, b) = (number(&stack[law]), number(&twin[law]));
+        assert!((a - b).abs() <= 1e-3 * b.abs(), "{law}: {a} vs {b}");
+    }
+    let conclusions = &report["comparison"]["conclusions"]["through_stack"];
+    assert_eq!(
+        conclusions["stiffness_within_3_percent"], true,
+        "{conclusions}"
+    );
+}
