@@ -313,3 +313,18 @@ pub fn u(v: &Value) -> u64 {
 pub fn no_change(s: String) -> String {
     s
 }
+
+/// `dq-admittance replay --verify --quiet LOG` must exit 0 and say `bit-exact`.
+pub fn assert_replays_bit_exact(log: &std::path::Path) {
+    let out = std::process::Command::new(EXE)
+        .args(["replay", "--verify", "--quiet"])
+        .arg(log)
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && stdout.contains("bit-exact"),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -5,7 +5,6 @@
 use crate::daemon_common;
 
 use std::path::PathBuf;
-use std::process::Command;
 use std::time::Duration;
 
 use daemon_common::{Rig, RigOptions, u};
@@ -58,15 +57,5 @@ fn an_ahead_session_replays_bit_exact() {
         .collect();
     files.sort();
     assert!(!files.is_empty());
-    let out = Command::new(daemon_common::EXE)
-        .args(["replay", "--verify", "--quiet"])
-        .arg(&files[0])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success() && stdout.contains("bit-exact"),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    daemon_common::assert_replays_bit_exact(&files[0]);
 }

@@ -6,7 +6,6 @@
 use crate::daemon_common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Duration;
 
 use daemon_common::{Rig, RigOptions, no_change, u};
@@ -127,15 +126,5 @@ fn a_session_log_is_in_order_with_set_poses_only_and_the_config_in_force() {
             .unwrap()
             .contains("stiffness_translation = 120.0")
     );
-    let out = Command::new(daemon_common::EXE)
-        .args(["replay", "--verify", "--quiet"])
-        .arg(&files[0])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success() && stdout.contains("bit-exact"),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    daemon_common::assert_replays_bit_exact(&files[0]);
 }
