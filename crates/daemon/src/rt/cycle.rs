@@ -472,12 +472,11 @@ impl RtLoop {
         let mut outcome = match self.core.arrive_ahead(msr, rx_ns, &mut self.tx[..]) {
             Arrival::Stale(outcome) => return (outcome, 0, sys::realtime_ns()),
             Arrival::Answered(outcome) => outcome,
-            Arrival::OnArrival { arrived, commands } => {
+            Arrival::OnArrival(arrived) => {
                 let (sample, lost) = self.newest_sample(rx_ns);
                 let sensed = self.core.sense_sensor(&arrived, sample, lost);
-                let command = commands.then(|| self.core.command(&sensed));
-                self.core
-                    .answer(&sensed, command.as_ref(), &mut self.tx[..])
+                let command = self.core.command(&sensed);
+                self.core.answer(&sensed, Some(&command), &mut self.tx[..])
             }
         };
         if let Some(n) = outcome.answer {

@@ -3,7 +3,7 @@
 //! When the next measurement arrives, [`CycleCore::arrive_ahead`] runs only what must see it
 //! before the send: the session (stale or duplicated, lost measurements, mode changes, a
 //! fallback), the sample time, and the supervisor's input checks against the new joint state
-//! and FRI quality. If all pass and nothing changed since the preparation, the prepared
+//! and FRI quality. Outside command mode the answer, a mirror, goes at once. If all pass and nothing changed since the preparation, the prepared
 //! command is the answer and its state becomes the core's; otherwise the cycle runs as
 //! `on_arrival` would, from the state before the preparation.
 //!
@@ -41,18 +41,14 @@ pub(super) struct Prepared {
 pub enum Arrival {
     /// Stale or duplicated: no answer, no record.
     Stale(CycleOutcome),
-    /// Answered with the prepared command (in the caller's buffer); after the send, the
-    /// sensor and the next command follow ([`CycleCore::prepare_next`]).
+    /// Answered before the sensor was read (in the caller's buffer): with the prepared
+    /// command, or outside command mode with the mirror. After the send, the sensor and the
+    /// next command follow ([`CycleCore::prepare_next`]).
     Answered(CycleOutcome),
-    /// No prepared command answers it: the cycle runs as on arrival from here, by
-    /// [`CycleCore::sense_sensor`], [`CycleCore::command`] when `commands`, and
+    /// In command mode, no prepared command answers it: the cycle runs as on arrival from
+    /// here, by [`CycleCore::sense_sensor`], [`CycleCore::command`] and
     /// [`CycleCore::answer`]; then [`CycleCore::prepare_next`] after the send.
-    OnArrival {
-        /// The measurement as received.
-        arrived: Arrived,
-        /// True: the cycle commands (the supervisor's verdict).
-        commands: bool,
-    },
+    OnArrival(Arrived),
 }
 
 impl CycleCore {
@@ -66,15 +62,20 @@ impl CycleCore {
             return Arrival::Stale(self.stale());
         };
         let commands = self.supervise(&arrived);
+        if !commands {
+            // Outside command mode the answer mirrors the measurement: nothing to wait for.
+            self.prepared = None;
+            self.awaiting_sense = Some(arrived);
+            return Arrival::Answered(self.answer_arrived(&arrived, None, tx));
+        }
         let usable = prepared.filter(|p| {
-            commands
-                && p.from_cycle + 1 == arrived.cycle()
+            p.from_cycle + 1 == arrived.cycle()
                 && arrived.status.lost_measurements == 0
                 && !arrived.status.entered_command_mode
                 && self.may_prepare()
         });
         let Some(p) = usable else {
-            return Arrival::OnArrival { arrived, commands };
+            return Arrival::OnArrival(arrived);
         };
         let pre = PreCheck {
             q_measured: arrived.q,
@@ -85,7 +86,7 @@ impl CycleCore {
         };
         if let Some(fault) = self.supervisor.check_inputs(arrived.cycle(), &pre) {
             self.on_fault(fault);
-            return Arrival::OnArrival { arrived, commands };
+            return Arrival::OnArrival(arrived);
         }
         self.counters.command_cycles += 1;
         self.counters.answered_ahead += 1;
@@ -183,10 +184,10 @@ impl CycleCore {
         let mut outcome = match self.arrive_ahead(input.msr, input.rx_ns, tx) {
             Arrival::Stale(outcome) => return outcome,
             Arrival::Answered(outcome) => outcome,
-            Arrival::OnArrival { arrived, commands } => {
+            Arrival::OnArrival(arrived) => {
                 let sensed = self.sense_sensor(&arrived, input.sample, input.sensor_lost_total);
-                let command = commands.then(|| self.command(&sensed));
-                self.answer(&sensed, command.as_ref(), tx)
+                let command = self.command(&sensed);
+                self.answer(&sensed, Some(&command), tx)
             }
         };
         let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);

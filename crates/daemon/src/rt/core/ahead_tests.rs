@@ -157,3 +157,24 @@ fn a_force_over_its_bound_latches_in_the_cycle_of_its_record_in_both_modes() {
     }
     assert_eq!(faults[0], faults[1], "the same fault, in the same cycle");
 }
+
+#[test]
+fn outside_command_mode_the_mirror_goes_before_the_sensor_is_read() {
+    let (mut ahead, _) = core_answering(AnswerMode::Ahead);
+    let mut tx = [0; 512];
+    let msr = measurement(1, FriState::Monitor);
+    let super::Arrival::Answered(outcome) = ahead.arrive_ahead(&msr, 5_000_000, &mut tx) else {
+        panic!("monitor mode is answered at once");
+    };
+    assert!(outcome.answer.is_some());
+    // The sensor record of the cycle is read after the send and lands in the record.
+    let (_, prepared) = ahead.prepare_next(Some(sample(1)), 0);
+    assert!(
+        prepared.is_none(),
+        "nothing is prepared outside command mode"
+    );
+    ahead.finish_cycle(&msr);
+    assert_eq!(ahead.record().sensor.fresh, 1);
+    assert_eq!(ahead.record().sensor.rdt_sequence, 1);
+    assert_eq!(ahead.counters().answered_ahead, 0);
+}
