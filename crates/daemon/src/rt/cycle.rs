@@ -469,26 +469,37 @@ impl RtLoop {
         source: std::net::SocketAddr,
         rx_ns: u64,
     ) -> (CycleOutcome, u64, u64) {
-        let mut outcome = match self.core.arrive_ahead(msr, rx_ns, &mut self.tx[..]) {
+        // The fallback's outcome (events included) waits here; the prepared answer's is small.
+        let mut fallback = None;
+        let (answer, answered) = match self.core.arrive_ahead(msr, rx_ns, &mut self.tx[..]) {
             Arrival::Stale(outcome) => return (outcome, 0, sys::realtime_ns()),
-            Arrival::Answered(outcome) => outcome,
+            Arrival::Answered(answered) => (answered.answer, Some(answered)),
             Arrival::OnArrival(arrived) => {
                 let (sample, lost) = self.newest_sample(rx_ns);
                 let sensed = self.core.sense_sensor(&arrived, sample, lost);
                 let command = self.core.command(&sensed);
-                self.core.answer(&sensed, Some(&command), &mut self.tx[..])
+                let outcome = self.core.answer(&sensed, Some(&command), &mut self.tx[..]);
+                fallback = Some(outcome);
+                (outcome.answer, None)
             }
         };
-        if let Some(n) = outcome.answer {
+        if let Some(n) = answer {
             let _ = self.sockets.fri.send_to(&self.tx[..n], source);
         }
         let sent_ns = sys::realtime_ns();
         let (sample, lost) = self.newest_sample(sent_ns);
         let (events, _) = self.core.prepare_next(sample, lost);
         let compute_ns = sys::realtime_ns().saturating_sub(sent_ns);
-        for event in events.iter() {
-            outcome.events.push(*event);
-        }
+        let outcome = match (answered, fallback) {
+            (Some(answered), _) => answered.outcome(events),
+            (None, Some(mut outcome)) => {
+                for event in events.iter() {
+                    outcome.events.push(*event);
+                }
+                outcome
+            }
+            (None, None) => CycleOutcome::default(),
+        };
         (outcome, compute_ns, sent_ns)
     }
 

@@ -42,23 +42,49 @@ pub enum Arrival {
     /// Stale or duplicated: no answer, no record.
     Stale(CycleOutcome),
     /// Answered before the sensor was read (in the caller's buffer): with the prepared
-    /// command, or outside command mode with the mirror. After the send, the sensor and the
-    /// next command follow ([`CycleCore::prepare_next`]).
-    Answered(CycleOutcome),
+    /// command, or outside command mode with the mirror. After the send,
+    /// [`CycleCore::prepare_next`] reads the sensor, prepares the next command and gives the
+    /// cycle's events.
+    Answered(Answered),
     /// In command mode, no prepared command answers it: the cycle runs as on arrival from
     /// here, by [`CycleCore::sense_sensor`], [`CycleCore::command`] and
     /// [`CycleCore::answer`]; then [`CycleCore::prepare_next`] after the send.
     OnArrival(Arrived),
 }
 
+/// An answer made on arrival, before the sensor was read: what the send needs, and no more
+/// (the events of the cycle follow after the send, so nothing large is copied before it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Answered {
+    /// Length of the answer in the caller's buffer (`None`: send nothing).
+    pub answer: Option<usize>,
+    /// Measurements lost before this one.
+    pub lost_measurements: u32,
+    /// The cycle ran in command mode.
+    pub commanded: bool,
+}
+
+impl Answered {
+    /// The cycle's outcome, with the events [`CycleCore::prepare_next`] gave.
+    pub fn outcome(self, events: EventList) -> CycleOutcome {
+        CycleOutcome {
+            answer: self.answer,
+            lost_measurements: self.lost_measurements,
+            recorded: true,
+            commanded: self.commanded,
+            events,
+        }
+    }
+}
+
 impl CycleCore {
     /// The first half of an `ahead` cycle: session and supervision of the new measurement,
-    /// then the prepared command as the answer (into `tx`) when everything allows it.
+    /// then the prepared command as the answer (into `tx`) when everything allows it. Only
+    /// the command (56 bytes) is read from the preparation here; its controller, gains and
+    /// ramp become the core's after the send, in [`Self::prepare_next`].
     pub fn arrive_ahead(&mut self, msr: &Measurement, rx_ns: u64, tx: &mut [u8]) -> Arrival {
-        let prepared = self.prepared.take();
         let Some(arrived) = self.receive(msr, rx_ns) else {
             // A stale measurement changes nothing: the preparation still answers the next.
-            self.prepared = prepared;
             return Arrival::Stale(self.stale());
         };
         let commands = self.supervise(&arrived);
@@ -66,46 +92,75 @@ impl CycleCore {
             // Outside command mode the answer mirrors the measurement: nothing to wait for.
             self.prepared = None;
             self.awaiting_sense = Some(arrived);
-            return Arrival::Answered(self.answer_arrived(&arrived, None, tx));
+            return Arrival::Answered(self.answer_before_sensing(&arrived, None, tx));
         }
-        let usable = prepared.filter(|p| {
+        let usable = self.prepared.as_ref().is_some_and(|p| {
             p.from_cycle + 1 == arrived.cycle()
                 && arrived.status.lost_measurements == 0
                 && !arrived.status.entered_command_mode
-                && self.may_prepare()
-        });
-        let Some(p) = usable else {
+        }) && self.may_prepare();
+        let Some((wrench, q_cmd, qdot_cmd)) = self
+            .prepared
+            .as_ref()
+            .filter(|_| usable)
+            .map(|p| (p.wrench_base, p.out.q_cmd, p.out.qdot_cmd))
+        else {
+            self.prepared = None;
             return Arrival::OnArrival(arrived);
         };
         let pre = PreCheck {
             q_measured: arrived.q,
-            wrench: p.wrench_base,
+            wrench,
             sensor: SensorHealth::Ok,
             quality_ok: arrived.status.quality >= FriQuality::Ok,
             fallback: false,
         };
         if let Some(fault) = self.supervisor.check_inputs(arrived.cycle(), &pre) {
+            self.prepared = None;
             self.on_fault(fault);
             return Arrival::OnArrival(arrived);
         }
         self.counters.command_cycles += 1;
         self.counters.answered_ahead += 1;
-        self.controller = Some(p.controller);
-        self.gains = p.gains;
-        self.ramp = p.ramp;
-        self.commit_command(&p.out);
+        self.commit_joint_command(&q_cmd, &qdot_cmd);
+        self.prepared_sent = true;
         self.awaiting_sense = Some(arrived);
-        Arrival::Answered(self.answer_arrived(&arrived, Some(&p.out.q_cmd), tx))
+        Arrival::Answered(self.answer_before_sensing(&arrived, Some(&q_cmd), tx))
     }
 
-    /// The second half of an `ahead` cycle, after the send: the sensor (when the cycle did not
-    /// read it before answering) and the command for the next measurement, computed on copies
-    /// (a fault it finds is latched). Returns the events raised.
+    /// [`Self::answer_arrived`] without handing over the events (they go with the events of
+    /// [`Self::prepare_next`], after the send).
+    fn answer_before_sensing(
+        &mut self,
+        arrived: &Arrived,
+        command: Option<&[f64; 7]>,
+        tx: &mut [u8],
+    ) -> Answered {
+        let answer = self.encode_answer(arrived, command, tx);
+        Answered {
+            answer,
+            lost_measurements: u32::from(arrived.status.lost_measurements),
+            commanded: arrived.status.mode == Mode::Command,
+        }
+    }
+
+    /// The second half of an `ahead` cycle, after the send: the state of the command just
+    /// sent becomes the core's, the sensor is read (when the cycle did not read it before
+    /// answering) and the command for the next measurement computed on copies (a fault it
+    /// finds is latched). Returns the events of the cycle not yet handed over, and the
+    /// prepared command's controller output.
     pub fn prepare_next(
         &mut self,
         sample: Option<RdtRecord>,
         sensor_lost_total: u64,
     ) -> (EventList, Option<ControlOutput>) {
+        if std::mem::take(&mut self.prepared_sent)
+            && let Some(p) = self.prepared.take()
+        {
+            self.controller = Some(p.controller);
+            self.gains = p.gains;
+            self.ramp = p.ramp;
+        }
         let sensed = match self.awaiting_sense.take() {
             Some(arrived) => {
                 let sensed = self.sense_sensor(&arrived, sample, sensor_lost_total);
@@ -181,19 +236,22 @@ impl CycleCore {
         input: &super::CycleInput<'_>,
         tx: &mut [u8],
     ) -> CycleOutcome {
-        let mut outcome = match self.arrive_ahead(input.msr, input.rx_ns, tx) {
-            Arrival::Stale(outcome) => return outcome,
-            Arrival::Answered(outcome) => outcome,
+        match self.arrive_ahead(input.msr, input.rx_ns, tx) {
+            Arrival::Stale(outcome) => outcome,
+            Arrival::Answered(answered) => {
+                let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);
+                answered.outcome(events)
+            }
             Arrival::OnArrival(arrived) => {
                 let sensed = self.sense_sensor(&arrived, input.sample, input.sensor_lost_total);
                 let command = self.command(&sensed);
-                self.answer(&sensed, Some(&command), tx)
+                let mut outcome = self.answer(&sensed, Some(&command), tx);
+                let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);
+                for event in events.iter() {
+                    outcome.events.push(*event);
+                }
+                outcome
             }
-        };
-        let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);
-        for event in events.iter() {
-            outcome.events.push(*event);
         }
-        outcome
     }
 }

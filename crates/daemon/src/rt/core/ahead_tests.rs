@@ -163,10 +163,11 @@ fn outside_command_mode_the_mirror_goes_before_the_sensor_is_read() {
     let (mut ahead, _) = core_answering(AnswerMode::Ahead);
     let mut tx = [0; 512];
     let msr = measurement(1, FriState::Monitor);
-    let super::Arrival::Answered(outcome) = ahead.arrive_ahead(&msr, 5_000_000, &mut tx) else {
+    let super::Arrival::Answered(answered) = ahead.arrive_ahead(&msr, 5_000_000, &mut tx) else {
         panic!("monitor mode is answered at once");
     };
-    assert!(outcome.answer.is_some());
+    assert!(answered.answer.is_some());
+    assert!(!answered.commanded);
     // The sensor record of the cycle is read after the send and lands in the record.
     let (_, prepared) = ahead.prepare_next(Some(sample(1)), 0);
     assert!(

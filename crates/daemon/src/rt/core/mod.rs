@@ -31,7 +31,7 @@ mod effects;
 mod modes;
 mod rehearse;
 mod stages;
-pub use ahead::Arrival;
+pub use ahead::{Answered, Arrival};
 pub use effects::{CoreCounters, EVENT_CAPACITY, EventList, PublishedFault};
 pub use stages::{Arrived, Sensed};
 
@@ -116,6 +116,8 @@ pub struct CycleCore {
     prepared: Option<ahead::Prepared>,
     /// `ahead`: a measurement answered before its sensor part was read.
     awaiting_sense: Option<Arrived>,
+    /// `ahead`: `prepared` was sent this cycle (its state becomes the core's after the send).
+    prepared_sent: bool,
     /// The sensor sample of the last cycle (for [`Self::rehearse`]).
     last_sample: Option<RdtRecord>,
     last_fri_state: u16,
@@ -178,6 +180,7 @@ impl CycleCore {
             answer_mode: c.realtime.answer,
             prepared: None,
             awaiting_sense: None,
+            prepared_sent: false,
             last_sample: None,
             last_fri_state: 0,
             last_quality: 0,

@@ -106,10 +106,15 @@ impl CycleCore {
 
     /// The controller's command `out` passed every check and is sent this cycle.
     pub(super) fn commit_command(&mut self, out: &control::ControlOutput) {
+        self.commit_joint_command(&out.q_cmd, &out.qdot_cmd);
+    }
+
+    /// The joint command `q_cmd` (rad) with velocity `qdot_cmd` (rad/s) is sent this cycle.
+    pub(super) fn commit_joint_command(&mut self, q_cmd: &[f64; 7], qdot_cmd: &[f64; 7]) {
         self.set_state(RtState::Commanding);
-        self.track_step(&out.q_cmd);
-        self.last_command = out.q_cmd;
-        self.last_qdot = out.qdot_cmd;
+        self.track_step(q_cmd);
+        self.last_command = *q_cmd;
+        self.last_qdot = *qdot_cmd;
     }
 
     /// At a hold during a shutdown. Stanford KRL: ask to leave command mode and wait for

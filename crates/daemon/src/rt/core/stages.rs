@@ -259,6 +259,24 @@ impl CycleCore {
         command: Option<&[f64; 7]>,
         tx: &mut [u8],
     ) -> CycleOutcome {
+        let answer = self.encode_answer(arrived, command, tx);
+        CycleOutcome {
+            answer,
+            lost_measurements: u32::from(arrived.status.lost_measurements),
+            recorded: true,
+            commanded: arrived.status.mode == Mode::Command,
+            events: self.take_events(),
+        }
+    }
+
+    /// The session's answer to `arrived` with `command` into `tx`; its length, `None` when
+    /// the loop is silent. A command that cannot be encoded latches a fault and mirrors.
+    pub(super) fn encode_answer(
+        &mut self,
+        arrived: &Arrived,
+        command: Option<&[f64; 7]>,
+        tx: &mut [u8],
+    ) -> Option<usize> {
         let answer = match self.session.answer(command, tx) {
             Ok(n) => Ok(n),
             Err(_) => {
@@ -271,13 +289,7 @@ impl CycleCore {
                 self.session.answer(None, tx)
             }
         };
-        CycleOutcome {
-            answer: answer.ok().filter(|_| !self.silent),
-            lost_measurements: u32::from(arrived.status.lost_measurements),
-            recorded: true,
-            commanded: arrived.status.mode == Mode::Command,
-            events: self.take_events(),
-        }
+        answer.ok().filter(|_| !self.silent)
     }
 
     /// Second half of a cycle, after the answer is on its way: the published values and the
