@@ -472,7 +472,7 @@ impl RtLoop {
         // The fallback's outcome (events included) waits here; the prepared answer's is small.
         let mut fallback = None;
         let (answer, answered) = match self.core.arrive_ahead(msr, rx_ns, &mut self.tx[..]) {
-            Arrival::Stale(outcome) => return (outcome, 0, sys::realtime_ns()),
+            Arrival::Stale => return (self.core.stale(), 0, sys::realtime_ns()),
             Arrival::Answered(answered) => (answered.answer, Some(answered)),
             Arrival::OnArrival(arrived) => {
                 let (sample, lost) = self.newest_sample(rx_ns);

@@ -39,8 +39,8 @@ pub(super) struct Prepared {
 /// What [`CycleCore::arrive_ahead`] made of a measurement.
 #[derive(Debug, Clone, Copy)]
 pub enum Arrival {
-    /// Stale or duplicated: no answer, no record.
-    Stale(CycleOutcome),
+    /// Stale or duplicated: no answer, no record ([`CycleCore::stale`] gives the outcome).
+    Stale,
     /// Answered before the sensor was read (in the caller's buffer): with the prepared
     /// command, or outside command mode with the mirror. After the send,
     /// [`CycleCore::prepare_next`] reads the sensor, prepares the next command and gives the
@@ -85,7 +85,7 @@ impl CycleCore {
     pub fn arrive_ahead(&mut self, msr: &Measurement, rx_ns: u64, tx: &mut [u8]) -> Arrival {
         let Some(arrived) = self.receive(msr, rx_ns) else {
             // A stale measurement changes nothing: the preparation still answers the next.
-            return Arrival::Stale(self.stale());
+            return Arrival::Stale;
         };
         let commands = self.supervise(&arrived);
         if !commands {
@@ -237,7 +237,7 @@ impl CycleCore {
         tx: &mut [u8],
     ) -> CycleOutcome {
         match self.arrive_ahead(input.msr, input.rx_ns, tx) {
-            Arrival::Stale(outcome) => outcome,
+            Arrival::Stale => self.stale(),
             Arrival::Answered(answered) => {
                 let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);
                 answered.outcome(events)
