@@ -6,6 +6,10 @@
 //! - real time: until the next event's absolute deadline (so nothing drifts);
 //! - lockstep: not at all, except for the answer to the measurement just sent (with a
 //!   wall-clock timeout that counts as a miss); simulated time then jumps to the next event.
+//!   That wait is on the FRI socket itself, which in lockstep only the cycle thread reads
+//!   (`lockstep.rs`): one wake-up per answer instead of the receive thread's and then the
+//!   cycle thread's. The channel still brings the RDT requests, the web pages' changes and
+//!   the TCP interface's events.
 //!
 //! The remote (where measurements go) may be learnt only after every socket is bound and
 //! the web server answers: a daemon started against the emulator's addresses binds its own
@@ -14,6 +18,7 @@
 
 pub mod http;
 mod in_process;
+mod lockstep;
 mod model;
 pub mod net;
 pub mod netft_tcp;
@@ -28,7 +33,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use crossbeam_channel::{RecvTimeoutError, bounded};
+use crossbeam_channel::bounded;
 
 use crate::config::EmulatorConfig;
 use crate::report::Report;
@@ -266,13 +271,17 @@ pub fn run_reporting(
     let mut model = Model::new(&config, &settings.scenario, bound)?;
     model.set_quiet_events(settings.quiet);
     let view = Arc::new(Mutex::new(model.http_view()));
-    spawn_receiver(
-        Port::Fri,
-        sockets.fri.try_clone()?,
-        tx.clone(),
-        stop.clone(),
-        rx_priority,
-    )?;
+    // Lockstep: the cycle thread reads the FRI socket itself ([`lockstep::FriReceiver`]),
+    // so no receive thread may (one reader only).
+    if !lockstep {
+        spawn_receiver(
+            Port::Fri,
+            sockets.fri.try_clone()?,
+            tx.clone(),
+            stop.clone(),
+            rx_priority,
+        )?;
+    }
     spawn_receiver(
         Port::Netft,
         sockets.netft.try_clone()?,
@@ -316,6 +325,7 @@ pub fn run_reporting(
         netft: &sockets.netft,
         netft_foreign: &sockets.netft_foreign,
     };
+    let mut fri_rx = lockstep::FriReceiver::new(&sockets.fri);
 
     let end = loop {
         if stop.load(Ordering::Relaxed) {
@@ -360,18 +370,7 @@ pub fn run_reporting(
         let next = model.next_event_time();
         if lockstep {
             if awaiting {
-                let deadline = Instant::now() + answer_timeout;
-                loop {
-                    let left = deadline.saturating_duration_since(Instant::now());
-                    match rx.recv_timeout(left) {
-                        Ok(incoming) => model.handle_incoming(incoming, sim_now, start, &out),
-                        Err(RecvTimeoutError::Timeout) => break,
-                        Err(RecvTimeoutError::Disconnected) => break,
-                    }
-                    if model.answered() {
-                        break;
-                    }
-                }
+                fri_rx.await_answer(&mut model, sim_now, start, &out, answer_timeout, &stop);
             }
             while let Ok(incoming) = rx.try_recv() {
                 model.handle_incoming(incoming, sim_now, start, &out);
@@ -394,6 +393,9 @@ pub fn run_reporting(
             } else {
                 paced_from = None;
             }
+            // What else came on the FRI socket (a duplicate or late answer, a foreign
+            // sender) is taken in at the time it arrived in, before time moves on.
+            fri_rx.drain(&mut model, sim_now, start, &out);
             sim_now = sim_now.max(next);
         } else {
             // Absolute deadline: sleep on the channel until the next event, waking early for

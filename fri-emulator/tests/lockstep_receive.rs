@@ -1,0 +1,116 @@
+//! Lockstep's FRI receive on the emulator's cycle thread, against a real remote on loopback:
+//! datagrams that are not the answer (a foreign sender, a malformed one from the remote)
+//! are counted while the cycle thread waits for the answer, and a stop ends a wait for an
+//! answer that never comes. Ports are chosen by the OS and read back.
+
+mod common;
+
+use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+use common::{finish, start};
+use fri::{CmdFlags, Measurement, RemoteSession, SessionConfig};
+use fri_emulator::EmulatorConfig;
+use fri_emulator::io::{InProcess, RunSettings};
+
+/// Measurements after which the remote injects its extras (before its answer to each).
+const INJECT: std::ops::Range<u64> = 20..30;
+
+#[test]
+fn foreign_and_malformed_datagrams_during_lockstep_are_counted_and_every_answer_is_taken() {
+    let mut emu = start("lockstep-rx", &["--duration", "1"], None, false);
+    let foreign = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut session = RemoteSession::new(SessionConfig {
+        cmd_flags: CmdFlags::JNTPOS,
+        ..SessionConfig::default()
+    })
+    .unwrap();
+    let (mut buf, mut out) = ([0u8; 2048], [0u8; 376]);
+    let (mut measurements, mut injected) = (0u64, 0u64);
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        assert!(Instant::now() < deadline, "emulator did not finish");
+        let Ok((n, from)) = emu.socket.recv_from(&mut buf) else {
+            if emu.child.try_wait().unwrap().is_some() {
+                break;
+            }
+            continue;
+        };
+        assert_eq!(from, emu.ready.fri, "only the emulator sends here");
+        let msr = Measurement::parse(&buf[..n]).expect("a measurement");
+        measurements += 1;
+        if INJECT.contains(&measurements) {
+            // Sent before the answer, so they are in the emulator's socket ahead of it and
+            // reach the cycle thread while it waits for the answer.
+            foreign
+                .send_to(&buf[..n], emu.ready.fri)
+                .expect("foreign send");
+            emu.socket
+                .send_to(b"not an FRI command", emu.ready.fri)
+                .expect("malformed send");
+            injected += 1;
+        }
+        let status = session.on_measurement(&msr);
+        assert!(!status.stale, "lockstep sends each measurement once");
+        let len = session.answer(None, &mut out).unwrap();
+        emu.socket.send_to(&out[..len], from).unwrap();
+    }
+    let report = finish(&mut emu);
+    let fri = &report["fri"];
+    assert_eq!(injected, 10);
+    assert_eq!(fri["foreign_datagrams"], injected, "{fri:#}");
+    assert_eq!(fri["malformed"], injected, "{fri:#}");
+    assert_eq!(fri["measurements"], measurements, "{fri:#}");
+    // The extras never stood in for the answer, nor delayed it into a miss.
+    assert_eq!(fri["answers_on_time"], measurements, "{fri:#}");
+    assert_eq!(fri["misses"], 0, "{fri:#}");
+    assert_eq!(report["run"]["end"], "duration");
+}
+
+/// An emulator in this process, lockstep, every socket on loopback port 0.
+fn in_process(answer_timeout_s: f64) -> (InProcess, SocketAddr) {
+    let mut config = EmulatorConfig::default();
+    let any: SocketAddr = (Ipv4Addr::LOCALHOST, 0).into();
+    config.network.fri_bind = any;
+    config.network.netft_bind = any;
+    config.network.http_bind = any;
+    config.network.netft_tcp_bind = any;
+    config.timing.lockstep = true;
+    config.timing.lockstep_answer_timeout_s = answer_timeout_s;
+    let (emulator, bound) = InProcess::start(RunSettings {
+        config,
+        scenario: fri_emulator::Scenario::default(),
+        report: None,
+        quiet: true,
+        remote_from_stdin: false,
+    })
+    .unwrap();
+    (emulator, bound.fri)
+}
+
+#[test]
+fn a_stop_ends_the_wait_for_an_answer_that_does_not_come() {
+    // The longest answer timeout allowed: a stop that waited it out would take a minute.
+    let timeout_s = 60.0;
+    let (mut emulator, fri) = in_process(timeout_s);
+    let remote = UdpSocket::bind("127.0.0.1:0").unwrap();
+    remote
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    emulator.connect(remote.local_addr().unwrap());
+    let mut buf = [0u8; 2048];
+    let (n, from) = remote.recv_from(&mut buf).expect("the first measurement");
+    assert_eq!(from, fri);
+    assert!(Measurement::parse(&buf[..n]).is_ok());
+    // Not answered: the emulator now waits for the answer.
+    let asked = Instant::now();
+    let report = emulator.stop().expect("it ran").expect("a report");
+    let took = asked.elapsed();
+    assert!(
+        took < Duration::from_secs_f64(timeout_s / 2.0),
+        "the stop took {took:?}"
+    );
+    assert_eq!(report.run.end, "signal");
+    assert_eq!(report.run.cycles, 1, "no second cycle without an answer");
+    assert_eq!(report.fri.counters.answers_on_time, 0);
+}
