@@ -13,8 +13,11 @@ use fri::{CmdFlags, Measurement, RemoteSession, SessionConfig};
 use fri_emulator::EmulatorConfig;
 use fri_emulator::io::{InProcess, RunSettings};
 
-/// Measurements after which the remote injects its extras (before its answer to each).
+/// Measurements after which the remote injects its extras before its answer to each.
 const INJECT: std::ops::Range<u64> = 20..30;
+/// Measurements after which a foreign sender sends once the answer has gone (the emulator
+/// takes these in after the answer, or in its next wait; the run goes on long after).
+const INJECT_AFTER: std::ops::Range<u64> = 40..45;
 
 #[test]
 fn foreign_and_malformed_datagrams_during_lockstep_are_counted_and_every_answer_is_taken() {
@@ -26,7 +29,7 @@ fn foreign_and_malformed_datagrams_during_lockstep_are_counted_and_every_answer_
     })
     .unwrap();
     let (mut buf, mut out) = ([0u8; 2048], [0u8; 376]);
-    let (mut measurements, mut injected) = (0u64, 0u64);
+    let (mut measurements, mut injected, mut injected_after) = (0u64, 0u64, 0u64);
     let deadline = Instant::now() + Duration::from_secs(120);
     loop {
         assert!(Instant::now() < deadline, "emulator did not finish");
@@ -54,11 +57,21 @@ fn foreign_and_malformed_datagrams_during_lockstep_are_counted_and_every_answer_
         assert!(!status.stale, "lockstep sends each measurement once");
         let len = session.answer(None, &mut out).unwrap();
         emu.socket.send_to(&out[..len], from).unwrap();
+        if INJECT_AFTER.contains(&measurements) {
+            foreign
+                .send_to(&buf[..n], emu.ready.fri)
+                .expect("foreign send");
+            injected_after += 1;
+        }
     }
     let report = finish(&mut emu);
     let fri = &report["fri"];
-    assert_eq!(injected, 10);
-    assert_eq!(fri["foreign_datagrams"], injected, "{fri:#}");
+    assert_eq!((injected, injected_after), (10, 5));
+    assert_eq!(
+        fri["foreign_datagrams"],
+        injected + injected_after,
+        "{fri:#}"
+    );
     assert_eq!(fri["malformed"], injected, "{fri:#}");
     assert_eq!(fri["measurements"], measurements, "{fri:#}");
     // The extras never stood in for the answer, nor delayed it into a miss.
