@@ -79,7 +79,6 @@ fn tool_gravity_saturation_window_and_dropout_on_the_wire() {
     let _ = serve(&mut emu, |_, e| *e);
     let report = finish(&mut emu);
     let records = reader.join().unwrap();
-    assert!(records.len() > 1000, "{}", records.len());
     let time = |r: &RdtRecord| f64::from(r.ft_sequence) / 7000.0;
     for r in &records {
         let t = time(r);
@@ -102,14 +101,31 @@ fn tool_gravity_saturation_window_and_dropout_on_the_wire() {
             );
         }
     }
-    // The box counts on through the dropout: one jump of about 200 sequence numbers.
-    let jumps: Vec<u32> = records
+    // The box counts on through the dropout: about 200 sequence numbers are skipped across
+    // it. Lockstep sends the records as fast as it runs, so this test's socket may also
+    // overflow while the reader waits for a CPU (as when the other test of this file runs
+    // beside it): any other gap is datagrams dropped here, never one sent out of order, and
+    // across every gap the force/torque sample count goes on by 7000/1000 per record.
+    assert!(records.windows(2).all(|w| {
+        let later = w[1].rdt_sequence.wrapping_sub(w[0].rdt_sequence);
+        (1..1000).contains(&later) && w[1].ft_sequence.wrapping_sub(w[0].ft_sequence) == 7 * later
+    }));
+    let across = records
         .windows(2)
-        .map(|w| w[1].rdt_sequence - w[0].rdt_sequence)
-        .filter(|d| *d != 1)
-        .collect();
-    assert_eq!(jumps.len(), 1, "{jumps:?}");
-    assert!((195..=205).contains(&jumps[0]), "{jumps:?}");
+        .find(|w| time(&w[0]) < 1.0 && time(&w[1]) >= 1.0)
+        .expect("records before and after the dropout");
+    let skipped = across[1].rdt_sequence - across[0].rdt_sequence;
+    assert!(
+        skipped >= 195 && time(&across[1]) >= 1.2,
+        "{skipped} records skipped across the dropout, up to t = {}",
+        time(&across[1])
+    );
+    let produced = report["netft"]["records"].as_u64().unwrap();
+    assert!(
+        records.len() as u64 * 2 > produced,
+        "{} of {produced} records received",
+        records.len()
+    );
     assert!(report["netft"]["saturated_records"].as_u64().unwrap() >= 190);
     assert!(report["netft"]["dropout_records"].as_u64().unwrap() >= 190);
 }
