@@ -2,7 +2,9 @@
 //! nothing to do but wait for the answer to the measurement it has just sent, so it blocks
 //! in `recvfrom` on the FRI socket (with the wall-clock answer timeout) instead of on the
 //! channel: one thread wake-up per answer, not two (the receive thread's and then the cycle
-//! thread's). No receive thread reads the FRI socket in lockstep ([`super::run_reporting`]
+//! thread's), after polling it for a few tens of µs first ([`SPIN`]), so that an answer
+//! that comes quickly finds the thread still running. No receive thread reads the FRI
+//! socket in lockstep ([`super::run_reporting`]
 //! starts none for it), so one thread only ever reads it. Every datagram goes through
 //! [`Model::handle_incoming`] as the receive thread's would: foreign sources and malformed
 //! datagrams are counted there, as in real time.
@@ -21,6 +23,15 @@ use super::net::{Datagram, Incoming, Port, RX_MAX};
 /// ends within this instead of waiting out the answer timeout. It costs nothing while
 /// answers come, which is well within it.
 const STOP_POLL: Duration = Duration::from_millis(1);
+
+/// How long (wall clock) the cycle thread polls the socket for the answer before it blocks.
+/// A lockstep answer usually comes within some tens of µs (the remote's whole cycle over
+/// loopback), and a vCPU that stays busy meanwhile takes it at once, where one that halts in
+/// a blocking receive must first be woken: on the 2-vCPU VM, polling first took
+/// `dq-lab experiment --through-stack` from about 20 000 to 29 000 cycles/s on a quiet
+/// machine (docs/performance.md). A remote slower than this costs at most this much CPU
+/// time per measurement.
+const SPIN: Duration = Duration::from_micros(50);
 
 /// Datagrams taken per `recvmmsg` when draining what is waiting (more loop again).
 const DRAIN_BATCH: usize = 8;
@@ -60,6 +71,17 @@ impl<'a> FriReceiver<'a> {
         stop: &AtomicBool,
     ) {
         let deadline = Instant::now() + timeout;
+        let spin_until = (Instant::now() + SPIN).min(deadline);
+        loop {
+            self.take_waiting(model, sim_now, start, out);
+            if model.answered() || stop.load(Ordering::Relaxed) {
+                return;
+            }
+            if Instant::now() >= spin_until {
+                break;
+            }
+            std::hint::spin_loop();
+        }
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             if left.is_zero() || stop.load(Ordering::Relaxed) {
@@ -94,21 +116,30 @@ impl<'a> FriReceiver<'a> {
         // Bounded: a remote sending faster than this thread drains is cut off after a few
         // hundred datagrams, which the next drain takes.
         for _ in 0..64 {
-            let n = match self.batch.recv(self.socket) {
-                Ok(n) => n,
-                Err(_) => return,
-            };
-            let at = Instant::now();
-            for i in 0..n {
-                if let Some((bytes, Some(from))) = self.batch.datagram(i) {
-                    let d = datagram(at, from, bytes);
-                    model.handle_incoming(Incoming::Datagram(d), sim_now, start, out);
-                }
-            }
-            if n < self.batch.capacity() {
+            if self.take_waiting(model, sim_now, start, out) < self.batch.capacity() {
                 return;
             }
         }
+    }
+
+    /// One `recvmmsg` without blocking: takes in what it got (up to [`DRAIN_BATCH`]) and
+    /// returns how many (0 also after an error).
+    fn take_waiting(
+        &mut self,
+        model: &mut Model,
+        sim_now: f64,
+        start: Instant,
+        out: &model::Out<'_>,
+    ) -> usize {
+        let n = self.batch.recv(self.socket).unwrap_or(0);
+        let at = Instant::now();
+        for i in 0..n {
+            if let Some((bytes, Some(from))) = self.batch.datagram(i) {
+                let d = datagram(at, from, bytes);
+                model.handle_incoming(Incoming::Datagram(d), sim_now, start, out);
+            }
+        }
+        n
     }
 
     fn set_timeout(&mut self, timeout: Duration) -> std::io::Result<()> {
