@@ -1,13 +1,14 @@
 //! Lockstep's FRI receive, on the cycle thread itself. In lockstep the cycle thread has
-//! nothing to do but wait for the answer to the measurement it has just sent, so it blocks
-//! in `recvfrom` on the FRI socket (with the wall-clock answer timeout) instead of on the
-//! channel: one thread wake-up per answer, not two (the receive thread's and then the cycle
-//! thread's), after polling it for a few tens of µs first ([`SPIN`]), so that an answer
-//! that comes quickly finds the thread still running. No receive thread reads the FRI
-//! socket in lockstep ([`super::run_reporting`]
-//! starts none for it), so one thread only ever reads it. Every datagram goes through
-//! [`Model::handle_incoming`] as the receive thread's would: foreign sources and malformed
-//! datagrams are counted there, as in real time.
+//! nothing to do but wait for the answer to the measurement it has just sent, so it waits on
+//! the FRI socket (with the wall-clock answer timeout) instead of on the channel: one thread
+//! wake-up per answer, not two (the receive thread's and then the cycle thread's). It polls
+//! the socket for a few tens of µs first ([`SPIN`]), so that an answer that comes quickly
+//! finds the thread still running, then blocks in `recvfrom`. No receive thread reads the
+//! FRI socket in lockstep ([`super::run_reporting`] starts none for it), so one thread only
+//! ever reads it. Every datagram goes through [`Model::handle_incoming`] as the receive
+//! thread's would, stamped as it stamps them (`Instant::now()` on return; the model takes
+//! simulated time in lockstep anyway): foreign sources and malformed datagrams are counted
+//! there, as in real time.
 
 use std::net::UdpSocket;
 use std::sync::atomic::{AtomicBool, Ordering};
