@@ -123,6 +123,9 @@ for placement in $placements; do
                 # binds port 0 everywhere, prints its addresses and waits (`--remote wait`); the
                 # daemon binds its FRI port 0 against them and `status` reports which port it got;
                 # that goes to the emulator's stdin.
+                # Time the hypervisor ran something else on the daemon's vCPU ("steal", clock ticks in
+                # /proc/stat), read around the run: a run the host slowed says so.
+                steal_before=$(awk -v c="cpu$daemon_cpu" '$1 == c { print $9 }' /proc/stat)
                 mkfifo "$run/emulator.in"
                 taskset -c "$emulator_cpu" "$bin/fri-emulator" \
                     --scenario "$repo/config/scenarios/$scenario.toml" --remote wait \
@@ -157,6 +160,7 @@ for placement in $placements; do
             echo "remote $fri_bind" >&3
             exec 3>&-
             wait "$emulator" || { echo "end_to_end: the emulator failed:" >&2; cat "$run/emulator.err" >&2; exit 1; }
+            steal_after=$(awk -v c="cpu$daemon_cpu" '$1 == c { print $9 }' /proc/stat)
             # CPU time per daemon thread (utime + stime, clock ticks) before it stops: the side
             # thread's share is the log writer's cost.
             for t in /proc/"$daemon"/task/*; do
@@ -193,7 +197,7 @@ the first $(jq -r .warm_up_cycles "$run/log.json") (${warm_up} s) left out as wa
 $(quantiles .response_all_us "$run/log.json"); controller step $(quantiles .compute_us "$run/log.json")); emulator $(jq -r .fri.measurements "$run/emulator.json") \
 measurements, $(jq -r .round_trip_us.count "$run/emulator.json") round trips, \
 $(jq -r .fri.late_answers "$run/emulator.json") late answers, $(jq -r .run.overruns "$run/emulator.json") re-phased cycles; \
-daemon CPU per thread over the run (s): $(awk -v hz="$(getconf CLK_TCK)" '{printf "%s %.2f, ", $1, $2 / hz}' "$run/threads.txt")of $((seconds + startup)) s")
+steal on cpu $daemon_cpu $(awk -v a="$steal_before" -v b="$steal_after" -v hz="$(getconf CLK_TCK)" 'BEGIN{printf "%.2f", (b - a) / hz}') s; daemon CPU per thread over the run (s): $(awk -v hz="$(getconf CLK_TCK)" '{printf "%s %.2f, ", $1, $2 / hz}' "$run/threads.txt")of $((seconds + startup)) s")
             done
         done
     done
