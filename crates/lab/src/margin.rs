@@ -212,8 +212,9 @@ pub struct MarginRow {
     pub radius_ahead: f64,
 }
 
-/// The margin table for the shipped gains at 5 ms and 1 ms, both servo models.
-pub fn shipped_table() -> Vec<MarginRow> {
+/// The margin table for the shipped gains at each sample time of `sample_times` (s), both
+/// servo models.
+pub fn shipped_table(sample_times: &[f64]) -> Vec<MarginRow> {
     let g = AxisGains::SHIPPED;
     let servos = [
         ("one cycle", Servo::OneCycle),
@@ -226,7 +227,7 @@ pub fn shipped_table() -> Vec<MarginRow> {
         ),
     ];
     let mut rows = Vec::new();
-    for dt in [0.005, 0.001] {
+    for &dt in sample_times {
         for (name, servo) in servos {
             let on = max_environment_stiffness(&g, servo, dt, 0).unwrap_or(f64::NAN);
             let ahead = max_environment_stiffness(&g, servo, dt, 1).unwrap_or(f64::NAN);

@@ -3,6 +3,7 @@
 //! `cargo test -p dq-lab --test integration experiment_cli::`.
 
 mod cli_kinematics;
+mod cli_margin;
 mod cli_ranges;
 mod demo_live;
 mod experiment_cli;
