@@ -127,3 +127,50 @@ fn a_stop_ends_the_wait_for_an_answer_that_does_not_come() {
     assert_eq!(report.run.cycles, 1, "no second cycle without an answer");
     assert_eq!(report.fri.counters.answers_on_time, 0);
 }
+
+/// Measurement before whose answer the remote asks for the RDT stream.
+const RDT_START_AT: u64 = 5;
+
+/// In lockstep the remote's RDT start request is taken in by the step after the answer that
+/// followed it, whatever the machine's load: the stream runs when the next measurement but
+/// one arrives (the cycle thread reads the Net F/T socket itself, as it reads the FRI one).
+#[test]
+fn an_rdt_start_sent_before_an_answer_streams_from_the_next_step() {
+    let mut emu = start("lockstep-rdt", &["--duration", "0.5"], None, false);
+    let rdt = UdpSocket::bind("127.0.0.1:0").unwrap();
+    rdt.set_nonblocking(true).unwrap();
+    let mut session = RemoteSession::new(SessionConfig::default()).unwrap();
+    let (mut buf, mut out, mut record) = ([0u8; 2048], [0u8; 376], [0u8; 64]);
+    let mut measurements = 0u64;
+    let mut streaming_at = None;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    loop {
+        assert!(Instant::now() < deadline, "emulator did not finish");
+        let Ok((n, from)) = emu.socket.recv_from(&mut buf) else {
+            if emu.child.try_wait().unwrap().is_some() {
+                break;
+            }
+            continue;
+        };
+        let msr = Measurement::parse(&buf[..n]).expect("a measurement");
+        measurements += 1;
+        // Loopback delivers before the send returns: what the emulator sent before this
+        // measurement is in the socket now.
+        if streaming_at.is_none() && rdt.recv_from(&mut record).is_ok() {
+            streaming_at = Some(measurements);
+        }
+        if measurements == RDT_START_AT {
+            let start = netft::RdtRequest::start_realtime(0).to_bytes();
+            rdt.send_to(&start, emu.ready.netft).unwrap();
+        }
+        let _ = session.on_measurement(&msr);
+        let len = session.answer(None, &mut out).unwrap();
+        emu.socket.send_to(&out[..len], from).unwrap();
+    }
+    let _ = finish(&mut emu);
+    let at = streaming_at.expect("the stream started");
+    assert!(
+        (RDT_START_AT + 1..=RDT_START_AT + 2).contains(&at),
+        "first RDT record before measurement {at}"
+    );
+}

@@ -9,6 +9,12 @@
 //! thread's would, stamped as it stamps them (`Instant::now()` on return; the model takes
 //! simulated time in lockstep anyway): foreign sources and malformed datagrams are counted
 //! there, as in real time.
+//!
+//! The Net F/T socket (the remote's RDT start and stop requests) is read the same way, without
+//! blocking, at the start of every lockstep step ([`LockstepReceiver::drain`]): through a
+//! receive thread, a start request sent before an answer could reach the model many cycles
+//! after it on a loaded machine (the thread not yet scheduled while the cycle thread and the
+//! remote ran on), so the remote would enter command mode without a sensor record.
 
 use std::net::UdpSocket;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -37,9 +43,11 @@ const SPIN: Duration = Duration::from_micros(50);
 /// Datagrams taken per `recvmmsg` when draining what is waiting (more loop again).
 const DRAIN_BATCH: usize = 8;
 
-/// The FRI socket as the lockstep cycle thread reads it.
-pub(super) struct FriReceiver<'a> {
+/// A socket (FRI, or Net F/T) as the lockstep cycle thread reads it.
+pub(super) struct LockstepReceiver<'a> {
     socket: &'a UdpSocket,
+    /// Which port it is (for the model).
+    port: Port,
     /// Receive buffer of the blocking receive.
     buf: [u8; RX_MAX],
     /// What is waiting, taken without blocking in one call.
@@ -48,11 +56,12 @@ pub(super) struct FriReceiver<'a> {
     timeout: Option<Duration>,
 }
 
-impl<'a> FriReceiver<'a> {
-    /// Reads `socket`, which no other thread may read meanwhile.
-    pub(super) fn new(socket: &'a UdpSocket) -> Self {
+impl<'a> LockstepReceiver<'a> {
+    /// Reads `socket` (the `port` one), which no other thread may read meanwhile.
+    pub(super) fn new(socket: &'a UdpSocket, port: Port) -> Self {
         Self {
             socket,
+            port,
             buf: [0; RX_MAX],
             batch: RecvBatch::new(),
             timeout: None,
@@ -97,7 +106,7 @@ impl<'a> FriReceiver<'a> {
             // error some kernels report on UDP: the deadline and the stop flag decide.
             if let Ok((len, from)) = self.socket.recv_from(&mut self.buf) {
                 let at = Instant::now();
-                let d = datagram(at, from, &self.buf[..len.min(RX_MAX)]);
+                let d = datagram(at, from, &self.buf[..len.min(RX_MAX)], self.port);
                 model.handle_incoming(Incoming::Datagram(d), sim_now, start, out);
                 if model.answered() {
                     return;
@@ -106,7 +115,7 @@ impl<'a> FriReceiver<'a> {
         }
     }
 
-    /// Takes in every FRI datagram already waiting, without blocking, stamped `sim_now`.
+    /// Takes in every datagram already waiting, without blocking, stamped `sim_now`.
     pub(super) fn drain(
         &mut self,
         model: &mut Model,
@@ -136,7 +145,7 @@ impl<'a> FriReceiver<'a> {
         let at = Instant::now();
         for i in 0..n {
             if let Some((bytes, Some(from))) = self.batch.datagram(i) {
-                let d = datagram(at, from, bytes);
+                let d = datagram(at, from, bytes, self.port);
                 model.handle_incoming(Incoming::Datagram(d), sim_now, start, out);
             }
         }
@@ -152,7 +161,7 @@ impl<'a> FriReceiver<'a> {
     }
 }
 
-fn datagram(at: Instant, from: std::net::SocketAddr, bytes: &[u8]) -> Datagram {
+fn datagram(at: Instant, from: std::net::SocketAddr, bytes: &[u8], port: Port) -> Datagram {
     let len = bytes.len().min(RX_MAX);
     let mut data = [0u8; RX_MAX];
     data[..len].copy_from_slice(&bytes[..len]);
@@ -161,6 +170,6 @@ fn datagram(at: Instant, from: std::net::SocketAddr, bytes: &[u8]) -> Datagram {
         from,
         len,
         data,
-        port: Port::Fri,
+        port,
     }
 }

@@ -271,8 +271,8 @@ pub fn run_reporting(
     let mut model = Model::new(&config, &settings.scenario, bound)?;
     model.set_quiet_events(settings.quiet);
     let view = Arc::new(Mutex::new(model.http_view()));
-    // Lockstep: the cycle thread reads the FRI socket itself ([`lockstep::FriReceiver`]),
-    // so no receive thread may (one reader only).
+    // Lockstep: the cycle thread reads the FRI and Net F/T sockets itself
+    // ([`lockstep::LockstepReceiver`]), so no receive thread may (one reader each).
     if !lockstep {
         spawn_receiver(
             Port::Fri,
@@ -281,14 +281,14 @@ pub fn run_reporting(
             stop.clone(),
             rx_priority,
         )?;
+        spawn_receiver(
+            Port::Netft,
+            sockets.netft.try_clone()?,
+            tx.clone(),
+            stop.clone(),
+            None,
+        )?;
     }
-    spawn_receiver(
-        Port::Netft,
-        sockets.netft.try_clone()?,
-        tx.clone(),
-        stop.clone(),
-        None,
-    )?;
     let web_boot = settings.scenario.faults.sensor_web_boot_s;
     let (http_view, http_tx) = (view.clone(), tx.clone());
     open_when_booted(sockets.http, web_boot, &stop, move |l| {
@@ -325,7 +325,8 @@ pub fn run_reporting(
         netft: &sockets.netft,
         netft_foreign: &sockets.netft_foreign,
     };
-    let mut fri_rx = lockstep::FriReceiver::new(&sockets.fri);
+    let mut fri_rx = lockstep::LockstepReceiver::new(&sockets.fri, Port::Fri);
+    let mut netft_rx = lockstep::LockstepReceiver::new(&sockets.netft, Port::Netft);
 
     let end = loop {
         if stop.load(Ordering::Relaxed) {
@@ -335,6 +336,9 @@ pub fn run_reporting(
             break "krl_closed";
         }
         // Whatever arrived before this instant is taken in before the cycle that follows it.
+        if lockstep {
+            netft_rx.drain(&mut model, sim_now, start, &out);
+        }
         while let Ok(incoming) = rx.try_recv() {
             let t = if lockstep {
                 sim_now
