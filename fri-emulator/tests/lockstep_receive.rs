@@ -31,14 +31,7 @@ fn foreign_and_malformed_datagrams_during_lockstep_are_counted_and_every_answer_
     let (mut buf, mut out) = ([0u8; 2048], [0u8; 376]);
     let (mut measurements, mut injected, mut injected_after) = (0u64, 0u64, 0u64);
     let deadline = Instant::now() + Duration::from_secs(120);
-    loop {
-        assert!(Instant::now() < deadline, "emulator did not finish");
-        let Ok((n, from)) = emu.socket.recv_from(&mut buf) else {
-            if emu.child.try_wait().unwrap().is_some() {
-                break;
-            }
-            continue;
-        };
+    while let Some((n, from)) = next_datagram(&mut emu, &mut buf, deadline) {
         assert_eq!(from, emu.ready.fri, "only the emulator sends here");
         let msr = Measurement::parse(&buf[..n]).expect("a measurement");
         measurements += 1;
@@ -78,6 +71,23 @@ fn foreign_and_malformed_datagrams_during_lockstep_are_counted_and_every_answer_
     assert_eq!(fri["answers_on_time"], measurements, "{fri:#}");
     assert_eq!(fri["misses"], 0, "{fri:#}");
     assert_eq!(report["run"]["end"], "duration");
+}
+
+/// The next datagram to the remote's socket (length, source); `None` once the emulator has
+/// exited. Panics past `deadline`.
+fn next_datagram(
+    emu: &mut common::Emulator,
+    buf: &mut [u8],
+    deadline: Instant,
+) -> Option<(usize, SocketAddr)> {
+    loop {
+        assert!(Instant::now() < deadline, "emulator did not finish");
+        match emu.socket.recv_from(buf) {
+            Ok(got) => return Some(got),
+            Err(_) if emu.child.try_wait().unwrap().is_some() => return None,
+            Err(_) => {}
+        }
+    }
 }
 
 /// An emulator in this process, lockstep, every socket on loopback port 0.
@@ -144,14 +154,7 @@ fn an_rdt_start_sent_before_an_answer_streams_from_the_next_step() {
     let mut measurements = 0u64;
     let mut streaming_at = None;
     let deadline = Instant::now() + Duration::from_secs(120);
-    loop {
-        assert!(Instant::now() < deadline, "emulator did not finish");
-        let Ok((n, from)) = emu.socket.recv_from(&mut buf) else {
-            if emu.child.try_wait().unwrap().is_some() {
-                break;
-            }
-            continue;
-        };
+    while let Some((n, from)) = next_datagram(&mut emu, &mut buf, deadline) {
         let msr = Measurement::parse(&buf[..n]).expect("a measurement");
         measurements += 1;
         // Loopback delivers before the send returns: what the emulator sent before this
