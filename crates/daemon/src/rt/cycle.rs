@@ -487,7 +487,13 @@ impl RtLoop {
             let _ = self.sockets.fri.send_to(&self.tx[..n], source);
         }
         let sent_ns = sys::realtime_ns();
-        let (sample, lost) = self.newest_sample(sent_ns);
+        // A fallback read the sensor before its answer; a record arriving since is the next
+        // cycle's, so the socket is drained again only when the sensor is still to be read.
+        let (sample, lost) = if answered.is_some() {
+            self.newest_sample(sent_ns)
+        } else {
+            (None, self.rdt.stats().sequence.lost)
+        };
         let (events, _) = self.core.prepare_next(sample, lost);
         let compute_ns = sys::realtime_ns().saturating_sub(sent_ns);
         let outcome = match (answered, fallback) {
