@@ -128,9 +128,10 @@ impl CycleCore {
         Arrival::Answered(self.answer_before_sensing(&arrived, Some(&q_cmd), tx))
     }
 
-    /// [`Self::answer_arrived`] without handing over the events (they go with the events of
+    /// The answer to `arrived` (into `tx`) and what the send needs of it; the cycle's events
+    /// stay with the core ([`Self::answer`] hands them over, `ahead` with those of
     /// [`Self::prepare_next`], after the send).
-    fn answer_before_sensing(
+    pub(super) fn answer_before_sensing(
         &mut self,
         arrived: &Arrived,
         command: Option<&[f64; 7]>,

@@ -247,26 +247,9 @@ impl CycleCore {
         command: Option<&[f64; 7]>,
         tx: &mut [u8],
     ) -> CycleOutcome {
-        let outcome = self.answer_arrived(&sensed.arrived(), command, tx);
+        let answered = self.answer_before_sensing(&sensed.arrived(), command, tx);
         self.pending = Some(*sensed);
-        outcome
-    }
-
-    /// [`Self::answer`] before the sensor is read (the record's sensor part follows).
-    pub(super) fn answer_arrived(
-        &mut self,
-        arrived: &Arrived,
-        command: Option<&[f64; 7]>,
-        tx: &mut [u8],
-    ) -> CycleOutcome {
-        let answer = self.encode_answer(arrived, command, tx);
-        CycleOutcome {
-            answer,
-            lost_measurements: u32::from(arrived.status.lost_measurements),
-            recorded: true,
-            commanded: arrived.status.mode == Mode::Command,
-            events: self.take_events(),
-        }
+        answered.outcome(self.take_events())
     }
 
     /// The session's answer to `arrived` with `command` into `tx`; its length, `None` when
