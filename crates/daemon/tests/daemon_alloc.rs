@@ -62,6 +62,8 @@ fn run_counted(
     let mut text = daemon_common::config_text(dir.path());
     if realtime_1ms {
         text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
+    } else {
+        text = daemon_common::lockstep_pacing(&text);
     }
     text = text.replace(
         "\nanswer = \"on_arrival\"\n",

@@ -264,7 +264,16 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     let (mut emulator, bound) = InProcess::start(settings).context("starting the emulator")?;
     let (fri, netft, http) = (bound.fri, bound.netft, bound.http);
 
-    let text = dq_admittance::config::SHIPPED_CONFIG.replace("require = true", "require = false");
+    let mut text =
+        dq_admittance::config::SHIPPED_CONFIG.replace("require = true", "require = false");
+    if options.lockstep {
+        // The emulator answers in lockstep, far faster than the sample time it announces.
+        text = text.replacen(
+            "\npacing = \"sample_time\"\n",
+            "\npacing = \"lockstep\"\n",
+            1,
+        );
+    }
     let config = Config::from_toml_str(&text, "demo (shipped config)")
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let overrides = Overrides {

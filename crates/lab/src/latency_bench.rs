@@ -156,7 +156,7 @@ fn responder(
                 tx[..k].copy_from_slice(&rx[..k]);
                 let _ = socket.send_to(&tx, source);
                 out.histogram
-                    .record(sys::realtime_ns().saturating_sub(rx_ns));
+                    .record(sys::session_ns().saturating_sub(rx_ns));
                 out.sent += 1;
             }
             Err(e) if e.is_timeout() => {}

@@ -6,7 +6,9 @@
 //! - receiving: kernel receive timestamps (`SO_TIMESTAMPNS`), one datagram with its stamp
 //!   ([`recv_timestamped`]), many without blocking in one `recvmmsg` ([`RecvBatch`]), a
 //!   readiness wait with a nanosecond timeout ([`wait_readable`]);
-//! - the clock the kernel stamps with, `CLOCK_REALTIME` ([`realtime_ns`]);
+//! - the clocks ([`clock`]): the wall clock the kernel stamps with ([`realtime_ns`]), the
+//!   monotonic clock, and the session clock everything that measures time reads
+//!   ([`session_ns`]: the wall clock at start, advanced by the monotonic clock);
 //! - a TCP port bound now and listened on later, refusing connections meanwhile
 //!   ([`UnlistenedTcp`]).
 //!
@@ -20,14 +22,15 @@
 //! Nothing on the receive path allocates: [`RecvBatch`] allocates its buffers once, in
 //! [`RecvBatch::new`], and the errors are `Copy`.
 
+pub mod clock;
 mod recv;
 mod tcp;
 
 use nix::sched::CpuSet;
 use nix::sys::mman::{MlockAllFlags, mlockall};
-use nix::time::{ClockId, clock_gettime};
 use nix::unistd::Pid;
 
+pub use clock::{monotonic_ns, realtime_ns, session_ns, session_of_kernel_stamp, wall_offset_ns};
 /// The error numbers in [`Error::Os`].
 pub use nix::errno::Errno;
 pub use recv::{RecvBatch, enable_timestamps, recv_timestamped, wait_readable};
@@ -88,12 +91,6 @@ impl From<Error> for std::io::Error {
             Error::UnknownFamily { .. } => Self::new(std::io::ErrorKind::InvalidData, e),
         }
     }
-}
-
-/// `CLOCK_REALTIME`, ns since the epoch: the clock `SO_TIMESTAMPNS` stamps with. 0 in the
-/// (impossible on Linux) case that the clock cannot be read.
-pub fn realtime_ns() -> u64 {
-    clock_gettime(ClockId::CLOCK_REALTIME).map_or(0, |ts| timespec_ns(ts.tv_sec(), ts.tv_nsec()))
 }
 
 /// Seconds and nanoseconds as ns, negative parts as 0, saturating.
@@ -213,15 +210,6 @@ mod tests {
             .expect("policy field")
             .parse()
             .expect("a number")
-    }
-
-    #[test]
-    fn realtime_ns_is_the_wall_clock() {
-        let std_ns = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .expect("after 1970")
-            .as_nanos() as u64;
-        assert!(realtime_ns().abs_diff(std_ns) < 1_000_000_000);
     }
 
     #[test]

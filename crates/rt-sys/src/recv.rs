@@ -13,7 +13,7 @@ use nix::sys::socket::{
 };
 use nix::sys::time::TimeSpec;
 
-use crate::{Error, realtime_ns, timespec_ns};
+use crate::{Error, session_ns, session_of_kernel_stamp, timespec_ns};
 
 /// Bytes of control-message space for one receive: a `SO_TIMESTAMPNS` message takes
 /// `CMSG_SPACE(16)` = 32 on 64-bit Linux; the rest is slack for a message we did not ask for
@@ -35,8 +35,9 @@ pub fn enable_timestamps(socket: &UdpSocket) -> Result<(), Error> {
 }
 
 /// Receives one datagram into `buf`: its length (at most `buf.len()`; a longer datagram is
-/// cut), its source and its kernel receive time, ns since the epoch (`CLOCK_REALTIME`; the
-/// time after the call when the kernel gave none, e.g. without [`enable_timestamps`]).
+/// cut), its source and its kernel receive time on the session clock, ns since the epoch
+/// ([`crate::session_of_kernel_stamp`]; the time after the call when the kernel gave none,
+/// e.g. without [`enable_timestamps`]).
 /// Blocks as the socket is set up to; allocates nothing.
 ///
 /// # Errors
@@ -69,7 +70,8 @@ pub fn recv_timestamped(
         .as_ref()
         .and_then(to_socket_addr)
         .ok_or(Error::UnknownFamily { call: "recvmsg" })?;
-    Ok((msg.bytes, source, stamp.unwrap_or_else(realtime_ns)))
+    let stamp = stamp.map_or_else(session_ns, session_of_kernel_stamp);
+    Ok((msg.bytes, source, stamp))
 }
 
 /// Waits until `socket` has a datagram or `timeout_ns` (ns) has passed (`ppoll`, so the
@@ -198,7 +200,7 @@ mod tests {
     fn the_stamp_is_the_kernels_arrival_time() {
         let (rx, tx) = pair();
         enable_timestamps(&rx).expect("SO_TIMESTAMPNS");
-        let before = realtime_ns();
+        let before = session_ns();
         tx.send_to(b"hello", rx.local_addr().expect("addr"))
             .expect("send");
         // Received 20 ms after it arrived: a kernel stamp is that much older than the
@@ -207,7 +209,7 @@ mod tests {
         std::thread::sleep(hold);
         let mut buf = [0u8; 64];
         let (n, source, stamp) = recv_timestamped(&rx, &mut buf).expect("receive");
-        let after = realtime_ns();
+        let after = session_ns();
         assert_eq!(&buf[..n], b"hello");
         assert_eq!(source, tx.local_addr().expect("addr"));
         assert!(stamp >= before, "stamp {stamp} before the send {before}");
@@ -224,7 +226,7 @@ mod tests {
         tx.send_to(b"x", rx.local_addr().expect("addr"))
             .expect("send");
         std::thread::sleep(Duration::from_millis(20));
-        let before_receive = realtime_ns();
+        let before_receive = session_ns();
         let mut buf = [0u8; 8];
         let (n, _, stamp) = recv_timestamped(&rx, &mut buf).expect("receive");
         assert_eq!(n, 1);

@@ -3,7 +3,9 @@
 use std::net::{Ipv4Addr, UdpSocket};
 use std::time::Duration;
 
-use rt_sys::{RecvBatch, enable_timestamps, realtime_ns, recv_timestamped, wait_readable};
+use rt_sys::{
+    RecvBatch, enable_timestamps, realtime_ns, recv_timestamped, session_ns, wait_readable,
+};
 
 #[global_allocator]
 static GLOBAL: alloc_count::CountingAllocator = alloc_count::CountingAllocator;
@@ -25,6 +27,7 @@ fn receiving_allocates_nothing() {
     let mut batched = 0;
     let n = alloc_count::allocations_during(|| {
         let _ = realtime_ns();
+        let _ = session_ns();
         stamped = recv_timestamped(&rx, &mut buf).ok().map(|(n, _, _)| n);
         if wait_readable(&rx, 1_000_000_000) {
             batched = batch.recv(&rx).unwrap_or(0);

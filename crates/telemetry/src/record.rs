@@ -284,6 +284,39 @@ pub enum EventKind {
         /// Start requests sent since the daemon started.
         start_requests: u64,
     },
+    /// Measurements arrived at another rate than the sample time they announce: the
+    /// `arrival_rate` fault latches (replay applies it at the same boundary).
+    ArrivalRate {
+        /// Cycles processed before.
+        after_cycles: u64,
+        /// Mean time between measurements over the window checked, s.
+        mean_period_s: f64,
+        /// The sample time the measurements announce, s.
+        announced_s: f64,
+    },
+    /// The RT thread was not running for longer than its schedule allows (the process was
+    /// stopped, the machine stalled): the KRC saw no answer for that long.
+    Stall {
+        /// Time between two wake-ups of the RT thread, ms.
+        gap_ms: u64,
+        /// Sample times that passed without an answer.
+        missed_cycles: u32,
+    },
+    /// The wall clock was stepped (NTP, chrony, an operator): log stamps are unaffected (they
+    /// count on from the session's start), wall-clock times after it differ by the step.
+    ClockStepped {
+        /// The step, s (positive: the wall clock jumped forward).
+        step_s: f64,
+    },
+    /// FRI datagrams from an address that is not the session's KRC.
+    ForeignSender {
+        /// The sender's IPv4 address (0.0.0.0 for an IPv6 sender).
+        ip: [u8; 4],
+        /// Its port.
+        port: u16,
+        /// Datagrams from it so far.
+        datagrams: u64,
+    },
 }
 
 impl EventKind {
@@ -307,6 +340,10 @@ impl EventKind {
             Self::SensorWaiting { .. } => 15,
             Self::SensorStreaming { .. } => 16,
             Self::CalibrationMismatch { .. } => 17,
+            Self::ArrivalRate { .. } => 18,
+            Self::Stall { .. } => 19,
+            Self::ClockStepped { .. } => 20,
+            Self::ForeignSender { .. } => 21,
         }
     }
 
@@ -317,7 +354,12 @@ impl EventKind {
             Self::RecordsLost { .. } => crate::schemas::LOG_WARN,
             Self::Reload { accepted: false } => crate::schemas::LOG_WARN,
             Self::RobotSilent { .. } | Self::SensorWaiting { .. } => crate::schemas::LOG_WARN,
-            Self::CalibrationMismatch { .. } => crate::schemas::LOG_ERROR,
+            Self::CalibrationMismatch { .. } | Self::ArrivalRate { .. } => {
+                crate::schemas::LOG_ERROR
+            }
+            Self::Stall { .. } | Self::ClockStepped { .. } | Self::ForeignSender { .. } => {
+                crate::schemas::LOG_WARN
+            }
             Self::FriQualityChanged { from, to } if to < from => crate::schemas::LOG_WARN,
             _ => crate::schemas::LOG_INFO,
         }
@@ -388,6 +430,34 @@ impl core::fmt::Display for EventKind {
             } => write!(
                 f,
                 "sensor streaming after {waited_ms} ms ({start_requests} start requests so far)"
+            ),
+            Self::ArrivalRate {
+                after_cycles,
+                mean_period_s,
+                announced_s,
+            } => write!(
+                f,
+                "measurements arrive every {:.3} ms on average, announcing a sample time of {:.3} ms (after cycle {after_cycles})",
+                mean_period_s * 1e3,
+                announced_s * 1e3
+            ),
+            Self::Stall {
+                gap_ms,
+                missed_cycles,
+            } => write!(
+                f,
+                "RT thread stalled for {gap_ms} ms: {missed_cycles} cycles without an answer"
+            ),
+            Self::ClockStepped { step_s } => {
+                write!(f, "wall clock stepped by {step_s:+.3} s")
+            }
+            Self::ForeignSender {
+                ip: [a, b, c, d],
+                port,
+                datagrams,
+            } => write!(
+                f,
+                "FRI datagrams from {a}.{b}.{c}.{d}:{port}, not the session's KRC ({datagrams} so far)"
             ),
         }
     }

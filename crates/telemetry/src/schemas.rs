@@ -163,6 +163,9 @@ const EVENT_KINDS_V1: &str = "# One event of a dq-admittance session. Which fiel
 /// Kinds added by the second layout (same fields).
 const EVENT_KINDS_V2: &str = "uint8 ROBOT_SILENT=13\nuint8 ROBOT_BACK=14\nuint8 SENSOR_WAITING=15\n\
      uint8 SENSOR_STREAMING=16\nuint8 CALIBRATION_MISMATCH=17\n";
+/// Kinds added by the third layout (same fields).
+const EVENT_KINDS_V3: &str = "uint8 ARRIVAL_RATE=18\nuint8 STALL=19\nuint8 CLOCK_STEPPED=20\n\
+     uint8 FOREIGN_SENDER=21\n";
 const EVENT_FIELDS_V1: &str = "builtin_interfaces/Time stamp\n\
      uint64 cycle\n\
      uint8 kind\n\
@@ -178,22 +181,31 @@ const EVENT_FIELDS_V2: &str = "# ROBOT_SILENT, SENSOR_WAITING: to = ms since the
      # ROBOT_BACK: total = ms of silence; SENSOR_STREAMING: total = ms waited,\n\
      # lost = start requests sent so far; CALIBRATION_MISMATCH: total = cycles processed\n\
      # before, values = [cpf, cpt in use, cpf, cpt reported, 0, 0]\n";
+const EVENT_FIELDS_V3: &str = "# ARRIVAL_RATE: total = cycles processed before, values = [mean period s,\n\
+     # announced sample time s, 0, 0, 0, 0]; STALL: total = ms between two wake-ups,\n\
+     # to = cycles missed; CLOCK_STEPPED: values[0] = step of the wall clock, s;\n\
+     # FOREIGN_SENDER: from = IPv4 address (big-endian), to = port, total = datagrams\n";
 
 /// Schema text of `dq_admittance_msgs/msg/Event` (this version writes it).
 pub fn event_definition() -> String {
     join(&[
-        &format!("{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}"),
+        &format!(
+            "{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_KINDS_V3}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}{EVENT_FIELDS_V3}"
+        ),
         TIME_DEF,
     ])
 }
 
 /// Schema texts of `dq_admittance_msgs/msg/Event` written by earlier versions whose CDR layout
 /// is the same (only kinds were added since), so their logs are read as they are.
-pub fn event_definitions_compatible() -> [String; 1] {
-    [join(&[
-        &format!("{EVENT_KINDS_V1}{EVENT_FIELDS_V1}"),
-        TIME_DEF,
-    ])]
+pub fn event_definitions_compatible() -> [String; 2] {
+    [
+        join(&[&format!("{EVENT_KINDS_V1}{EVENT_FIELDS_V1}"), TIME_DEF]),
+        join(&[
+            &format!("{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}"),
+            TIME_DEF,
+        ]),
+    ]
 }
 
 /// Schema text of `dq_admittance_msgs/msg/ControllerState`.

@@ -35,6 +35,52 @@ fn liveness_and_calibration_events_round_trip() {
     assert_eq!(codes, [13, 14, 15, 16, 17]);
 }
 
+#[test]
+fn the_untrusted_input_events_round_trip() {
+    let kinds = [
+        EventKind::ArrivalRate {
+            after_cycles: 812,
+            mean_period_s: 0.0025,
+            announced_s: 0.005,
+        },
+        EventKind::Stall {
+            gap_ms: 3012,
+            missed_cycles: 601,
+        },
+        EventKind::ClockStepped { step_s: -3600.25 },
+        EventKind::ForeignSender {
+            ip: [192, 168, 0, 21],
+            port: 49_938,
+            datagrams: 17,
+        },
+    ];
+    for (kind, code) in kinds.into_iter().zip(18..) {
+        let ev = Event {
+            stamp_ns: 1_700_000_000_123_456_789,
+            cycle: 7,
+            kind,
+        };
+        let mut buf = Vec::new();
+        event(&mut buf, &ev);
+        assert_eq!(decode_event(&buf).unwrap(), ev, "{kind}");
+        assert_eq!(kind.code(), code, "{kind}");
+    }
+    // A kind this version does not know is refused by name, not misread.
+    let mut buf = Vec::new();
+    event(
+        &mut buf,
+        &Event {
+            stamp_ns: 1,
+            cycle: 1,
+            kind: EventKind::ClockStepped { step_s: 1.0 },
+        },
+    );
+    let kind_at = 4 + 8 + 8; // CDR header, stamp, cycle
+    buf[kind_at] = 99;
+    let err = decode_event(&buf).unwrap_err().to_string();
+    assert!(err.contains("kind"), "{err}");
+}
+
 /// The `dq_admittance_msgs/msg/Event` text the first layout wrote (kinds 1..=12).
 const FIRST_LAYOUT: &str = "# One event of a dq-admittance session. Which fields are meaningful depends on kind.\n\
 uint8 FRI_STATE_CHANGED=1\nuint8 FRI_QUALITY_CHANGED=2\nuint8 CONTROLLER_STATE_CHANGED=3\n\

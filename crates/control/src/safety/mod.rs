@@ -48,6 +48,20 @@ pub enum FaultKind {
     /// The force/torque sensor came back with another calibration than the one in use (its
     /// counts per unit would scale the wrench wrongly).
     Calibration,
+    /// A measured joint position (rad) outside the arm's range by more than
+    /// [`MEASURED_RANGE_TOLERANCE_RAD`]: no arm can be there; the measurement is corrupt.
+    MeasuredPosition(u8),
+    /// A measured joint moved faster (rad/s, over the time between the two measurements)
+    /// than the command can make it: [`MEASURED_SPEED_FACTOR`] times its speed limit plus
+    /// [`MEASURED_STEP_SLACK_RAD`] per step.
+    MeasuredVelocity(u8),
+    /// A measured joint is farther (rad) from the last command than the KRC's joint control
+    /// leaves it ([`TRACKING_TOLERANCE_RAD`]).
+    MeasuredTracking(u8),
+    /// Measurements arrive at another rate than the sample time they announce (the mean
+    /// period, s, against the announced one): the controller's steps are per sample time, so
+    /// faster arrivals would move the arm faster than its limits per second.
+    ArrivalRate,
 }
 
 impl FaultKind {
@@ -69,6 +83,23 @@ impl FaultKind {
             Self::Fallback => 1 << 12,
             Self::SampleTime => 1 << 13,
             Self::Calibration => 1 << 14,
+            Self::MeasuredPosition(_) => 1 << 15,
+            Self::MeasuredVelocity(_) => 1 << 16,
+            Self::MeasuredTracking(_) => 1 << 17,
+            Self::ArrivalRate => 1 << 18,
+        }
+    }
+
+    /// The joint of a joint fault (0-based).
+    pub fn joint(self) -> Option<u8> {
+        match self {
+            Self::JointPosition(j)
+            | Self::JointVelocity(j)
+            | Self::JointAcceleration(j)
+            | Self::MeasuredPosition(j)
+            | Self::MeasuredVelocity(j)
+            | Self::MeasuredTracking(j) => Some(j),
+            _ => None,
         }
     }
 
@@ -90,9 +121,58 @@ impl FaultKind {
             Self::Fallback => "fallback",
             Self::SampleTime => "sample_time",
             Self::Calibration => "calibration",
+            Self::MeasuredPosition(_) => "measured_position",
+            Self::MeasuredVelocity(_) => "measured_velocity",
+            Self::MeasuredTracking(_) => "measured_tracking",
+            Self::ArrivalRate => "arrival_rate",
         }
     }
+
+    /// Every kind once (joint kinds with joint 0), in bit order: the table status, the
+    /// journal and replay name fault bits by. A kind added above and not here fails the test
+    /// `every_kind_is_listed_once_in_bit_order`.
+    pub const ALL: [FaultKind; 19] = [
+        Self::JointPosition(0),
+        Self::JointVelocity(0),
+        Self::JointAcceleration(0),
+        Self::Translation,
+        Self::Rotation,
+        Self::Force,
+        Self::Torque,
+        Self::NonFinite,
+        Self::SensorStale,
+        Self::SensorSaturated,
+        Self::SensorError,
+        Self::FriQuality,
+        Self::Fallback,
+        Self::SampleTime,
+        Self::Calibration,
+        Self::MeasuredPosition(0),
+        Self::MeasuredVelocity(0),
+        Self::MeasuredTracking(0),
+        Self::ArrivalRate,
+    ];
+
+    /// The kind whose bit is `bit` (joint kinds with joint 0).
+    pub fn from_bit(bit: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.bit() == bit)
+    }
 }
+
+/// How far outside the arm's joint range (rad) a measured joint may be before the measurement
+/// is taken as corrupt: the arm's own limit switches stop it at the range, so beyond it by
+/// this much no arm can be.
+pub const MEASURED_RANGE_TOLERANCE_RAD: f64 = 0.05;
+/// A measured joint may move up to this many times its configured speed limit between two
+/// measurements: the command never exceeds the limit, and the KRC's joint control catching up
+/// on a lag does not double it.
+pub const MEASURED_SPEED_FACTOR: f64 = 2.0;
+/// Plus this much per step, rad: encoder noise and quantisation (the LWR4+ resolves far finer).
+pub const MEASURED_STEP_SLACK_RAD: f64 = 0.002;
+/// Largest distance (rad) of a measured joint from the command sent before it: the KRC's
+/// joint position control follows within milliradians at the speed limits; 0.1 rad (5.7°)
+/// leaves room for a slow servo and a joint that was pushed, and none for a corrupt value.
+pub const TRACKING_TOLERANCE_RAD: f64 = 0.1;
 
 /// A latched violation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -206,6 +286,22 @@ pub struct PreCheck {
     pub quality_ok: bool,
     /// The KRC left command mode without being asked.
     pub fallback: bool,
+    /// The measurement before and the command sent since, to check that the arm moved as a
+    /// real arm can (`None`: no measurement before, e.g. the first of a stream).
+    pub motion: Option<MeasuredMotion>,
+}
+
+/// What the measured joints are checked against: the previous measurement, the last command
+/// and the time between the two measurements.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeasuredMotion {
+    /// The previous fresh measurement, rad.
+    pub q_previous: [f64; 7],
+    /// The joint command sent in answer to the previous measurement, rad (`None` when none
+    /// was: the first cycle of command mode, monitor mode).
+    pub q_commanded: Option<[f64; 7]>,
+    /// Time between the two measurements, s (> 0).
+    pub elapsed_s: f64,
 }
 
 /// Relative slack on rate limits: the controller saturates exactly at the limit, so only a
@@ -276,6 +372,8 @@ impl Supervisor {
             Some(fault(FaultKind::FriQuality, f64::NAN, f64::NAN))
         } else if input.q_measured.iter().any(|q| !q.is_finite()) {
             Some(fault(FaultKind::NonFinite, f64::NAN, f64::NAN))
+        } else if let Some(f) = self.check_measured_joints(cycle, input) {
+            Some(f)
         } else {
             match input.sensor {
                 SensorHealth::Stale => Some(fault(FaultKind::SensorStale, f64::NAN, f64::NAN)),
@@ -287,6 +385,58 @@ impl Supervisor {
             }
         };
         found.map(|f| self.latch(f))
+    }
+
+    /// Plausibility of finite measured joints: inside the range, moved no faster than the
+    /// command can move them, near the last command.
+    fn check_measured_joints(&self, cycle: u64, input: &PreCheck) -> Option<Fault> {
+        let c = &self.config;
+        let fault = |kind, value, limit| Fault {
+            kind,
+            cycle,
+            value,
+            limit,
+        };
+        // j indexes several parallel per-joint arrays and names the joint in the fault.
+        #[allow(clippy::needless_range_loop)]
+        for j in 0..7 {
+            let q = input.q_measured[j];
+            let lo = c.position_lower[j] - MEASURED_RANGE_TOLERANCE_RAD;
+            let hi = c.position_upper[j] + MEASURED_RANGE_TOLERANCE_RAD;
+            if q < lo {
+                return Some(fault(FaultKind::MeasuredPosition(j as u8), q, lo));
+            }
+            if q > hi {
+                return Some(fault(FaultKind::MeasuredPosition(j as u8), q, hi));
+            }
+        }
+        let m = input.motion?;
+        let dt = m.elapsed_s;
+        if !(dt.is_finite() && dt > 0.0) {
+            return None;
+        }
+        #[allow(clippy::needless_range_loop)]
+        for j in 0..7 {
+            let q = input.q_measured[j];
+            let speed = (q - m.q_previous[j]).abs() / dt;
+            let bound = MEASURED_SPEED_FACTOR * c.joint_velocity[j] + MEASURED_STEP_SLACK_RAD / dt;
+            // A non-finite previous value (NaN speed) must fault too.
+            if speed > bound || speed.is_nan() {
+                return Some(fault(FaultKind::MeasuredVelocity(j as u8), speed, bound));
+            }
+            let Some(q_commanded) = m.q_commanded else {
+                continue;
+            };
+            let off = (q - q_commanded[j]).abs();
+            if off > TRACKING_TOLERANCE_RAD || off.is_nan() {
+                return Some(fault(
+                    FaultKind::MeasuredTracking(j as u8),
+                    off,
+                    TRACKING_TOLERANCE_RAD,
+                ));
+            }
+        }
+        None
     }
 
     fn check_wrench(&self, cycle: u64, w: &Wrench) -> Option<Fault> {

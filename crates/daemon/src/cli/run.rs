@@ -54,6 +54,9 @@ pub(crate) fn parse_robot(text: &str) -> Result<(std::net::IpAddr, Option<u16>),
 }
 
 pub(crate) fn run(args: &RunArgs) -> ExitCode {
+    // The session clock's anchor: every time the daemon measures and every log stamp counts
+    // from here on the monotonic clock (`rt_sys::clock`).
+    let _ = rt_sys::session_ns();
     // Before any other thread exists: one allocator arena, so locked memory is memory used.
     if let Err(e) = rt_sys::single_allocator_arena() {
         tracing::warn!("{e}; each thread keeps its own allocator arena");

@@ -175,6 +175,7 @@ fn print_status(s: &Value) -> std::io::Result<()> {
     outln!("sensor losses:    {}", g("sensor_losses"))?;
     outln!("tares:            {}", g("tares"))?;
     outln!("log drops:        {}", g("log_drops"))?;
+    print_log_files(&g("log_files"))?;
     match s.get("log_error") {
         Some(Value::String(e)) => outln!("log error:        {e}")?,
         _ => outln!("log error:        none")?,
@@ -194,12 +195,15 @@ fn print_status(s: &Value) -> std::io::Result<()> {
     }
     let sock = g("control_socket");
     outln!(
-        "control socket:   {} open, {} refused, {} accept errors, {} oversized, {} idle closed",
+        "control socket:   {} open, {} refused, {} accept errors, {} oversized, {} idle closed, {} stalled, {} evicted, {} in operator places",
         sock["open"],
         sock["refused"],
         sock["accept_errors"],
         sock["oversized"],
-        sock["idle_closed"]
+        sock["idle_closed"],
+        sock["stalled"],
+        sock["evicted"],
+        sock["operator_places"]
     )?;
     outln!(
         "ignored:          {} foreign / {} malformed FRI, {} foreign / {} malformed RDT",
@@ -208,9 +212,69 @@ fn print_status(s: &Value) -> std::io::Result<()> {
         g("foreign_netft"),
         g("malformed_netft")
     )?;
+    print_untrusted(&g("untrusted"))?;
     outln!("gains:            {}", g("gains"))?;
     if let Some(r) = s.get("last_reload").filter(|r| !r.is_null()) {
         outln!("last reload:      {r}")?;
     }
     Ok(())
+}
+
+/// What the checks of untrusted input found: foreign senders, stalls, pacing, clock steps.
+fn print_untrusted(u: &Value) -> std::io::Result<()> {
+    let senders = u["foreign_senders"]
+        .as_array()
+        .map(Vec::as_slice)
+        .unwrap_or_default();
+    if senders.is_empty() {
+        outln!("foreign senders:  none")?;
+    } else {
+        let listed: Vec<String> = senders
+            .iter()
+            .map(|e| format!("{} ({} datagrams)", text(&e["address"]), e["datagrams"]))
+            .collect();
+        outln!(
+            "foreign senders:  {} (+{} from others)",
+            listed.join(", "),
+            u["foreign_unlisted"]
+        )?;
+    }
+    match u.get("last_stall").filter(|v| !v.is_null()) {
+        Some(l) => outln!(
+            "stalls:           {}, the last {} ms before cycle {} ({} cycles unanswered)",
+            u["stalls"],
+            l["gap_ms"],
+            l["before_cycle"],
+            l["missed_cycles"]
+        )?,
+        None => outln!("stalls:           none")?,
+    }
+    outln!(
+        "arrivals:         pacing {}, {} early, {} late",
+        text(&u["pacing"]),
+        u["early_arrivals"],
+        u["late_arrivals"]
+    )?;
+    match u["last_clock_step_s"].as_f64() {
+        Some(step) => outln!(
+            "wall clock:       stepped {} times, the last by {step:+.3} s",
+            u["clock_steps"]
+        ),
+        None => outln!("wall clock:       no step seen"),
+    }
+}
+
+/// Every file of the session's log, one per line (`none` without a log).
+fn print_log_files(files: &Value) -> std::io::Result<()> {
+    let files = files.as_array().map(Vec::as_slice).unwrap_or_default();
+    match files.split_first() {
+        None => outln!("log files:        none"),
+        Some((first, rest)) => {
+            outln!("log files:        {}", text(first))?;
+            for f in rest {
+                outln!("                  {}", text(f))?;
+            }
+            Ok(())
+        }
+    }
 }

@@ -14,7 +14,7 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Deserializer};
 use toml::{Spanned, Value};
 
-use super::{AnswerMode, DeadbandMode, KrlChoice, TarePolicy};
+use super::{AnswerMode, DeadbandMode, KrlChoice, Pacing, TarePolicy};
 
 /// A quaternion read from the file must have `| ‖q‖ - 1 | ≤` this before it is normalised.
 pub const QUATERNION_UNIT_TOLERANCE: f64 = 1e-6;
@@ -148,6 +148,7 @@ pub(crate) struct Realtime {
     pub(crate) lock_memory: Key<bool>,
     pub(crate) idle_poll: Key<bool>,
     pub(crate) answer: Key<AnswerMode>,
+    pub(crate) pacing: Key<Pacing>,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -354,6 +355,18 @@ impl Form for AnswerMode {
         choice(
             v,
             &[("on_arrival", Self::OnArrival), ("ahead", Self::Ahead)],
+        )
+    }
+}
+
+impl Form for Pacing {
+    fn read(v: &Value) -> Result<Self, String> {
+        choice(
+            v,
+            &[
+                ("sample_time", Self::SampleTime),
+                ("lockstep", Self::Lockstep),
+            ],
         )
     }
 }

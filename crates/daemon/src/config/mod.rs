@@ -267,6 +267,31 @@ pub struct RealtimeConfig {
     /// When the answer to a measurement is computed; `on_arrival` when the key is absent
     /// (as every log from before the key existed ran).
     pub answer: AnswerMode,
+    /// How the KRC paces its measurements; `sample_time` when the key is absent.
+    pub pacing: Pacing,
+}
+
+/// `[realtime] pacing`: how measurements are paced, which decides whether their arrival rate
+/// is checked against the sample time they announce.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pacing {
+    /// One measurement per sample time, as a KRC sends them: arrivals faster or slower than
+    /// the announced sample time are counted, and past a bound latch `arrival_rate`.
+    #[default]
+    SampleTime,
+    /// A simulator in lockstep (`fri-emulator --lockstep`) sends the next measurement as soon
+    /// as it has the answer, far faster than the sample time: the rate is not checked.
+    Lockstep,
+}
+
+impl Pacing {
+    /// The key's value in the configuration file.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::SampleTime => "sample_time",
+            Self::Lockstep => "lockstep",
+        }
+    }
 }
 
 /// `[realtime] answer`: when the command sent in answer to a measurement is computed.

@@ -192,6 +192,7 @@ pub fn key_values(c: &Config) -> Vec<(&'static str, String)> {
         ("realtime.lock_memory", d(&c.realtime.lock_memory)),
         ("realtime.idle_poll", d(&c.realtime.idle_poll)),
         ("realtime.answer", d(&c.realtime.answer)),
+        ("realtime.pacing", d(&c.realtime.pacing)),
         ("control_socket.path", d(&c.control_socket.path)),
         ("logging.dir", d(&c.logging.dir)),
         ("logging.enabled", d(&c.logging.enabled)),

@@ -139,6 +139,7 @@ pub const KEYS: &[KeySpec] = &[
     restart("realtime.lock_memory"),
     restart_optional("realtime.idle_poll"),
     restart_optional("realtime.answer"),
+    restart_optional("realtime.pacing"),
     restart("control_socket.path"),
     restart("logging.dir"),
     restart("logging.enabled"),

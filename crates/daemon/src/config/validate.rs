@@ -16,7 +16,7 @@ use super::physical::{
 };
 use super::{
     AnswerMode, Calibration, Conditioning, Config, ControlSocketConfig, DesiredPose, LiveConfig,
-    LoggingConfig, NetworkConfig, RealtimeConfig, ReloadConfig, RobotConfig, SafetyLimits,
+    LoggingConfig, NetworkConfig, Pacing, RealtimeConfig, ReloadConfig, RobotConfig, SafetyLimits,
     SensorConfig,
 };
 
@@ -405,6 +405,10 @@ fn realtime(r: &file::Realtime, s: &mut Sink) -> Option<RealtimeConfig> {
         None => Some(AnswerMode::OnArrival),
         k => s.value(k),
     };
+    let pacing = match &r.pacing {
+        None => Some(Pacing::SampleTime),
+        k => s.value(k),
+    };
     if require == Some(true) && lock_memory == Some(false) {
         let message = "must be true when realtime.require = true (page faults break the deadline)";
         s.report(&r.lock_memory, message);
@@ -417,6 +421,7 @@ fn realtime(r: &file::Realtime, s: &mut Sink) -> Option<RealtimeConfig> {
         lock_memory: lock_memory?,
         idle_poll: idle_poll?,
         answer: answer?,
+        pacing: pacing?,
     })
 }
 

@@ -70,7 +70,23 @@ pub struct Summary {
     pub sensor_stale_cycles: u64,
     /// New config snapshots (the first and each changed text).
     pub config_snapshots: usize,
+    /// Distinct config texts among them (two texts that alternate are 2, however often).
+    pub config_distinct: usize,
+    /// `(cycle, gap ns)` where a record's receive stamp is more than
+    /// [`GAP_SAMPLE_TIMES`] sample times after the one before (a stall, a silent robot).
+    pub stamp_gaps: Vec<(u64, u64)>,
+    /// Sample times inside those gaps without a record (each gap's length in sample times,
+    /// less one).
+    pub gap_cycles: u64,
+    /// `(cycle, gap ms, cycles missed)` of every `Stall` event.
+    pub stalls: Vec<(u64, u64, u32)>,
+    /// Steps of the wall clock (`ClockStepped` events), s.
+    pub clock_steps: Vec<f64>,
 }
+
+/// A gap between two records' receive stamps longer than this many sample times is listed
+/// (the KRC sends one measurement per sample time; single losses stay below it).
+pub(crate) const GAP_SAMPLE_TIMES: f64 = 3.0;
 
 /// The first pass's findings.
 #[derive(Debug, Clone, Default)]
@@ -81,6 +97,8 @@ pub(super) struct Scan {
     pub(super) latencies_ns: Vec<u32>,
     /// The config snapshots whose text differs from the one before, in order.
     pub(super) configs: Vec<ConfigSnapshot>,
+    /// Hashes of the distinct config texts seen.
+    config_hashes: std::collections::HashSet<u64>,
     /// The first [`SESSION_METADATA`] record.
     pub(super) session_info: Option<BTreeMap<String, String>>,
     /// Command events (gains applied, tare, clear-fault, shutdown), in log order.
@@ -119,11 +137,7 @@ pub(super) fn scan(session: &Session, bar: &mut Progress) -> Result<Scan, Replay
                 last = Some(rec);
             }
             LogItem::Event(ev) => scan.event(ev),
-            LogItem::Config(c) => {
-                if scan.configs.last().is_none_or(|l| l.toml != c.toml) {
-                    scan.configs.push(c);
-                }
-            }
+            LogItem::Config(c) => scan.config(c),
             LogItem::Metadata(m) if m.name == SESSION_METADATA => {
                 scan.session_info.get_or_insert(m.entries);
             }
@@ -151,6 +165,7 @@ pub(super) fn scan(session: &Session, bar: &mut Progress) -> Result<Scan, Replay
     let s = &mut scan.summary;
     s.files = files;
     s.config_snapshots = scan.configs.len();
+    s.config_distinct = scan.config_hashes.len();
     if let Some(l) = last {
         s.last_stamp_ns = l.stamp_ns;
         s.krc_time_s.1 = f64::from(l.fri.timestamp);
@@ -162,6 +177,18 @@ pub(super) fn scan(session: &Session, bar: &mut Progress) -> Result<Scan, Replay
 }
 
 impl Scan {
+    /// A config snapshot: kept when its text differs from the one before (a change), and
+    /// counted by its content.
+    fn config(&mut self, c: ConfigSnapshot) {
+        use std::hash::{Hash as _, Hasher as _};
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        c.toml.hash(&mut h);
+        self.config_hashes.insert(h.finish());
+        if self.configs.last().is_none_or(|l| l.toml != c.toml) {
+            self.configs.push(c);
+        }
+    }
+
     /// The records' fault transitions stand in when the log has no `Fault` event.
     fn settle_faults(&mut self) {
         if self.summary.faults.is_empty() {
@@ -191,6 +218,12 @@ impl Scan {
             s.cycle_range = Some((a.min(rec.cycle), b.max(rec.cycle)));
         }
         s.missing_cycles += rec.cycle.saturating_sub(last.cycle + 1);
+        let gap_ns = rec.stamp_ns.saturating_sub(last.stamp_ns);
+        let gap_s = gap_ns as f64 * 1e-9;
+        if s.sample_time_s > 0.0 && gap_s > GAP_SAMPLE_TIMES * s.sample_time_s {
+            s.stamp_gaps.push((rec.cycle, gap_ns));
+            s.gap_cycles += ((gap_s / s.sample_time_s).round() as u64).saturating_sub(1);
+        }
         let (from, to) = (last.output.fault_flags, rec.output.fault_flags);
         if from != to {
             if to != 0 {
@@ -225,7 +258,12 @@ impl Scan {
             EventKind::ClearFaultRequested { after_cycles } => s.clear_faults.push(after_cycles),
             EventKind::ShutdownRequested { after_cycles } => s.shutdowns.push(after_cycles),
             // A command for replay; the fault it latched is in the records.
-            EventKind::CalibrationMismatch { .. } => {}
+            EventKind::CalibrationMismatch { .. } | EventKind::ArrivalRate { .. } => {}
+            EventKind::Stall {
+                gap_ms,
+                missed_cycles,
+            } => s.stalls.push((ev.cycle, gap_ms, missed_cycles)),
+            EventKind::ClockStepped { step_s } => s.clock_steps.push(step_s),
             _ => return,
         }
         if command_boundary(&ev.kind).is_some() {
@@ -241,7 +279,8 @@ pub(super) fn command_boundary(kind: &EventKind) -> Option<u64> {
         | EventKind::TareRequested { after_cycles, .. }
         | EventKind::ClearFaultRequested { after_cycles }
         | EventKind::ShutdownRequested { after_cycles }
-        | EventKind::CalibrationMismatch { after_cycles, .. } => Some(after_cycles),
+        | EventKind::CalibrationMismatch { after_cycles, .. }
+        | EventKind::ArrivalRate { after_cycles, .. } => Some(after_cycles),
         _ => None,
     }
 }
@@ -374,6 +413,29 @@ impl Summary {
             self.cycles, self.command_cycles, self.missing_cycles
         );
         let _ = writeln!(o, "sample time:      {} s", self.sample_time_s);
+        if let Some(&(cycle, longest)) = self.stamp_gaps.iter().max_by_key(|(_, g)| *g) {
+            let _ = writeln!(
+                o,
+                "gaps:             {} longer than {GAP_SAMPLE_TIMES} sample times between records ({} sample times without a record; longest {:.3} s, before cycle {cycle})",
+                self.stamp_gaps.len(),
+                self.gap_cycles,
+                longest as f64 * 1e-9
+            );
+        }
+        if !self.stalls.is_empty() {
+            let stalls = self.stalls.iter().map(|(c, ms, missed)| {
+                format!("{ms} ms ({missed} cycles unanswered) before cycle {c}")
+            });
+            let _ = writeln!(o, "RT stalls:        {}", list(stalls));
+        }
+        if !self.clock_steps.is_empty() {
+            let steps = self.clock_steps.iter().map(|s| format!("{s:+.3} s"));
+            let _ = writeln!(
+                o,
+                "wall clock steps: {} (log stamps count on regardless)",
+                list(steps)
+            );
+        }
         let tallies = self.fault_tallies();
         let faults = tallies.iter().map(|t| {
             let kind = fault_name(u64::from(t.flags));
@@ -468,106 +530,16 @@ impl Summary {
             "sensor:           {} records lost, {} cycles without a new record",
             self.sensor_lost, self.sensor_stale_cycles
         );
-        let _ = writeln!(o, "config snapshots: {} distinct", self.config_snapshots);
+        let _ = writeln!(
+            o,
+            "config snapshots: {} distinct, {} changes",
+            self.config_distinct,
+            self.config_snapshots.saturating_sub(1)
+        );
         o
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn event(cycle: u64, kind: EventKind) -> Event {
-        Event {
-            stamp_ns: cycle * 5_000_000,
-            cycle,
-            kind,
-        }
-    }
-
-    /// 101 stale-sensor faults, each re-latched in the cycle after its clear: the records'
-    /// fault flags never drop to 0, so only the events tell them apart.
-    #[test]
-    fn every_fault_occurrence_is_counted_with_its_first_and_last_cycle() {
-        let stale = control::safety::FaultKind::SensorStale.bit();
-        let force = control::safety::FaultKind::Force.bit();
-        let mut scan = Scan::default();
-        let mut last: Option<CycleRecord> = None;
-        for cycle in 1..=300u64 {
-            let mut rec = CycleRecord {
-                cycle,
-                ..CycleRecord::default()
-            };
-            rec.output.fault_flags = if cycle >= 10 { stale } else { 0 };
-            scan.cycle(&rec, last.as_ref());
-            last = Some(rec);
-            if (10..=210).contains(&cycle) && cycle % 2 == 0 {
-                scan.event(event(cycle, EventKind::Fault { flags: stale }));
-                scan.event(event(cycle, EventKind::FaultCleared { flags: stale }));
-            }
-        }
-        scan.event(event(250, EventKind::Fault { flags: force }));
-        scan.settle_faults();
-        let tallies = scan.summary.fault_tallies();
-        assert_eq!(
-            tallies,
-            [
-                FaultTally {
-                    flags: stale,
-                    count: 101,
-                    first_cycle: 10,
-                    last_cycle: 210
-                },
-                FaultTally {
-                    flags: force,
-                    count: 1,
-                    first_cycle: 250,
-                    last_cycle: 250
-                }
-            ]
-        );
-        let session = Session {
-            files: Vec::new(),
-            sizes: Vec::new(),
-            part: None,
-        };
-        let text = scan.summary.render(&session);
-        assert!(
-            text.contains(
-                "faults:           sensor_stale 101 times (first at cycle 10, last at cycle 210); force at cycle 250"
-            ),
-            "{text}"
-        );
-    }
-
-    #[test]
-    fn without_fault_events_the_records_transitions_are_counted() {
-        let stale = control::safety::FaultKind::SensorStale.bit();
-        let mut scan = Scan::default();
-        let mut last: Option<CycleRecord> = None;
-        for cycle in 1..=40u64 {
-            let mut rec = CycleRecord {
-                cycle,
-                ..CycleRecord::default()
-            };
-            // Latched at 5, cleared at 15, latched again at 25.
-            rec.output.fault_flags = if (5..15).contains(&cycle) || cycle >= 25 {
-                stale
-            } else {
-                0
-            };
-            scan.cycle(&rec, last.as_ref());
-            last = Some(rec);
-        }
-        scan.settle_faults();
-        assert_eq!(scan.summary.faults, [(5, stale), (25, stale)]);
-    }
-
-    #[test]
-    fn percentiles_by_nearest_rank() {
-        let v: Vec<u32> = (1..=1000).collect();
-        assert_eq!(percentiles(&v), Some([500, 990, 999, 1000]));
-        assert_eq!(percentiles(&[7]), Some([7, 7, 7, 7]));
-        assert_eq!(percentiles(&[]), None);
-    }
-}
+#[path = "summary_tests.rs"]
+mod tests;

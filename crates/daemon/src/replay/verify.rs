@@ -151,6 +151,14 @@ impl Verifier {
             EventKind::CalibrationMismatch { running, found, .. } => {
                 RtCommand::CalibrationMismatch { running, found }
             }
+            EventKind::ArrivalRate {
+                mean_period_s,
+                announced_s,
+                ..
+            } => RtCommand::ArrivalRate {
+                mean_period_s,
+                announced_s,
+            },
             other => return Err(format!("not a command event: {other}")),
         })
     }

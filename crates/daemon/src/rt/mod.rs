@@ -10,6 +10,8 @@ mod derive;
 pub mod idle_poll;
 pub mod monitor;
 mod record;
+mod sources;
+mod watch;
 /// The OS calls of real-time operation, shared with the emulator.
 pub use rt_sys as sys;
 
@@ -103,6 +105,15 @@ pub enum RtCommand {
         running: [f64; 2],
         /// Counts per force and per torque the box reports now.
         found: [f64; 2],
+    },
+    /// Measurements arrive at another rate than the sample time they announce (the RT
+    /// shell's arrival watch): latch an `arrival_rate` fault (mean period as its value, the
+    /// announced sample time as its limit).
+    ArrivalRate {
+        /// Mean time between measurements over the window checked, s.
+        mean_period_s: f64,
+        /// The sample time the measurements announce, s.
+        announced_s: f64,
     },
 }
 
@@ -205,6 +216,12 @@ pub struct RtSockets {
     pub netft: UdpSocket,
 }
 
+/// How long the FRI receive waits (4 sample times, at least 2 ms): the loop wakes up at least
+/// this often to judge the robot's silence and service the sensor.
+pub(crate) fn receive_timeout(sample_time_s: f64) -> Duration {
+    Duration::from_secs_f64((4.0 * sample_time_s).max(0.002))
+}
+
 impl RtSockets {
     /// Binds both sockets.
     ///
@@ -219,7 +236,7 @@ impl RtSockets {
         sys::enable_timestamps(&fri)
             .map_err(std::io::Error::from)
             .map_err(err("SO_TIMESTAMPNS on the FRI socket".into()))?;
-        let timeout = Duration::from_secs_f64((4.0 * config.robot.sample_time_s).max(0.002));
+        let timeout = receive_timeout(config.robot.sample_time_s);
         fri.set_read_timeout(Some(timeout))
             .map_err(err("SO_RCVTIMEO on the FRI socket".into()))?;
         let netft = UdpSocket::bind(n.sensor_bind).map_err(err(format!(

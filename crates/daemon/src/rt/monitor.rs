@@ -118,8 +118,23 @@ monitor! {
     backlog_skipped,
     /// Cycles rehearsed on copies before their measurement arrived (cache warming).
     rehearsals,
-    /// FRI datagrams from a foreign source.
+    /// FRI datagrams from a foreign source (not the session's KRC).
     foreign_fri,
+    /// Of those, from senders beyond the 8 tracked by address.
+    foreign_fri_unlisted,
+    /// The source port the session is locked to (0: none yet, or released at a silence).
+    robot_source_port,
+    /// Gaps in the RT thread's own schedule longer than any of its waits.
+    stalls,
+    /// Length of the last stall, ms.
+    last_stall_ms,
+    /// Cycle index at the last stall.
+    last_stall_cycle,
+    /// Measurements that arrived less than half a sample time after the one before.
+    early_arrivals,
+    /// Measurements that arrived more than 1.5 sample times (per measurement the KRC
+    /// counts) after the one before.
+    late_arrivals,
     /// FRI datagrams that failed to parse.
     malformed_fri,
     /// RDT datagrams from a foreign source.
@@ -164,7 +179,7 @@ monitor! {
     /// Sensor link: 1 while valid RDT records arrive, 0 while waiting for them.
     sensor_streaming,
     /// While waiting: since when (the last record, or the first start request), ns since the
-    /// epoch ([`super::sys::realtime_ns`]'s clock).
+    /// epoch, session clock ([`super::sys::session_ns`]).
     sensor_waiting_since_ns,
     /// RDT start requests sent (the first at startup, then while no record arrives).
     sensor_start_requests,

@@ -2,24 +2,114 @@
 //! (`journalctl -u dq-admittance -p warning` lists faults and lost records and nothing
 //! routine) and the fields a query selects by (`CYCLE`, `FAULT_KIND`, `STATE`).
 
+use control::safety::FaultKind;
 use telemetry::{Event, EventKind};
 
 use super::status::fault_names;
 use crate::rt::RtState;
 
-/// Says `ev` on the journal (or the terminal); events that are routine for every cycle of a
-/// session's life (quality changes, tare requests, gain ramps) are left to the log.
-pub(super) fn event(ev: &Event) {
-    let cycle = ev.cycle;
-    match ev.kind {
-        EventKind::Fault { flags } => {
-            let kind = fault_names(u64::from(flags));
-            tracing::error!(
+/// A fallback within this long after a stall of the RT thread is named as its consequence, ns.
+const STALL_EXPLAINS_FALLBACK_NS: u64 = 10_000_000_000;
+
+/// What the events said that status shows beside the RT counters: foreign senders by
+/// address, the last stall, the wall clock's steps.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct EventNotes {
+    /// Foreign FRI senders, `(address, datagrams at the last report)`, in order of appearance.
+    pub foreign_senders: Vec<(String, u64)>,
+    /// The last stall: `(cycle, gap ms, cycles missed, session-clock stamp ns)`.
+    pub last_stall: Option<(u64, u64, u32, u64)>,
+    /// Steps of the wall clock seen, and the last one, s.
+    pub clock_steps: (u64, Option<f64>),
+}
+
+/// Foreign senders listed in [`EventNotes`] (the RT thread tracks 8).
+const FOREIGN_LISTED: usize = 8;
+
+/// Says the RT thread's events on the journal and keeps [`EventNotes`].
+#[derive(Debug, Default)]
+pub(super) struct Journal {
+    pub(super) notes: EventNotes,
+}
+
+impl Journal {
+    /// Says `ev` on the journal (or the terminal); events that are routine for every cycle of
+    /// a session's life (quality changes, tare requests, gain ramps) are left to the log.
+    pub(super) fn event(&mut self, ev: &Event) {
+        match ev.kind {
+            EventKind::Fault { flags } => self.fault(ev, flags),
+            EventKind::Stall {
+                gap_ms,
+                missed_cycles,
+            } => {
+                self.notes.last_stall = Some((ev.cycle, gap_ms, missed_cycles, ev.stamp_ns));
+                tracing::warn!(
+                    cycle = ev.cycle,
+                    gap_ms,
+                    missed_cycles,
+                    "RT thread stalled for {gap_ms} ms before cycle {}: {missed_cycles} cycles went unanswered (the KRC may fall back out of command mode)",
+                    ev.cycle
+                );
+            }
+            EventKind::ForeignSender {
+                ip: [a, b, c, d],
+                port,
+                datagrams,
+            } => {
+                let address = format!("{a}.{b}.{c}.{d}:{port}");
+                tracing::warn!(
+                    datagrams,
+                    "FRI datagrams from {address}, which is not the session's KRC: {datagrams} so far, ignored (network.robot_address names the KRC; with an IP alone the session takes the first port that sent a measurement)"
+                );
+                let listed = &mut self.notes.foreign_senders;
+                if let Some(i) = listed.iter().position(|(a, _)| *a == address) {
+                    listed[i].1 = datagrams;
+                } else if listed.len() < FOREIGN_LISTED {
+                    listed.push((address, datagrams));
+                }
+            }
+            EventKind::ArrivalRate {
+                mean_period_s,
+                announced_s,
+                ..
+            } => tracing::error!(
+                cycle = ev.cycle,
+                "measurements arrive every {:.3} ms on average but announce a sample time of {:.3} ms: every limit per second assumes one cycle per sample time",
+                mean_period_s * 1e3,
+                announced_s * 1e3
+            ),
+            _ => event(ev),
+        }
+    }
+
+    fn fault(&self, ev: &Event, flags: u32) {
+        let cycle = ev.cycle;
+        let kind = fault_names(u64::from(flags));
+        let after_stall = self
+            .notes
+            .last_stall
+            .filter(|s| ev.stamp_ns.saturating_sub(s.3) <= STALL_EXPLAINS_FALLBACK_NS);
+        match after_stall {
+            Some((at, gap_ms, missed, _)) if flags & FaultKind::Fallback.bit() != 0 => {
+                tracing::error!(
+                    cycle,
+                    fault_kind = kind.as_str(),
+                    "FAULT {kind} at cycle {cycle}: the KRC fell back out of command mode after the RT thread stalled for {gap_ms} ms before cycle {at} ({missed} cycles unanswered); holding; `dq-admittance clear-fault` to resume"
+                );
+            }
+            _ => tracing::error!(
                 cycle,
                 fault_kind = kind.as_str(),
                 "FAULT {kind} at cycle {cycle}: holding; `dq-admittance clear-fault` to resume"
-            );
+            ),
         }
+    }
+}
+
+/// Says `ev` on the journal: the events whose line needs nothing remembered.
+fn event(ev: &Event) {
+    let cycle = ev.cycle;
+    match ev.kind {
         EventKind::FaultCleared { flags } => {
             let kind = fault_names(u64::from(flags));
             tracing::info!(

@@ -2,13 +2,14 @@
 //! then waiting for its settings), then the side thread, which reads the sensor calibration
 //! when the box answers and lets the loop start. Used by `run` and by `demo`.
 
-use std::io::{Read as _, Write as _};
-use std::net::{SocketAddr, TcpStream};
+use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::time::Duration;
 
 use anyhow::Context as _;
 
+pub use super::calibration_fetch::{
+    CALIBRATION_DEADLINE, MAX_CALIBRATION_BYTES, fetch_calibration,
+};
 use super::{SideHandle, SideOutcome, SideSettings};
 use crate::config::{Calibration, Config};
 use crate::rt::{self, KrlChoice, MonitorSnapshot, RtCommand, RtSockets};
@@ -186,59 +187,6 @@ pub fn xml_fallback(config: &Config) -> netft::XmlFallback {
     }
 }
 
-/// Reads `netftapi2.xml` from the box (HTTP/1.0 GET, 2 s timeouts). A document without
-/// `cfgmr` or `comrdtrate` is accepted with `fallback`'s values and a warning naming the
-/// missing tag.
-///
-/// # Errors
-/// Connection, HTTP status or XML problems, naming the address.
-pub fn fetch_calibration(
-    http: SocketAddr,
-    fallback: &netft::XmlFallback,
-) -> anyhow::Result<netft::Calibration> {
-    let timeout = Duration::from_secs(2);
-    let mut stream = TcpStream::connect_timeout(&http, timeout).with_context(|| {
-        format!("connecting to the Net F/T web server {http} (network.sensor_http)")
-    })?;
-    stream.set_read_timeout(Some(timeout))?;
-    stream.set_write_timeout(Some(timeout))?;
-    write!(
-        stream,
-        "GET /netftapi2.xml HTTP/1.0\r\nHost: {http}\r\n\r\n"
-    )?;
-    let mut response = String::new();
-    stream
-        .read_to_string(&mut response)
-        .with_context(|| format!("reading netftapi2.xml from {http}"))?;
-    let (head, body) = response
-        .split_once("\r\n\r\n")
-        .with_context(|| format!("malformed HTTP response from {http}"))?;
-    if !head.lines().next().is_some_and(|l| l.contains(" 200 ")) {
-        anyhow::bail!(
-            "{http}/netftapi2.xml: {}",
-            head.lines().next().unwrap_or("")
-        );
-    }
-    let (config, defaulted) = netft::NetFtConfig::from_xml_with_fallback(body, fallback)
-        .with_context(|| format!("parsing netftapi2.xml from {http}"))?;
-    for field in defaulted.tags() {
-        match field {
-            "cfgmr" => tracing::warn!(
-                field,
-                "{http}/netftapi2.xml has no <cfgmr>: taking the Mini45 SI-145-5's rated ranges \
-                 {:?} (N, N·m) for the over-range check",
-                fallback.rated_range_si
-            ),
-            _ => tracing::warn!(
-                field,
-                "{http}/netftapi2.xml has no <{field}>: taking sensor.rdt_rate_hz = {} Hz",
-                fallback.rdt_rate
-            ),
-        }
-    }
-    Ok(config.calibration)
-}
-
 /// Starts the RT and side threads.
 ///
 /// # Errors
@@ -310,8 +258,6 @@ fn start_threads(
 mod tests {
     use super::*;
     use crate::config::SHIPPED_CONFIG;
-    use std::net::TcpListener;
-    use std::sync::{Arc, Mutex};
 
     /// Every command-line override of `run` and `demo`, as the log must record it.
     fn all_overrides() -> Overrides {
@@ -370,138 +316,5 @@ mod tests {
         let value: toml::Table = text.parse().unwrap();
         assert_eq!(value["logging"]["dir"].as_str(), Some("/srv/logs"));
         assert_eq!(value["robot"]["sample_time_s"].as_float(), Some(0.005));
-    }
-
-    /// What pyNetFT's public fake sensor serves: counts per unit and units only.
-    const REDUCED: &str = "<?xml version=\"1.0\"?><netft><prodname>ATI Net F/T</prodname>\
-<cfgcpf>1000000</cfgcpf><cfgcpt>1000000</cfgcpt><scfgfu>N</scfgfu><scfgtu>N-m</scfgtu></netft>";
-
-    /// Serves `body` to one connection, as an HTTP/1.1 box with Content-Length would.
-    fn one_page_server(body: &'static str) -> (SocketAddr, std::thread::JoinHandle<()>) {
-        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-        let addr = listener.local_addr().unwrap();
-        let server = std::thread::spawn(move || {
-            let (mut stream, _) = listener.accept().unwrap();
-            stream
-                .set_read_timeout(Some(Duration::from_secs(5)))
-                .unwrap();
-            let mut request = [0u8; 1024];
-            let mut len = 0;
-            // Bounded: the request head ends within 1 kB.
-            while len < request.len() && !request[..len].windows(4).any(|w| w == b"\r\n\r\n") {
-                match stream.read(&mut request[len..]) {
-                    Ok(0) | Err(_) => break,
-                    Ok(n) => len += n,
-                }
-            }
-            assert!(
-                request.starts_with(b"GET /netftapi2.xml "),
-                "{:?}",
-                &request[..len]
-            );
-            write!(
-                stream,
-                "HTTP/1.1 200 OK\r\nContent-Type: application/xml\r\nContent-Length: {}\r\n\
-                 Connection: close\r\n\r\n{body}",
-                body.len()
-            )
-            .unwrap();
-        });
-        (addr, server)
-    }
-
-    /// Collects the warnings' `field` values and messages (a minimal subscriber: the
-    /// daemon's own sets up stderr or the journal).
-    #[derive(Default)]
-    struct Warnings(Arc<Mutex<Vec<(String, String)>>>);
-
-    struct Visit<'a>(&'a mut (String, String));
-
-    impl tracing::field::Visit for Visit<'_> {
-        fn record_str(&mut self, field: &tracing::field::Field, value: &str) {
-            if field.name() == "field" {
-                self.0.0 = value.to_owned();
-            }
-        }
-        fn record_debug(&mut self, field: &tracing::field::Field, value: &dyn std::fmt::Debug) {
-            match field.name() {
-                "message" => self.0.1 = format!("{value:?}"),
-                "field" => self.0.0 = format!("{value:?}"),
-                _ => {}
-            }
-        }
-    }
-
-    impl tracing::Subscriber for Warnings {
-        fn enabled(&self, metadata: &tracing::Metadata<'_>) -> bool {
-            *metadata.level() == tracing::Level::WARN
-        }
-        fn new_span(&self, _: &tracing::span::Attributes<'_>) -> tracing::span::Id {
-            tracing::span::Id::from_u64(1)
-        }
-        fn record(&self, _: &tracing::span::Id, _: &tracing::span::Record<'_>) {}
-        fn record_follows_from(&self, _: &tracing::span::Id, _: &tracing::span::Id) {}
-        fn event(&self, event: &tracing::Event<'_>) {
-            let mut seen = (String::new(), String::new());
-            event.record(&mut Visit(&mut seen));
-            if let Ok(mut all) = self.0.lock() {
-                all.push(seen);
-            }
-        }
-        fn enter(&self, _: &tracing::span::Id) {}
-        fn exit(&self, _: &tracing::span::Id) {}
-    }
-
-    #[test]
-    fn a_box_without_cfgmr_and_comrdtrate_is_accepted_with_a_warning_for_each() {
-        let (addr, server) = one_page_server(REDUCED);
-        let warnings = Warnings::default();
-        let seen = warnings.0.clone();
-        let fallback = netft::XmlFallback {
-            rated_range_si: netft::Calibration::mini45_si_145_5().rated_range,
-            rdt_rate: 1000,
-        };
-        let calibration =
-            tracing::subscriber::with_default(warnings, || fetch_calibration(addr, &fallback))
-                .expect("accepted");
-        server.join().unwrap();
-        assert_eq!(calibration, netft::Calibration::mini45_si_145_5());
-        let seen = seen.lock().unwrap().clone();
-        assert_eq!(seen.len(), 2, "{seen:?}");
-        assert_eq!(seen[0].0, "cfgmr");
-        assert!(
-            seen[0].1.contains("no <cfgmr>") && seen[0].1.contains("145.0"),
-            "{seen:?}"
-        );
-        assert_eq!(seen[1].0, "comrdtrate");
-        assert!(
-            seen[1].1.contains("no <comrdtrate>") && seen[1].1.contains("1000 Hz"),
-            "{seen:?}"
-        );
-    }
-
-    #[test]
-    fn a_full_document_gives_no_warning_and_a_bad_one_is_still_refused() {
-        let full = "<netft><cfgcpf>1000</cfgcpf><cfgcpt>2000</cfgcpt><scfgfu>N</scfgfu>\
-<scfgtu>Nm</scfgtu><cfgmr>290;290;580;10;10;10</cfgmr><comrdtrate>500</comrdtrate></netft>";
-        let (addr, server) = one_page_server(full);
-        let warnings = Warnings::default();
-        let seen = warnings.0.clone();
-        let fallback = netft::XmlFallback::mini45_si_145_5();
-        let calibration =
-            tracing::subscriber::with_default(warnings, || fetch_calibration(addr, &fallback))
-                .expect("valid");
-        server.join().unwrap();
-        assert_eq!(calibration.counts_per_torque, 2000.0);
-        assert_eq!(calibration.rated_range[2], 580.0);
-        assert!(seen.lock().unwrap().is_empty());
-
-        let (addr, server) = one_page_server("<netft><cfgcpf>1000</cfgcpf></netft>");
-        let error = fetch_calibration(addr, &fallback).expect_err("no cfgcpt");
-        server.join().unwrap();
-        assert!(
-            format!("{error:#}").contains("missing <cfgcpt>"),
-            "{error:#}"
-        );
     }
 }

@@ -3,12 +3,15 @@
 //! SIGINT (orderly stop), serves the control socket and talks to systemd. The live view
 //! ([`live`]) is fed by the log writer here and served from a thread of its own.
 
+mod calibration_fetch;
+mod control_client;
 pub mod control_socket;
 mod journal;
 pub mod launch;
 pub mod live;
 mod liveness;
 mod log;
+mod log_watch;
 pub mod notify;
 pub mod request;
 pub mod status;
@@ -27,6 +30,40 @@ pub use status::{ReloadOutcome, SideState};
 
 /// How often the log channel is drained.
 const DRAIN_EVERY: Duration = Duration::from_millis(20);
+/// How often the wall clock is compared with the session clock.
+const CLOCK_CHECK_EVERY: Duration = Duration::from_millis(100);
+/// A change of the wall clock against the session clock larger than this is a step, ns (NTP
+/// slews by at most 0.5 ms a second).
+const CLOCK_STEP_NS: i64 = 1_000_000;
+
+/// Sees the wall clock step: its offset from the session clock (which runs on the monotonic
+/// clock) changes only by a step.
+#[derive(Debug)]
+struct ClockWatch {
+    offset_ns: i64,
+    checked: Instant,
+}
+
+impl ClockWatch {
+    fn new() -> Self {
+        Self {
+            offset_ns: crate::rt::sys::wall_offset_ns(),
+            checked: Instant::now(),
+        }
+    }
+
+    /// The step since the last check, s, when there was one (every [`CLOCK_CHECK_EVERY`]).
+    fn poll(&mut self) -> Option<f64> {
+        if self.checked.elapsed() < CLOCK_CHECK_EVERY {
+            return None;
+        }
+        self.checked = Instant::now();
+        let offset = crate::rt::sys::wall_offset_ns();
+        let step = offset.saturating_sub(self.offset_ns);
+        self.offset_ns = offset;
+        (step.abs() > CLOCK_STEP_NS).then_some(step as f64 * 1e-9)
+    }
+}
 
 /// What the side thread needs besides the RT handles.
 #[derive(Debug, Clone)]
@@ -201,6 +238,7 @@ async fn side_loop(
         None => (log::Logger::idle(), None),
     };
     let mut log_error = logger.error();
+    let mut log_files = logger.path_count();
     let socket_stats = state
         .lock()
         .map(|mut s| {
@@ -217,6 +255,14 @@ async fn side_loop(
         }
     };
     let mut backoff = AcceptBackoff::default();
+    // The daemon's own user: the socket is ours, just bound (its operator places, see
+    // `control_socket`).
+    let socket_owner = {
+        use std::os::unix::fs::MetadataExt as _;
+        std::fs::metadata(&settings.config.control_socket.path)
+            .ok()
+            .map(|m| m.uid())
+    };
     let (mut hup, mut term, mut int) = match (
         signal(SignalKind::hangup()),
         signal(SignalKind::terminate()),
@@ -242,6 +288,8 @@ async fn side_loop(
     let mut last_heartbeat = 0u64;
     let mut last_status = Instant::now();
     let mut tick = tokio::time::interval(DRAIN_EVERY);
+    let mut clock = ClockWatch::new();
+    let mut notes = logger.notes().clone();
     loop {
         tokio::select! {
             _ = tick.tick() => {
@@ -269,10 +317,22 @@ async fn side_loop(
                     }
                 }
                 logger.drain(&records, &events);
-                if logger.error() != log_error {
+                if let Some(step_s) = clock.poll() {
+                    logger.clock_stepped(step_s);
+                }
+                if *logger.notes() != notes {
+                    notes = logger.notes().clone();
+                    if let Ok(mut s) = state.lock() {
+                        s.notes = notes.clone();
+                    }
+                }
+                if logger.error() != log_error || logger.path_count() != log_files {
+                    // Every part: a rotation or a log resumed after a loss adds one.
                     log_error = logger.error();
+                    log_files = logger.path_count();
                     if let Ok(mut s) = state.lock() {
                         s.log_error.clone_from(&log_error);
+                        s.log_files = logger.paths();
                     }
                 }
                 let snap = monitor.snapshot();
@@ -322,8 +382,9 @@ async fn side_loop(
             accepted = accept(listener.as_ref(), backoff.resume_at) => match accepted {
                 Ok(stream) => {
                     backoff.succeeded();
-                    match control_socket::Place::take(&socket_stats) {
-                        Some(place) => {
+                    let operator = control_socket::is_operator(&stream, socket_owner);
+                    match control_socket::admit(&socket_stats, operator) {
+                        Some((place, ticket)) => {
                             let ctx = control_socket::Context {
                                 monitor: monitor.clone(),
                                 state: state.clone(),
@@ -335,6 +396,7 @@ async fn side_loop(
                                 ctx,
                                 socket_stats.clone(),
                                 place,
+                                ticket,
                             ));
                         }
                         None => control_socket::refuse(&stream, &socket_stats),

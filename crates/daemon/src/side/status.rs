@@ -41,6 +41,10 @@ pub struct SideState {
     pub live: super::live::LiveStatus,
     /// `realtime.answer` (a restart setting: fixed for the process).
     pub answer: crate::config::AnswerMode,
+    /// `realtime.pacing` (a restart setting).
+    pub pacing: crate::config::Pacing,
+    /// What the RT thread's events said (foreign senders, stalls, clock steps).
+    pub notes: super::journal::EventNotes,
 }
 
 impl SideState {
@@ -59,6 +63,8 @@ impl SideState {
                 ..Default::default()
             },
             answer: config.realtime.answer,
+            pacing: config.realtime.pacing,
+            notes: super::journal::EventNotes::default(),
         };
         s.set_gains(config);
         s
@@ -84,23 +90,9 @@ impl SideState {
     }
 }
 
-const KINDS: [FaultKind; 15] = [
-    FaultKind::JointPosition(0),
-    FaultKind::JointVelocity(0),
-    FaultKind::JointAcceleration(0),
-    FaultKind::Translation,
-    FaultKind::Rotation,
-    FaultKind::Force,
-    FaultKind::Torque,
-    FaultKind::NonFinite,
-    FaultKind::SensorStale,
-    FaultKind::SensorSaturated,
-    FaultKind::SensorError,
-    FaultKind::FriQuality,
-    FaultKind::Fallback,
-    FaultKind::SampleTime,
-    FaultKind::Calibration,
-];
+/// Every fault kind, in bit order (the compiler keeps the table whole: see
+/// [`FaultKind::ALL`]).
+const KINDS: [FaultKind; FaultKind::ALL.len()] = FaultKind::ALL;
 
 /// Name of a fault bit.
 pub fn fault_name(bits: u64) -> &'static str {
@@ -168,6 +160,7 @@ fn liveness_json(s: &MonitorSnapshot, now_ns: u64) -> (Value, Value) {
         "silent_for_s": if silent { msr_age.map(|v| round_to(v, 1e-3)) } else { None },
         "last_measurement_age_ms": msr_age.map(|v| round_to(v * 1e3, 0.1)),
         "silences": s.robot_silences,
+        "source_port": (s.robot_source_port != 0).then_some(s.robot_source_port),
     });
     (sensor, robot)
 }
@@ -183,7 +176,7 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
             "limit": finite_or_null(f64_of(s.fault_limit)),
         })
     });
-    let (sensor, robot) = liveness_json(s, crate::rt::sys::realtime_ns());
+    let (sensor, robot) = liveness_json(s, crate::rt::sys::session_ns());
     let mut value = json!({
         "state": RtState::from_code(s.state),
         "fri_state": fri_state_name(s.fri_state),
@@ -251,8 +244,33 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         map.insert("live".into(), side.live.to_json());
         map.insert("answer".into(), json!(side.answer.as_str()));
         map.insert("answered_ahead".into(), json!(s.answered_ahead));
+        map.insert("untrusted".into(), untrusted_json(s, side));
     }
     value
+}
+
+/// What the checks of untrusted input found: foreign senders, the RT thread's stalls, the
+/// arrival rate, the wall clock's steps.
+fn untrusted_json(s: &MonitorSnapshot, side: &SideState) -> Value {
+    let n = &side.notes;
+    let senders: Vec<Value> = n
+        .foreign_senders
+        .iter()
+        .map(|(address, datagrams)| json!({"address": address, "datagrams": datagrams}))
+        .collect();
+    json!({
+        "foreign_senders": senders,
+        "foreign_unlisted": s.foreign_fri_unlisted,
+        "stalls": s.stalls,
+        "last_stall": n.last_stall.map(|(cycle, gap_ms, missed, _)| json!({
+            "before_cycle": cycle, "gap_ms": gap_ms, "missed_cycles": missed,
+        })),
+        "pacing": side.pacing.as_str(),
+        "early_arrivals": s.early_arrivals,
+        "late_arrivals": s.late_arrivals,
+        "clock_steps": n.clock_steps.0,
+        "last_clock_step_s": n.clock_steps.1,
+    })
 }
 
 /// One line for `STATUS=` and progress output.
@@ -263,7 +281,7 @@ pub fn one_line(s: &MonitorSnapshot) -> String {
         fault_name(s.fault_bits)
     };
     let state = if s.robot_silent != 0 {
-        let since = age_s(crate::rt::sys::realtime_ns(), s.last_measurement_ns).unwrap_or(0.0);
+        let since = age_s(crate::rt::sys::session_ns(), s.last_measurement_ns).unwrap_or(0.0);
         format!("robot silent for {since:.1} s")
     } else if RtState::from_code(s.state) == RtState::Starting {
         "waiting for the KRC (no FRI measurement yet)".to_owned()

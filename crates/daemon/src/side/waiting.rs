@@ -13,6 +13,8 @@ use super::liveness::CalibrationReader;
 pub const BACKOFF_MIN: Duration = Duration::from_millis(250);
 /// Longest pause between two attempts.
 pub const BACKOFF_MAX: Duration = Duration::from_secs(5);
+/// A reason already warned of is warned again at most this often (with the attempts so far).
+pub const WARN_AGAIN_AFTER: Duration = Duration::from_secs(60);
 
 /// What the daemon waits for, as `status` shows it.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,7 +32,7 @@ pub struct Waiting {
 impl Waiting {
     /// `waiting for the Net F/T box at ADDR (network.sensor_http) for 12.3 s: ERROR; N attempts`.
     pub fn text(&self) -> String {
-        let now = crate::rt::sys::realtime_ns();
+        let now = crate::rt::sys::session_ns();
         let for_s = now.saturating_sub(self.since_ns) as f64 * 1e-9;
         let mut text = format!(
             "waiting for the Net F/T box at {} (network.sensor_http) for {for_s:.1} s",
@@ -44,7 +46,7 @@ impl Waiting {
 
     /// The `waiting` object of `status --json`.
     pub fn to_json(&self) -> serde_json::Value {
-        let now = crate::rt::sys::realtime_ns();
+        let now = crate::rt::sys::session_ns();
         serde_json::json!({
             "for": "netft_calibration",
             "key": "network.sensor_http",
@@ -64,6 +66,9 @@ pub(super) struct CalibrationWait {
     pause: Duration,
     next_at: Instant,
     pending: bool,
+    /// The last reason warned of (digits removed: a byte count that differs per attempt is
+    /// the same reason) and when.
+    warned: Option<(String, Instant)>,
 }
 
 impl CalibrationWait {
@@ -72,13 +77,14 @@ impl CalibrationWait {
         Self {
             status: Waiting {
                 address,
-                since_ns: crate::rt::sys::realtime_ns(),
+                since_ns: crate::rt::sys::session_ns(),
                 attempts: 0,
                 last_error: None,
             },
             pause: BACKOFF_MIN,
             next_at: Instant::now(),
             pending: false,
+            warned: None,
         }
     }
 
@@ -97,8 +103,8 @@ impl CalibrationWait {
                     self.pending = false;
                     self.status.attempts += 1;
                     let text = format!("{e:#}");
-                    if self.status.last_error.as_deref() != Some(text.as_str()) {
-                        // Once per distinct reason: a box that stays off does not fill the journal.
+                    if self.warn_due(&text) {
+                        // Rate-limited: a box that stays off does not fill the journal.
                         tracing::warn!(
                             attempts = self.status.attempts,
                             "waiting for the Net F/T box: {text}; retrying every {} s at most",
@@ -116,6 +122,20 @@ impl CalibrationWait {
         }
         None
     }
+
+    /// Whether a failed attempt for `reason` is warned of: a new reason at once, the same
+    /// one again after [`WARN_AGAIN_AFTER`].
+    fn warn_due(&mut self, reason: &str) -> bool {
+        let key: String = reason.chars().filter(|c| !c.is_ascii_digit()).collect();
+        let due = match &self.warned {
+            Some((last, at)) => *last != key || at.elapsed() >= WARN_AGAIN_AFTER,
+            None => true,
+        };
+        if due {
+            self.warned = Some((key, Instant::now()));
+        }
+        due
+    }
 }
 
 #[cfg(test)]
@@ -126,7 +146,7 @@ mod tests {
     fn the_text_names_the_box_the_key_and_the_reason() {
         let w = Waiting {
             address: "192.168.1.1:80".parse().unwrap(),
-            since_ns: crate::rt::sys::realtime_ns(),
+            since_ns: crate::rt::sys::session_ns(),
             attempts: 3,
             last_error: Some("Connection refused".into()),
         };
@@ -139,5 +159,15 @@ mod tests {
         );
         assert!(text.ends_with(": Connection refused; 3 attempts"), "{text}");
         assert_eq!(w.to_json()["attempts"], 3);
+    }
+
+    #[test]
+    fn a_reason_is_warned_once_whatever_its_byte_count() {
+        let mut wait = CalibrationWait::new("127.0.0.1:80".parse().unwrap());
+        assert!(wait.warn_due("did not arrive within 5 s (312 bytes so far)"));
+        assert!(!wait.warn_due("did not arrive within 5 s (313 bytes so far)"));
+        assert!(wait.warn_due("connection refused"));
+        assert!(wait.warn_due("did not arrive within 5 s (9 bytes so far)"));
+        assert!(!wait.warn_due("did not arrive within 5 s (10 bytes so far)"));
     }
 }

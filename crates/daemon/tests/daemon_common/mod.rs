@@ -100,6 +100,17 @@ pub fn config_text(dir: &std::path::Path) -> String {
         .replace("\nbind = \"127.0.0.1:8765\"", "\nbind = \"127.0.0.1:0\"")
 }
 
+/// `text` with `realtime.pacing = "lockstep"`: the emulator in lockstep sends measurements
+/// far faster than the sample time they announce.
+pub fn lockstep_pacing(text: &str) -> String {
+    let shipped = "\npacing = \"sample_time\"\n";
+    assert!(
+        text.contains(shipped),
+        "the config sets realtime.pacing as shipped"
+    );
+    text.replacen(shipped, "\npacing = \"lockstep\"\n", 1)
+}
+
 impl Rig {
     pub fn start(o: RigOptions<'_>) -> Rig {
         let dir = tempfile::tempdir().unwrap();
@@ -140,6 +151,8 @@ impl Rig {
         let mut text = (o.edit)(config_text(dir.path()));
         if o.realtime_1ms {
             text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
+        } else {
+            text = lockstep_pacing(&text);
         }
         let config_path = dir.path().join("dq-admittance.toml");
         std::fs::write(&config_path, &text).unwrap();

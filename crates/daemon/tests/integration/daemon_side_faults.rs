@@ -389,49 +389,44 @@ fn socket_path_on_a_regular_file_or_directory_refuses_to_start() {
     }
 }
 
-/// Issue 11, seen 5: no connection cap and no idle timeout. Now 16 connections are served at
-/// once, one more is answered with an error and closed, and a connection that sends nothing
-/// is closed after 10 s (docs/operations.md).
+/// Issue 11, seen 5: no connection cap and no idle timeout. Now a connection that sent a
+/// request and then goes quiet is closed after 10 s (docs/operations.md); the cap, and the
+/// 1 s a connection has for its first request, are in `daemon_untrusted`.
 #[test]
-fn connections_are_capped_and_idle_ones_closed() {
+fn idle_connections_are_closed_after_ten_seconds() {
     let scenarios = tempfile::tempdir().unwrap();
     let rig = long_push_rig(scenarios.path(), false, &daemon_common::no_change);
-    let read_line = |stream: &UnixStream| -> Value {
-        stream
-            .set_read_timeout(Some(Duration::from_secs(30)))
-            .unwrap();
+    let read_line = |stream: &mut BufReader<UnixStream>| -> Value {
         let mut line = String::new();
-        BufReader::new(stream).read_line(&mut line).unwrap();
+        stream.read_line(&mut line).unwrap();
         serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line:?}"))
     };
-    // One more than the cap, all silent: at most 16 are served (and closed after 10 s of
-    // silence), the others are refused at once. (A place may still be held by the rig's last
-    // status request, whose end the daemon has not read yet: so "at least one" refused.)
-    let conns: Vec<UnixStream> = (0..17)
-        .map(|_| UnixStream::connect(&rig.socket).unwrap())
+    let mut conns: Vec<BufReader<UnixStream>> = (0..16)
+        .map(|_| {
+            let mut c = UnixStream::connect(&rig.socket).unwrap();
+            c.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+            writeln!(c, "{{\"cmd\":\"status\"}}").unwrap();
+            BufReader::new(c)
+        })
         .collect();
+    for c in &mut conns {
+        assert_eq!(read_line(c)["ok"], true);
+    }
     let t0 = Instant::now();
-    let replies: Vec<(Value, Duration)> = std::thread::scope(|scope| {
+    let closed: Vec<(Value, Duration)> = std::thread::scope(|scope| {
         let readers: Vec<_> = conns
-            .iter()
+            .iter_mut()
             .map(|c| scope.spawn(move || (read_line(c), t0.elapsed())))
             .collect();
         readers.into_iter().map(|h| h.join().unwrap()).collect()
     });
-    let says = |r: &Value, what: &str| r["error"].as_str().is_some_and(|e| e.contains(what));
-    let refused = replies
-        .iter()
-        .filter(|(r, _)| says(r, "too many connections (at most 16)"))
-        .count();
-    let idle: Vec<Duration> = replies
-        .iter()
-        .filter(|(r, _)| says(r, "no complete request for 10 s"))
-        .map(|(_, at)| *at)
-        .collect();
-    assert!(refused >= 1, "{replies:?}");
-    assert!(idle.len() <= 16, "{replies:?}");
-    assert_eq!(refused + idle.len(), 17, "{replies:?}");
-    for at in &idle {
+    for (reply, at) in &closed {
+        assert!(
+            reply["error"]
+                .as_str()
+                .is_some_and(|e| e.contains("no complete request for 10 s")),
+            "{reply}"
+        );
         assert!(
             *at >= Duration::from_millis(9500) && *at < Duration::from_secs(30),
             "closed after {at:?}"
@@ -439,8 +434,7 @@ fn connections_are_capped_and_idle_ones_closed() {
     }
     drop(conns);
     let s = rig.status();
-    assert!(status_field(&s, "refused") >= refused as u64, "{s}");
-    assert!(status_field(&s, "idle_closed") >= idle.len() as u64, "{s}");
+    assert!(status_field(&s, "idle_closed") >= 16, "{s}");
 }
 
 /// Under systemd (`$JOURNAL_STREAM` naming stderr) each diagnostic line starts with its syslog

@@ -130,7 +130,7 @@ pub fn config_text(
         control::simulation::AnswerTiming::OnArrival => "\"on_arrival\"",
         control::simulation::AnswerTiming::Ahead => "\"ahead\"",
     };
-    let edits: [(&str, &str, String); 21] = [
+    let edits: [(&str, &str, String); 22] = [
         ("admittance", "law", law_name.into()),
         ("inner_loop", "dissipation", dissipation.into()),
         (
@@ -179,6 +179,8 @@ pub fn config_text(
         ("realtime", "require", "false".into()),
         ("realtime", "lock_memory", "false".into()),
         ("realtime", "answer", answer.into()),
+        // The emulator runs in lockstep, far faster than the sample time.
+        ("realtime", "pacing", "\"lockstep\"".into()),
         ("live", "enabled", "false".into()),
     ];
     let mut text = dq_admittance::config::SHIPPED_CONFIG.to_owned();

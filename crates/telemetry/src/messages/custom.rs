@@ -273,6 +273,24 @@ pub fn event(buf: &mut Vec<u8>, ev: &Event) {
             waited_ms,
             start_requests,
         } => (total, lost) = (waited_ms, start_requests),
+        EventKind::ArrivalRate {
+            after_cycles,
+            mean_period_s,
+            announced_s,
+        } => {
+            total = after_cycles;
+            values[..2].copy_from_slice(&[mean_period_s, announced_s]);
+        }
+        EventKind::Stall {
+            gap_ms,
+            missed_cycles,
+        } => (total, to) = (gap_ms, missed_cycles),
+        EventKind::ClockStepped { step_s } => values[0] = step_s,
+        EventKind::ForeignSender {
+            ip,
+            port,
+            datagrams,
+        } => (from, to, total) = (u32::from_be_bytes(ip), u32::from(port), datagrams),
     }
     let mut w = CdrWriter::new(buf);
     w.stamp(ev.stamp_ns);
@@ -351,6 +369,21 @@ pub fn decode_event(bytes: &[u8]) -> Result<Event, CdrError> {
             after_cycles: total,
             running: [values[0], values[1]],
             found: [values[2], values[3]],
+        },
+        18 => EventKind::ArrivalRate {
+            after_cycles: total,
+            mean_period_s: values[0],
+            announced_s: values[1],
+        },
+        19 => EventKind::Stall {
+            gap_ms: total,
+            missed_cycles: to,
+        },
+        20 => EventKind::ClockStepped { step_s: values[0] },
+        21 => EventKind::ForeignSender {
+            ip: from.to_be_bytes(),
+            port: u16::try_from(to).map_err(|_| bad("to"))?,
+            datagrams: total,
         },
         _ => return Err(bad("kind")),
     };

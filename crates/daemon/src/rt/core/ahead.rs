@@ -37,6 +37,8 @@ pub(super) struct Prepared {
 }
 
 /// What [`CycleCore::arrive_ahead`] made of a measurement.
+// Returned by value on the RT path: boxing the large variant would allocate every cycle.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub enum Arrival {
     /// Stale or duplicated: no answer, no record ([`CycleCore::stale`] gives the outcome).
@@ -114,6 +116,7 @@ impl CycleCore {
             sensor: SensorHealth::Ok,
             quality_ok: arrived.status.quality >= FriQuality::Ok,
             fallback: false,
+            motion: arrived.motion,
         };
         if let Some(fault) = self.supervisor.check_inputs(arrived.cycle(), &pre) {
             self.prepared = None;
@@ -197,6 +200,7 @@ impl CycleCore {
             sensor: sensed.health,
             quality_ok: sensed.status.quality >= FriQuality::Ok,
             fallback: false,
+            motion: sensed.motion,
         };
         if let Some(fault) = self.supervisor.check_inputs(cycle, &pre) {
             self.on_fault(fault);

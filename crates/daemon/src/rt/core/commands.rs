@@ -104,6 +104,22 @@ impl CycleCore {
                 }
                 self.latch(fault);
             }
+            RtCommand::ArrivalRate {
+                mean_period_s,
+                announced_s,
+            } => {
+                self.event(EventKind::ArrivalRate {
+                    after_cycles: after,
+                    mean_period_s,
+                    announced_s,
+                });
+                self.latch(control::safety::Fault {
+                    kind: control::safety::FaultKind::ArrivalRate,
+                    cycle: self.counters.cycle,
+                    value: mean_period_s,
+                    limit: announced_s,
+                });
+            }
             RtCommand::Shutdown => {
                 self.event(EventKind::ShutdownRequested {
                     after_cycles: after,

@@ -2,7 +2,9 @@
 //! fixed-capacity list, no heap), and its counters and latest values, which the RT shell
 //! publishes into the [`Monitor`](crate::rt::Monitor).
 
-use control::safety::{Fault, FaultKind};
+use control::safety::Fault;
+#[cfg(test)]
+use control::safety::FaultKind;
 use telemetry::Event;
 
 use crate::rt::monitor::RtState;
@@ -80,12 +82,7 @@ pub struct PublishedFault {
 
 impl PublishedFault {
     pub(super) fn of(fault: &Fault) -> Self {
-        let joint = match fault.kind {
-            FaultKind::JointPosition(j)
-            | FaultKind::JointVelocity(j)
-            | FaultKind::JointAcceleration(j) => u64::from(j) + 1,
-            _ => 0,
-        };
+        let joint = fault.kind.joint().map_or(0, |j| u64::from(j) + 1);
         Self {
             bits: fault.kind.bit(),
             cycle: fault.cycle,

@@ -97,6 +97,8 @@ pub struct CycleCore {
     hold: Option<Hold>,
     last_command: [f64; 7],
     last_qdot: [f64; 7],
+    /// The last fresh measurement, rad (the plausibility checks compare the next with it).
+    q_previous: Option<[f64; 7]>,
     shutting_down: bool,
     stop_requested: bool,
     silent: bool,
@@ -166,6 +168,7 @@ impl CycleCore {
             hold: None,
             last_command: [0.0; 7],
             last_qdot: [0.0; 7],
+            q_previous: None,
             shutting_down: false,
             stop_requested: false,
             silent: false,

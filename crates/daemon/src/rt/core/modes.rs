@@ -1,8 +1,8 @@
 //! Command and monitor mode: entering command mode, one command cycle (supervisor, then
 //! controller or hold), the shutdown hold, and latching faults.
 
-use control::safety::{Fault, FaultKind, Hold, PreCheck, SensorHealth};
-use control::{ControlInput, Controller, Wrench};
+use control::safety::{Fault, FaultKind, Hold, PreCheck};
+use control::{ControlInput, Controller};
 use fri::FriQuality;
 use telemetry::EventKind;
 
@@ -36,29 +36,17 @@ impl CycleCore {
         self.supervisor.config().hold_deceleration
     }
 
-    /// One command-mode cycle; returns the joint command (rad).
-    pub(super) fn command_cycle(
-        &mut self,
-        cycle: u64,
-        q: [f64; 7],
-        wrench_base: Wrench,
-        sensor: SensorHealth,
-        quality_ok: bool,
-    ) -> [f64; 7] {
+    /// One command-mode cycle on the inputs `pre` of cycle `cycle`; returns the joint
+    /// command (rad).
+    pub(super) fn command_cycle(&mut self, pre: &PreCheck, cycle: u64) -> [f64; 7] {
+        let (q, wrench_base) = (pre.q_measured, pre.wrench);
         let dt = self.dt();
         self.counters.command_cycles += 1;
         // Before the fault check: a ramp advances in a hold too, so it never waits on
         // `clear-fault`s (the supervisor's checks do not use the gains).
         self.advance_ramp();
         if self.hold.is_none() && !self.shutting_down {
-            let pre = PreCheck {
-                q_measured: q,
-                wrench: wrench_base,
-                sensor,
-                quality_ok,
-                fallback: false,
-            };
-            if let Some(f) = self.supervisor.check_inputs(cycle, &pre) {
+            if let Some(f) = self.supervisor.check_inputs(cycle, pre) {
                 self.on_fault(f);
             } else if self.controller.is_some() {
                 let gains = self.gains;

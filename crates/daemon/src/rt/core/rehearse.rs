@@ -40,6 +40,13 @@ impl CycleCore {
             sensor: SensorHealth::Ok,
             quality_ok: true,
             fallback: false,
+            motion: self
+                .q_previous
+                .map(|q_previous| control::safety::MeasuredMotion {
+                    q_previous,
+                    q_commanded: Some(self.last_command),
+                    elapsed_s: dt,
+                }),
         };
         black_box(supervisor.check_inputs(0, &pre));
         let out = controller.step(

@@ -3,7 +3,7 @@
 //! [`CycleCore::command`] (the command-mode cycle) and [`CycleCore::answer`]; then
 //! [`CycleCore::finish_cycle`] after the send (published values and the record).
 
-use control::safety::{Fault, FaultKind, SensorHealth};
+use control::safety::{Fault, FaultKind, MeasuredMotion, PreCheck, SensorHealth};
 use control::{Controller, Wrench};
 use dq::{DualQuaternion, Vector3};
 use fri::{CycleStatus, FriQuality, Measurement, Mode, ModeExit};
@@ -32,6 +32,9 @@ pub struct Arrived {
     pub period_ns: u64,
     /// The KRC's measurement sample time (`intf.desiredMsrSampleTime`), s.
     pub krc_sample_time_s: f32,
+    /// The previous fresh measurement, the command sent before this one and the time
+    /// between them, for the supervisor's plausibility checks (`None` for the first).
+    pub motion: Option<MeasuredMotion>,
 }
 
 impl Arrived {
@@ -65,6 +68,8 @@ pub struct Sensed {
     pub period_ns: u64,
     /// The KRC's measurement sample time (`intf.desiredMsrSampleTime`), s.
     pub krc_sample_time_s: f32,
+    /// As [`Arrived::motion`].
+    pub motion: Option<MeasuredMotion>,
 }
 
 impl Sensed {
@@ -81,6 +86,7 @@ impl Sensed {
             rx_ns: self.rx_ns,
             period_ns: self.period_ns,
             krc_sample_time_s: self.krc_sample_time_s,
+            motion: self.motion,
         }
     }
 }
@@ -128,12 +134,26 @@ impl CycleCore {
         self.counters.cycle = status.cycle;
         self.counters.lost_measurements += u64::from(status.lost_measurements);
         self.fri_events(msr);
+        let q = msr.measured_joint_positions();
+        // The arm moved for at least the sample times the KRC counts (a measurement received
+        // early, or late after a wait, does not shorten that) and at least the time between
+        // the two receives (a stall).
+        let counted_s = self.dt() * (1.0 + f64::from(status.lost_measurements));
+        // A command answered the previous measurement only when command mode went on.
+        let commanded = status.mode == Mode::Command && !status.entered_command_mode;
+        let motion = self.q_previous.map(|q_previous| MeasuredMotion {
+            q_previous,
+            q_commanded: commanded.then_some(self.last_command),
+            elapsed_s: (period_ns as f64 * 1e-9).max(counted_s),
+        });
+        self.q_previous = Some(q);
         Some(Arrived {
             status,
-            q: msr.measured_joint_positions(),
+            q,
             rx_ns,
             period_ns,
             krc_sample_time_s: msr.intf.desired_msr_sample_time,
+            motion,
         })
     }
 
@@ -187,6 +207,7 @@ impl CycleCore {
             rx_ns: arrived.rx_ns,
             period_ns: arrived.period_ns,
             krc_sample_time_s: arrived.krc_sample_time_s,
+            motion: arrived.motion,
         }
     }
 
@@ -231,11 +252,15 @@ impl CycleCore {
     pub fn command(&mut self, sensed: &Sensed) -> [f64; 7] {
         let quality_ok = sensed.status.quality >= FriQuality::Ok;
         self.command_cycle(
+            &PreCheck {
+                q_measured: sensed.q,
+                wrench: sensed.wrench_base,
+                sensor: sensed.health,
+                quality_ok,
+                fallback: false,
+                motion: sensed.motion,
+            },
             sensed.cycle(),
-            sensed.q,
-            sensed.wrench_base,
-            sensed.health,
-            quality_ok,
         )
     }
 

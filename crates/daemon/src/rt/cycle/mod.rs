@@ -7,15 +7,20 @@ use std::sync::atomic::Ordering::Relaxed;
 
 use crossbeam_channel::{Receiver, Sender, TrySendError};
 use fri::Measurement;
-use netft::{LinkState, RdtClient, RdtPlausibility, RdtRequest, SensorLink};
+use netft::{LinkState, RdtClient, RdtPlausibility, SensorLink};
 use telemetry::{CycleRecord, Event, EventKind};
 
 use super::arrival::ArrivalPhase;
 use super::core::{Arrival, CycleCore, CycleInput, CycleOutcome, EventList};
 use super::monitor::Monitor;
+use super::sources::RobotSources;
+use super::watch::{ArrivalWatch, StallWatch};
 use super::{RtCommand, RtSettings, RtSockets, RtStartError, sys};
-use crate::config::AnswerMode;
+use crate::config::{AnswerMode, Pacing};
 use latency::Histogram;
+
+mod guard;
+mod sensor;
 
 /// Channels of the loop.
 #[derive(Debug)]
@@ -27,8 +32,9 @@ pub(crate) struct Channels {
 
 /// Cycles between publishing latency percentiles.
 const PERCENTILE_EVERY: u64 = 200;
-/// Receive timeouts in a row after a shutdown request before the loop gives up waiting.
-const SHUTDOWN_TIMEOUTS: u32 = 50;
+/// Receive timeouts' worth of time without a measurement after a shutdown request before the
+/// loop gives up waiting for the KRC (foreign datagrams do not extend it).
+const SHUTDOWN_TIMEOUTS: u64 = 50;
 /// The rehearsal starts this long before the next measurement is predicted
 /// ([`ArrivalPhase`]; at most a quarter of the sample time), ns: long enough for a cold dry
 /// run, short enough that little is evicted again before the measurement (the choice is
@@ -63,7 +69,19 @@ pub(crate) struct RtLoop {
     link_published: Option<LinkState>,
     plausibility: RdtPlausibility,
     histogram: Histogram,
-    timeouts_in_row: u32,
+    /// The session's KRC and the foreign senders.
+    sources: RobotSources,
+    /// The arrival rate against the announced sample time (`None`: `realtime.pacing =
+    /// "lockstep"`).
+    pacing: Option<ArrivalWatch>,
+    /// Gaps in the loop's own schedule.
+    stall: StallWatch,
+    /// The receive timeout, ns.
+    timeout_ns: u64,
+    /// When the sensor was last serviced on a wake-up without a cycle, ns.
+    sensor_serviced_ns: u64,
+    /// When the loop started, ns (the shutdown's wait counts from it when no measurement came).
+    started_ns: u64,
     /// Kernel receive time of the last measurement from the robot, ns (0: none yet).
     last_measurement_ns: u64,
     robot_silent: bool,
@@ -86,6 +104,11 @@ impl RtLoop {
         let link = SensorLink::new(settings.config.sensor.restart_after_s)
             .map_err(|e| RtStartError::Setup(format!("sensor.{e}")))?;
         let window = 2 * settings.config.sensor.rdt_rate_hz.max(1);
+        let sources = RobotSources::new(settings.robot);
+        let pacing =
+            (settings.config.realtime.pacing == Pacing::SampleTime).then(ArrivalWatch::new);
+        let timeout_ns =
+            super::receive_timeout(settings.config.robot.sample_time_s).as_nanos() as u64;
         let core = CycleCore::new(settings)?;
         let mut rt_loop = Self {
             core,
@@ -103,7 +126,12 @@ impl RtLoop {
             link_published: None,
             plausibility: RdtPlausibility::new(window),
             histogram: Histogram::new(),
-            timeouts_in_row: 0,
+            sources,
+            pacing,
+            stall: StallWatch::new(period_ns, timeout_ns),
+            timeout_ns,
+            sensor_serviced_ns: 0,
+            started_ns: sys::session_ns(),
             last_measurement_ns: 0,
             robot_silent: false,
             log_drops: 0,
@@ -112,7 +140,7 @@ impl RtLoop {
             arrival: ArrivalPhase::new(period_ns),
         };
         rt_loop.prefault();
-        rt_loop.sensor_link(sys::realtime_ns());
+        rt_loop.sensor_link(sys::session_ns());
         Ok(rt_loop)
     }
 
@@ -126,56 +154,11 @@ impl RtLoop {
         self.histogram.record(0);
         self.histogram = Histogram::new();
         self.core.warm_up();
-        let _ = sys::realtime_ns();
+        let _ = sys::session_ns();
     }
 
     fn sensor_address(&self) -> std::net::SocketAddr {
         self.core.settings().config.network.sensor_address
-    }
-
-    /// Drives the sensor link at `now_ns`: one non-blocking start request when it is time,
-    /// the link's state to the monitor, an event when it changes.
-    fn sensor_link(&mut self, now_ns: u64) {
-        if self.link.poll(now_ns) {
-            let request = self.rdt.start(RdtRequest::start_realtime(0));
-            // The box restarts rdt_sequence on a start: take the new stream at once.
-            self.plausibility.reset();
-            let _ = self.sockets.netft.send_to(&request, self.sensor_address());
-        }
-        let state = self.link.state();
-        let stats = self.link.stats();
-        let m = &self.monitor;
-        m.sensor_start_requests.store(stats.start_requests, Relaxed);
-        m.sensor_stream_restarts
-            .store(stats.stream_restarts, Relaxed);
-        m.sensor_last_record_ns
-            .store(self.link.last_record_ns().unwrap_or(0), Relaxed);
-        if self.link_published == Some(state) {
-            return;
-        }
-        let kind = match state {
-            LinkState::Streaming => {
-                let since = match self.link_published {
-                    Some(LinkState::Waiting { since_ns }) => since_ns,
-                    _ => now_ns,
-                };
-                m.sensor_streaming.store(1, Relaxed);
-                EventKind::SensorStreaming {
-                    waited_ms: now_ns.saturating_sub(since) / 1_000_000,
-                    start_requests: stats.start_requests,
-                }
-            }
-            LinkState::Waiting { since_ns } => {
-                m.sensor_waiting_since_ns.store(since_ns, Relaxed);
-                m.sensor_streaming.store(0, Relaxed);
-                EventKind::SensorWaiting {
-                    after_ms: u32::try_from(now_ns.saturating_sub(since_ns) / 1_000_000)
-                        .unwrap_or(u32::MAX),
-                }
-            }
-        };
-        self.link_published = Some(state);
-        self.raise(now_ns, kind);
     }
 
     /// Logs an event the shell observed (sensor link, robot liveness) at `now_ns`.
@@ -208,9 +191,9 @@ impl RtLoop {
         };
         let mut compute_ns = 0;
         let command = self.core.supervise(&sensed.arrived()).then(|| {
-            let t0 = sys::realtime_ns();
+            let t0 = sys::session_ns();
             let command = self.core.command(&sensed);
-            compute_ns = sys::realtime_ns().saturating_sub(t0);
+            compute_ns = sys::session_ns().saturating_sub(t0);
             command
         });
         let outcome = self
@@ -219,50 +202,23 @@ impl RtLoop {
         (outcome, compute_ns)
     }
 
-    /// Robot liveness at `now_ns`, on every wake-up without a measurement.
-    fn robot_liveness(&mut self, now_ns: u64) {
-        if self.robot_silent || self.last_measurement_ns == 0 {
-            return;
-        }
-        let period = (self.core.settings().config.robot.sample_time_s * 1e9) as u64;
-        let since = now_ns.saturating_sub(self.last_measurement_ns);
-        if since <= ROBOT_SILENT_PERIODS * period {
-            return;
-        }
-        self.robot_silent = true;
-        self.monitor.robot_silent.store(1, Relaxed);
-        self.monitor.robot_silences.fetch_add(1, Relaxed);
-        let after_ms = u32::try_from(since / 1_000_000).unwrap_or(u32::MAX);
-        self.raise(now_ns, EventKind::RobotSilent { after_ms });
-    }
-
-    /// A measurement from the robot arrived (received at `rx_ns`).
-    fn robot_heard(&mut self, rx_ns: u64) {
-        if self.robot_silent {
-            self.robot_silent = false;
-            self.monitor.robot_silent.store(0, Relaxed);
-            let silent_ms = rx_ns.saturating_sub(self.last_measurement_ns) / 1_000_000;
-            self.raise(rx_ns, EventKind::RobotBack { silent_ms });
-        }
-        self.last_measurement_ns = rx_ns;
-        self.monitor.last_measurement_ns.store(rx_ns, Relaxed);
-    }
-
     /// Runs until a shutdown completes.
     pub(crate) fn run(&mut self) {
         loop {
             self.rehearse_before_next();
-            match sys::recv_timestamped(&self.sockets.fri, &mut self.rx[..]) {
+            let received = sys::recv_timestamped(&self.sockets.fri, &mut self.rx[..]);
+            let now = sys::session_ns();
+            self.check_schedule(now);
+            let mut cycled = false;
+            match received {
                 Ok((n, source, rx_ns)) => {
-                    self.timeouts_in_row = 0;
-                    let (n, source, rx_ns) = self.skip_to_newest(n, source, rx_ns);
-                    if !self.core.settings().robot.accepts(&source) {
-                        self.monitor.foreign_fri.fetch_add(1, Relaxed);
-                    } else {
+                    if self.screen_source(&source, now) {
+                        let (n, source, rx_ns) = self.skip_to_newest(n, source, rx_ns);
                         match Measurement::parse(&self.rx[..n]) {
                             Ok(msr) => {
-                                self.robot_heard(rx_ns);
+                                self.robot_heard(source, rx_ns);
                                 self.cycle(&msr, source, rx_ns);
+                                cycled = true;
                             }
                             Err(_) => {
                                 self.monitor.malformed_fri.fetch_add(1, Relaxed);
@@ -271,20 +227,14 @@ impl RtLoop {
                     }
                 }
                 Err(e) if e.is_timeout() => {
-                    self.timeouts_in_row = self.timeouts_in_row.saturating_add(1);
                     self.monitor.receive_timeouts.fetch_add(1, Relaxed);
-                    if self.timeouts_in_row >= SHUTDOWN_TIMEOUTS {
-                        self.core.give_up_waiting();
-                    }
-                    // The robot is silent, the sensor link still runs on this clock.
-                    let now = sys::realtime_ns();
-                    self.robot_liveness(now);
-                    self.drain_sensor(now);
-                    self.sensor_link(now);
                 }
                 Err(_) => {
                     self.monitor.malformed_fri.fetch_add(1, Relaxed);
                 }
+            }
+            if !cycled {
+                self.between_cycles(sys::session_ns());
             }
             while let Ok(command) = self.commands.try_recv() {
                 let events = self.core.apply(command);
@@ -302,6 +252,23 @@ impl RtLoop {
         self.publish(&events);
     }
 
+    /// A wake-up without a cycle (a timeout, a foreign or malformed datagram): the robot's
+    /// silence is judged, the sensor link serviced on its own schedule (at most every half
+    /// sample time, so a flood of foreign datagrams does not turn into a flood of drains),
+    /// and a shutdown that waits for a KRC no longer there gives up.
+    fn between_cycles(&mut self, now: u64) {
+        self.robot_liveness(now);
+        if now.saturating_sub(self.sensor_serviced_ns) >= self.period_ns() / 2 {
+            self.sensor_serviced_ns = now;
+            self.drain_sensor(now);
+            self.sensor_link(now);
+        }
+        let heard = self.last_measurement_ns.max(self.started_ns);
+        if now.saturating_sub(heard) >= SHUTDOWN_TIMEOUTS * self.timeout_ns {
+            self.core.give_up_waiting();
+        }
+    }
+
     /// A measurement that waited more than half a sample time was queued behind a stall (or
     /// the start): if newer ones from the robot wait behind it, answer only the newest (the
     /// KRC takes an answer only to its latest measurement; the skipped ones count as lost).
@@ -312,10 +279,8 @@ impl RtLoop {
         mut source: std::net::SocketAddr,
         mut rx_ns: u64,
     ) -> (usize, std::net::SocketAddr, u64) {
-        let half_period = (self.core.settings().config.robot.sample_time_s * 0.5e9) as u64;
-        if sys::realtime_ns().saturating_sub(rx_ns) <= half_period
-            || !self.core.settings().robot.accepts(&source)
-        {
+        let half_period = self.period_ns() / 2;
+        if sys::session_ns().saturating_sub(rx_ns) <= half_period {
             return (n, source, rx_ns);
         }
         while sys::wait_readable(&self.sockets.fri, 0) {
@@ -324,8 +289,7 @@ impl RtLoop {
             else {
                 break;
             };
-            if !self.core.settings().robot.accepts(&source2) {
-                self.monitor.foreign_fri.fetch_add(1, Relaxed);
+            if source2 != source && !self.screen_source(&source2, rx2) {
                 continue;
             }
             std::mem::swap(&mut self.rx, &mut self.rx_newer);
@@ -345,48 +309,16 @@ impl RtLoop {
         };
         let period = (self.core.settings().config.robot.sample_time_s * 1e9) as u64;
         let wake = next.saturating_sub(REHEARSAL_LEAD_NS.min(period / 4));
-        let now = sys::realtime_ns();
+        let now = sys::session_ns();
         if wake <= now || wake - now > period {
             return;
         }
         if sys::wait_readable(&self.sockets.fri, wake - now) {
             return;
         }
-        self.drain_sensor(sys::realtime_ns());
+        self.drain_sensor(sys::session_ns());
         self.core.rehearse(&msr, &mut self.tx[..]);
         self.monitor.rehearsals.fetch_add(1, Relaxed);
-    }
-
-    /// Takes every RDT datagram waiting, in as few `recvmmsg` calls as it takes; a valid
-    /// record tells the sensor link the stream is up (`now_ns`).
-    fn drain_sensor(&mut self, now_ns: u64) {
-        let sensor = self.sensor_address();
-        loop {
-            let received = self.netft_rx.recv(&self.sockets.netft).unwrap_or(0);
-            for i in 0..received {
-                let Some((bytes, source)) = self.netft_rx.datagram(i) else {
-                    break;
-                };
-                if source != Some(sensor) {
-                    self.monitor.foreign_netft.fetch_add(1, Relaxed);
-                    continue;
-                }
-                if !self.plausibility.check(bytes) {
-                    self.monitor.malformed_netft.fetch_add(1, Relaxed);
-                    continue;
-                }
-                match self.rdt.handle_datagram(bytes) {
-                    Ok(summary) if summary.accepted > 0 => self.link.on_record(now_ns),
-                    Ok(_) => {}
-                    Err(_) => {
-                        self.monitor.malformed_netft.fetch_add(1, Relaxed);
-                    }
-                }
-            }
-            if received < self.netft_rx.capacity() {
-                break;
-            }
-        }
     }
 
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
@@ -405,6 +337,11 @@ impl RtLoop {
         if !outcome.recorded {
             return;
         }
+        self.check_pacing(
+            rx_ns,
+            outcome.lost_measurements,
+            f64::from(msr.intf.desired_msr_sample_time),
+        );
         let response_ns = sent_ns.saturating_sub(rx_ns);
         self.histogram.record(response_ns);
         if response_ns as f64 > self.core.settings().config.robot.sample_time_s * 1e9 {
@@ -427,16 +364,6 @@ impl RtLoop {
             .store(self.deadline_misses, Relaxed);
     }
 
-    /// The newest sensor record and the loss count, after taking every RDT datagram waiting
-    /// (`now_ns` for the sensor link).
-    fn newest_sample(&mut self, now_ns: u64) -> (Option<netft::RdtRecord>, u64) {
-        self.drain_sensor(now_ns);
-        let sample = self.rdt.take_newest();
-        let lost = self.rdt.stats().sequence.lost;
-        self.monitor.sensor_losses.store(lost, Relaxed);
-        (sample, lost)
-    }
-
     /// `realtime.answer = "on_arrival"`: sensor, checks and controller, then the send.
     /// Returns the outcome, the controller's time (ns) and the send time.
     fn answer_on_arrival(
@@ -457,7 +384,7 @@ impl RtLoop {
         if let Some(n) = outcome.answer {
             let _ = self.sockets.fri.send_to(&self.tx[..n], source);
         }
-        (outcome, compute_ns, sys::realtime_ns())
+        (outcome, compute_ns, sys::session_ns())
     }
 
     /// `realtime.answer = "ahead"`: the checks on arrival and the send of the prepared
@@ -472,7 +399,7 @@ impl RtLoop {
         // The fallback's outcome (events included) waits here; the prepared answer's is small.
         let mut fallback = None;
         let (answer, answered) = match self.core.arrive_ahead(msr, rx_ns, &mut self.tx[..]) {
-            Arrival::Stale => return (self.core.stale(), 0, sys::realtime_ns()),
+            Arrival::Stale => return (self.core.stale(), 0, sys::session_ns()),
             Arrival::Answered(answered) => (answered.answer, Some(answered)),
             Arrival::OnArrival(arrived) => {
                 let (sample, lost) = self.newest_sample(rx_ns);
@@ -486,7 +413,7 @@ impl RtLoop {
         if let Some(n) = answer {
             let _ = self.sockets.fri.send_to(&self.tx[..n], source);
         }
-        let sent_ns = sys::realtime_ns();
+        let sent_ns = sys::session_ns();
         // A fallback read the sensor before its answer; a record arriving since is the next
         // cycle's, so the socket is drained again only when the sensor is still to be read.
         let (sample, lost) = if answered.is_some() {
@@ -495,7 +422,7 @@ impl RtLoop {
             (None, self.rdt.stats().sequence.lost)
         };
         let (events, _) = self.core.prepare_next(sample, lost);
-        let compute_ns = sys::realtime_ns().saturating_sub(sent_ns);
+        let compute_ns = sys::session_ns().saturating_sub(sent_ns);
         let outcome = match (answered, fallback) {
             (Some(answered), _) => answered.outcome(events),
             (None, Some(mut outcome)) => {
