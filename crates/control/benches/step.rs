@@ -105,5 +105,47 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// The supervisor's checks before the controller runs, with and without the measured
+/// joints' plausibility against the previous measurement and the last command.
+fn supervisor(c: &mut Criterion) {
+    use control::safety::{MeasuredMotion, PreCheck, SafetyConfig, SensorHealth, Supervisor};
+    let config = SafetyConfig {
+        position_lower: [-2.9; 7],
+        position_upper: [2.9; 7],
+        position_margin: 0.05,
+        joint_velocity: [0.2; 7],
+        joint_acceleration: [2.0; 7],
+        max_translation: 0.3,
+        max_rotation: 1.0,
+        max_force: 80.0,
+        max_torque: 8.0,
+        hold_deceleration: 1.0,
+    };
+    let q = displaced::Q;
+    let pre = PreCheck {
+        q_measured: q,
+        wrench: Wrench::new(Vector3::new(3.0, -2.0, 1.0), Vector3::new(0.1, 0.2, -0.1)),
+        sensor: SensorHealth::Ok,
+        quality_ok: true,
+        fallback: false,
+        motion: None,
+    };
+    let moved = PreCheck {
+        motion: Some(MeasuredMotion {
+            q_previous: q.map(|v| v - 0.0009),
+            q_commanded: Some(q.map(|v| v + 0.0009)),
+            elapsed_s: 0.005,
+        }),
+        ..pre
+    };
+    let mut s = Supervisor::new(config).expect("valid bounds");
+    c.bench_function("check_inputs_without_motion", |b| {
+        b.iter(|| black_box(s.check_inputs(black_box(7), black_box(&pre))))
+    });
+    c.bench_function("check_inputs_with_measured_motion", |b| {
+        b.iter(|| black_box(s.check_inputs(black_box(7), black_box(&moved))))
+    });
+}
+
+criterion_group!(benches, bench, supervisor);
 criterion_main!(benches);

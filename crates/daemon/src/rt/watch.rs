@@ -16,6 +16,9 @@ pub(crate) const ARRIVAL_FAST_TOLERANCE: f64 = 0.1;
 pub(crate) const ARRIVAL_SLOW_FACTOR: f64 = 1.5;
 /// Absolute slack on the window's span, ns (one late-delivered measurement at an end).
 pub(crate) const ARRIVAL_SLACK_NS: u64 = 10_000_000;
+/// A `sendSeqCount` step up to this is loss within one stream (the FRI session's own bound
+/// for counting losses); a larger one starts the window again.
+pub(crate) const MAX_SEQUENCE_STEP: u16 = 16;
 
 /// A window of arrivals at another rate than announced.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -28,11 +31,14 @@ pub(crate) struct RateViolation {
 
 /// Whether measurements arrive one per announced sample time.
 ///
-/// Each fresh measurement adds its receive time and the sample times the KRC counts for it
-/// (1 plus the measurements lost before it). Single early or late arrivals (less than half,
-/// more than one and a half sample times after the one before) are counted; a whole window
-/// of [`ARRIVAL_WINDOW`] arrivals faster or slower than announced is a [`RateViolation`],
-/// after which the window starts again.
+/// Each fresh measurement adds its receive time and the sample times the KRC counts for it:
+/// the step of its `sendSeqCount` from the one before (1, or more over lost measurements). A
+/// step of more than [`MAX_SEQUENCE_STEP`] (the KRC restarted or resynced its counter, a
+/// backlog was skipped over a long gap) starts the window again: what came before is not
+/// the same stream's pace. Single early or late arrivals (less than half, more than one and
+/// a half sample times after the one before) are counted; a whole window of
+/// [`ARRIVAL_WINDOW`] arrivals faster or slower than announced is a [`RateViolation`], after
+/// which the window starts again.
 #[derive(Debug, Clone)]
 pub(crate) struct ArrivalWatch {
     /// `(receive time ns, sample times counted up to it)`, a ring.
@@ -40,7 +46,8 @@ pub(crate) struct ArrivalWatch {
     len: usize,
     next: usize,
     counted: u64,
-    last_rx_ns: Option<u64>,
+    /// Receive time and `sendSeqCount` of the last arrival.
+    last: Option<(u64, u16)>,
     /// Arrivals less than half a sample time after the one before.
     pub(crate) early: u64,
     /// Arrivals more than 1.5 sample times (of those counted) after the one before.
@@ -54,7 +61,7 @@ impl ArrivalWatch {
             len: 0,
             next: 0,
             counted: 0,
-            last_rx_ns: None,
+            last: None,
             early: 0,
             late: 0,
         }
@@ -65,31 +72,43 @@ impl ArrivalWatch {
     pub(crate) fn restart(&mut self) {
         self.len = 0;
         self.next = 0;
-        self.last_rx_ns = None;
+        self.last = None;
     }
 
-    /// A fresh measurement received at `rx_ns`, after `lost` lost ones, announcing
+    /// A fresh measurement received at `rx_ns` with `sendSeqCount` `seq`, announcing
     /// `announced_s` (s, > 0).
     pub(crate) fn observe(
         &mut self,
         rx_ns: u64,
-        lost: u32,
+        seq: u16,
         announced_s: f64,
     ) -> Option<RateViolation> {
         if !(announced_s.is_finite() && announced_s > 0.0) {
             return None;
         }
         let announced_ns = announced_s * 1e9;
-        let steps = 1 + u64::from(lost);
-        if let Some(last) = self.last_rx_ns {
-            let interval = rx_ns.saturating_sub(last) as f64;
+        let steps = match self.last {
+            Some((_, last_seq)) => seq.wrapping_sub(last_seq),
+            None => 1,
+        };
+        if steps == 0 || steps > MAX_SEQUENCE_STEP {
+            // Not the stream before: start over from this arrival.
+            self.restart();
+        }
+        let steps = if self.last.is_none() {
+            1
+        } else {
+            u64::from(steps)
+        };
+        if let Some((last_rx, _)) = self.last {
+            let interval = rx_ns.saturating_sub(last_rx) as f64;
             if interval < 0.5 * announced_ns {
                 self.early += 1;
             } else if interval > 1.5 * announced_ns * steps as f64 {
                 self.late += 1;
             }
         }
-        self.last_rx_ns = Some(rx_ns);
+        self.last = Some((rx_ns, seq));
         self.counted += steps;
         // Full before this arrival: `oldest` (overwritten now) is ARRIVAL_WINDOW arrivals ago.
         let full = self.len == ARRIVAL_WINDOW;
@@ -177,7 +196,7 @@ mod tests {
     fn feed(w: &mut ArrivalWatch, every_ns: u64, n: usize, start: u64) -> Option<RateViolation> {
         let mut found = None;
         for i in 0..n {
-            found = found.or(w.observe(start + i as u64 * every_ns, 0, 0.005));
+            found = found.or(w.observe(start + i as u64 * every_ns, i as u16, 0.005));
         }
         found
     }
@@ -214,12 +233,37 @@ mod tests {
         let mut w = ArrivalWatch::new();
         for i in 0..200u64 {
             // Every other measurement lost on the way: 10 ms apart, 2 sample times each.
-            assert_eq!(w.observe(i * 10 * MS, u32::from(i > 0), 0.005), None);
+            assert_eq!(w.observe(i * 10 * MS, (2 * i) as u16, 0.005), None);
         }
         let mut w = ArrivalWatch::new();
         let v = feed(&mut w, 10 * MS, 200, 0).expect("a violation");
         assert!((v.mean_period_s - 0.010).abs() < 1e-9, "{v:?}");
         assert!(w.late > 0);
+    }
+
+    #[test]
+    fn a_backlog_read_after_a_late_start_and_a_resynced_counter_are_no_rate() {
+        // The KRC sent for 3 s before the loop ran: the oldest queued measurement, then the
+        // newest 600 sequence numbers later (the backlog skipped), then on at 5 ms.
+        let mut w = ArrivalWatch::new();
+        assert_eq!(w.observe(0, 100, 0.005), None);
+        for i in 0..200u64 {
+            let seq = 700u16.wrapping_add(i as u16);
+            assert_eq!(w.observe(3_000 * MS + i * 5 * MS, seq, 0.005), None, "{i}");
+        }
+        // A KRC restarted with a new counter, on at its pace.
+        for i in 0..200u64 {
+            assert_eq!(
+                w.observe(5_000 * MS + i * 5 * MS, 40_000 + i as u16, 0.005),
+                None
+            );
+        }
+        // A counter that wraps is one stream.
+        let mut w = ArrivalWatch::new();
+        for i in 0..200u64 {
+            let seq = u16::MAX.wrapping_sub(50).wrapping_add(i as u16);
+            assert_eq!(w.observe(i * 5 * MS, seq, 0.005), None, "{i}");
+        }
     }
 
     #[test]

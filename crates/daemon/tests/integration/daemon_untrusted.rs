@@ -380,6 +380,11 @@ fn served_connections_keep_their_place_and_silent_ones_are_closed_after_a_second
     BufReader::new(&mut one_more).read_line(&mut line).unwrap();
     assert!(line.contains("too many connections (at most 16)"), "{line}");
     drop(served);
+    // The daemon frees the places as it sees the connections close (a status request, which
+    // takes a place itself, gets through once it has).
+    rig.wait_for("the places freed", LONG, |s| {
+        u(&s["control_socket"]["open"]) <= 1
+    });
     // A silent one: closed 1 s after connecting (not 10 s).
     let t0 = Instant::now();
     let mut silent = UnixStream::connect(&rig.socket).unwrap();

@@ -23,7 +23,7 @@ const PROXY_LIFETIME: Duration = Duration::from_secs(300);
 
 /// What the proxy does to the measurements it forwards.
 #[derive(Debug, Clone, Copy, PartialEq)]
-enum Mode {
+pub(crate) enum Mode {
     /// Forward unchanged.
     Pass,
     /// Add `rad` to measured joint `joint` of every measurement.
@@ -36,7 +36,7 @@ enum Mode {
     Drop,
 }
 
-struct Proxy {
+pub(crate) struct Proxy {
     addr: SocketAddr,
     mode: Arc<Mutex<Mode>>,
     daemon: Arc<Mutex<Option<SocketAddr>>>,
@@ -127,8 +127,13 @@ impl Drop for Proxy {
 
 /// The emulator in real time at `emulator_dt` (s) under a long push, the daemon (`run`,
 /// stderr to a file) accepting the robot at `robot_address` (`None`: the proxy's address),
-/// and the proxy between them, in `mode` from the first measurement.
-fn start_in(mode: Mode, emulator_dt: f64, robot_address: Option<&str>) -> (Rig, Proxy) {
+/// and the proxy between them, in `mode` from the first measurement; `env` for the daemon.
+pub(crate) fn start_with(
+    mode: Mode,
+    emulator_dt: f64,
+    robot_address: Option<&str>,
+    env: &[(&str, String)],
+) -> (Rig, Proxy) {
     let dir = tempfile::tempdir().unwrap();
     let scenario = write_scenario(dir.path(), "long-push", LONG_PUSH);
     let mut args: Vec<String> = vec!["--scenario".into(), scenario];
@@ -151,6 +156,7 @@ fn start_in(mode: Mode, emulator_dt: f64, robot_address: Option<&str>) -> (Rig, 
     let robot = robot_address.map_or(proxy.addr.to_string(), str::to_owned);
     let stderr = std::fs::File::create(dir.path().join("stderr.log")).unwrap();
     let daemon = Command::new(EXE)
+        .envs(env.iter().map(|(k, v)| (k, v)))
         .arg("run")
         .arg("--config")
         .arg(&config_path)
@@ -182,11 +188,15 @@ fn start_in(mode: Mode, emulator_dt: f64, robot_address: Option<&str>) -> (Rig, 
     (rig, proxy)
 }
 
-fn start(emulator_dt: f64, robot_address: Option<&str>) -> (Rig, Proxy) {
+fn start_in(mode: Mode, emulator_dt: f64, robot_address: Option<&str>) -> (Rig, Proxy) {
+    start_with(mode, emulator_dt, robot_address, &[])
+}
+
+pub(crate) fn start(emulator_dt: f64, robot_address: Option<&str>) -> (Rig, Proxy) {
     start_in(Mode::Pass, emulator_dt, robot_address)
 }
 
-fn commanding(rig: &Rig) -> Value {
+pub(crate) fn commanding(rig: &Rig) -> Value {
     rig.wait_for("command mode with the push on", LONG, |s| {
         s["state"] == "commanding" && u(&s["command_cycles"]) > 400
     })
@@ -212,6 +222,7 @@ fn a_joint_off_by_1_rad_or_at_1e30_faults_named_with_the_joint_and_holds() {
         kind == "measured_velocity" || kind == "measured_tracking",
         "{faulted}"
     );
+    eprintln!("1 rad on joint 3: fault {}", faulted["fault"]);
     assert_eq!(faulted["fault"]["joint"], 3, "{faulted}");
     assert!(
         f(&faulted["fault"]["value"]) > f(&faulted["fault"]["limit"]),
@@ -244,6 +255,7 @@ fn a_joint_off_by_1_rad_or_at_1e30_faults_named_with_the_joint_and_holds() {
         value: 1e30,
     });
     let faulted = rig.wait_for("the 1e30 joint", LONG, |s| s["state"] == "fault");
+    eprintln!("joint 2 at 1e30: fault {}", faulted["fault"]);
     assert_eq!(fault_kind(&faulted), "measured_position", "{faulted}");
     assert_eq!(faulted["fault"]["joint"], 2, "{faulted}");
     assert!(f(&faulted["fault"]["value"]) > 1e29, "{faulted}");
@@ -261,6 +273,7 @@ fn measurements_twice_as_fast_as_announced_fault_arrival_rate() {
     let faulted = rig.wait_for("the arrival-rate fault", LONG, |s| {
         s["fault"]["kind"] == "arrival_rate"
     });
+    eprintln!("2.5 ms announcing 5 ms: fault {}", faulted["fault"]);
     let mean = f(&faulted["fault"]["value"]);
     assert!(
         (mean - 0.0025).abs() < 0.0005,
@@ -307,6 +320,13 @@ fn a_dead_krc_behind_foreign_traffic_is_silent_and_the_sensor_is_still_serviced(
         }
     }
     let s = silent.expect("the robot reported silent within 30 s despite the intruder");
+    eprintln!(
+        "dead KRC behind an intruder: silent after {:?}, robot {}, sensor {}, untrusted {}",
+        t0.elapsed(),
+        s["robot"],
+        s["sensor"],
+        s["untrusted"]
+    );
     let senders = s["untrusted"]["foreign_senders"]
         .as_array()
         .unwrap()
@@ -413,12 +433,20 @@ fn the_daemon_sees_its_own_stalls_and_names_the_fallback_they_cause() {
     commanding(&rig);
     let s = stop_for(&rig, Duration::from_millis(200));
     let stall = &s["untrusted"]["last_stall"];
+    eprintln!(
+        "0.2 s SIGSTOP: {stall}, deadline misses {}",
+        s["deadline_misses"]
+    );
     assert!(u(&stall["gap_ms"]) >= 195, "{s}");
     assert!(u(&stall["missed_cycles"]) >= 35, "{s}");
     assert!(u(&s["deadline_misses"]) >= 35, "{s}");
 
     let s = stop_for(&rig, Duration::from_secs(3));
     let stall = &s["untrusted"]["last_stall"];
+    eprintln!(
+        "3 s SIGSTOP: {stall}, deadline misses {}",
+        s["deadline_misses"]
+    );
     assert!(u(&stall["gap_ms"]) >= 2990, "{s}");
     assert!(u(&stall["missed_cycles"]) >= 590, "{s}");
     // The KRC left command mode without its answers: the fallback fault, named as the
@@ -446,6 +474,7 @@ fn the_daemon_sees_its_own_stalls_and_names_the_fallback_they_cause() {
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}");
+    eprintln!("replay summary:\n{text}");
     assert!(text.contains("RT stalls:"), "{text}");
     assert!(text.contains("gaps:"), "{text}");
 }

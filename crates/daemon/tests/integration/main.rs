@@ -11,6 +11,7 @@ mod config_docs;
 mod config_ranges;
 mod config_validation;
 mod daemon_answer;
+mod daemon_clock_step;
 mod daemon_faults;
 mod daemon_journal;
 mod daemon_liveness;

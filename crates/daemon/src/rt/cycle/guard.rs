@@ -117,14 +117,14 @@ impl RtLoop {
         );
     }
 
-    /// A fresh measurement received at `rx_ns` after `lost` lost ones, announcing
+    /// A fresh measurement received at `rx_ns` with `sendSeqCount` `seq`, announcing
     /// `announced_s`: its arrival rate, and an `arrival_rate` fault when a window of them
     /// arrived faster or slower than announced (`realtime.pacing = "sample_time"`).
-    pub(super) fn check_pacing(&mut self, rx_ns: u64, lost: u32, announced_s: f64) {
+    pub(super) fn check_pacing(&mut self, rx_ns: u64, seq: u16, announced_s: f64) {
         let Some(watch) = self.pacing.as_mut() else {
             return;
         };
-        let violation = watch.observe(rx_ns, lost, announced_s);
+        let violation = watch.observe(rx_ns, seq, announced_s);
         self.monitor.early_arrivals.store(watch.early, Relaxed);
         self.monitor.late_arrivals.store(watch.late, Relaxed);
         if let Some(v) = violation {

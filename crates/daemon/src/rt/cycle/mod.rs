@@ -42,10 +42,11 @@ const SHUTDOWN_TIMEOUTS: u64 = 50;
 const REHEARSAL_LEAD_NS: u64 = 250_000;
 /// RDT datagrams taken per system call (a cycle of 5 ms at 1 kHz RDT brings 5).
 const RDT_BATCH: usize = 16;
-/// No measurement for more than this many sample times is robot silence (a state of its own
-/// in status and the log). The receive times out after 4 sample times, so silence is noticed
-/// at the second timeout in a row, 8 sample times after the last measurement (40 ms at 5 ms):
-/// longer than any burst of loss a working link shows, well before the KRC's own fallback.
+/// No measurement from the session's KRC for more than this many sample times is robot
+/// silence (a state of its own in status and the log). It is judged on every wake-up: with
+/// nothing else arriving the receive times out after 4 sample times, so silence is noticed
+/// at the second timeout in a row (40 ms at 5 ms); foreign datagrams wake the loop sooner.
+/// Longer than any burst of loss a working link shows, well before the KRC's own fallback.
 pub(crate) const ROBOT_SILENT_PERIODS: u64 = 5;
 
 /// State of the RT loop.
@@ -339,7 +340,7 @@ impl RtLoop {
         }
         self.check_pacing(
             rx_ns,
-            outcome.lost_measurements,
+            msr.head.send_seq_count,
             f64::from(msr.intf.desired_msr_sample_time),
         );
         let response_ns = sent_ns.saturating_sub(rx_ns);
