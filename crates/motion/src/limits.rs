@@ -42,7 +42,10 @@ impl Limits {
         [
             (Limit::TranslationSpeed, self.translation_speed),
             (Limit::RotationSpeed, self.rotation_speed),
-            (Limit::TranslationAcceleration, self.translation_acceleration),
+            (
+                Limit::TranslationAcceleration,
+                self.translation_acceleration,
+            ),
             (Limit::RotationAcceleration, self.rotation_acceleration),
         ]
     }
@@ -89,7 +92,11 @@ impl Limits {
         let v = PEAK_VELOCITY / duration;
         let a = PEAK_ACCELERATION / (duration * duration);
         let peaks = [
-            (Limit::TranslationSpeed, v * distance, self.translation_speed),
+            (
+                Limit::TranslationSpeed,
+                v * distance,
+                self.translation_speed,
+            ),
             (Limit::RotationSpeed, v * angle, self.rotation_speed),
             (
                 Limit::TranslationAcceleration,
@@ -131,7 +138,13 @@ mod tests {
     #[test]
     fn the_minimum_duration_passes_the_check_and_anything_shorter_fails() {
         let limits = Limits::default();
-        for (d, phi) in [(0.05, 0.0), (0.3, 0.1), (0.001, 1.5), (0.0, 0.2), (1.0, 3.0)] {
+        for (d, phi) in [
+            (0.05, 0.0),
+            (0.3, 0.1),
+            (0.001, 1.5),
+            (0.0, 0.2),
+            (1.0, 3.0),
+        ] {
             let t = limits.min_duration(d, phi);
             limits.check(d, phi, t, 1).expect("the minimum is allowed");
             assert!(limits.check(d, phi, t * 0.999, 1).is_err(), "{d} {phi}");
@@ -172,7 +185,10 @@ mod tests {
         }
         .check(0.01, 0.0, 0.1, 1)
         .unwrap_err();
-        assert!(err.to_string().contains("translation acceleration"), "{err}");
+        assert!(
+            err.to_string().contains("translation acceleration"),
+            "{err}"
+        );
         assert!(err.to_string().contains("m/s²"), "{err}");
     }
 

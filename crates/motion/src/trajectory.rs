@@ -52,6 +52,8 @@ impl<const N: usize> Trajectory<N> {
             });
         }
         let mut plan = Self::holding(first, waypoints[0].time, waypoints.len());
+        // Each segment starts where the previous one ended (with the sign it ended with).
+        let mut from = first;
         for (index, pair) in waypoints.windows(2).enumerate().map(|(k, w)| (k + 1, w)) {
             let (previous, next) = (&pair[0], &pair[1]);
             if !next.time.is_finite() {
@@ -67,9 +69,9 @@ impl<const N: usize> Trajectory<N> {
                     previous: previous.time,
                 });
             }
-            let from = plan.segments[index - 1].end();
             let segment =
                 Segment::ending_at(&from, &next.pose, next.time - previous.time, limits, index)?;
+            from = segment.end();
             plan.push(index, segment, next.time);
         }
         Ok(plan)
@@ -85,8 +87,8 @@ impl<const N: usize> Trajectory<N> {
         limits.validate()?;
         let mut plan = Self::holding(first, 0.0, poses.len());
         let mut time = 0.0;
+        let mut from = first;
         for (index, pose) in poses.iter().enumerate().skip(1) {
-            let from = plan.segments[index - 1].end();
             let mut segment = Segment::geometry(&from, pose, index)?;
             let duration = limits.min_duration(segment.distance(), segment.angle());
             segment = if duration > 0.0 {
@@ -95,6 +97,7 @@ impl<const N: usize> Trajectory<N> {
                 segment
             };
             time += duration;
+            from = segment.end();
             plan.push(index, segment, time);
         }
         Ok(plan)
