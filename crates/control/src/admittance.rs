@@ -38,6 +38,34 @@ pub struct Admittance {
     pub zeta: Vector6,
 }
 
+/// A moving desired pose at the end of a step: `x_d`, `ẋ_d`, `ẍ_d` (base frame; the
+/// derivatives are those of the dual quaternion, 1/s and 1/s²).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DesiredMotion {
+    /// `x_d`, unit.
+    pub x: DualQuaternion,
+    /// `ẋ_d`.
+    pub x_dot: DualQuaternion,
+    /// `ẍ_d`.
+    pub x_ddot: DualQuaternion,
+}
+
+impl DesiredMotion {
+    /// `x` at rest.
+    pub fn at_rest(x: DualQuaternion) -> Self {
+        Self {
+            x,
+            x_dot: DualQuaternion::ZERO,
+            x_ddot: DualQuaternion::ZERO,
+        }
+    }
+
+    /// True when both derivatives are exactly zero (then the step is the constant-`x_d` one).
+    pub fn is_at_rest(&self) -> bool {
+        self.x_dot == DualQuaternion::ZERO && self.x_ddot == DualQuaternion::ZERO
+    }
+}
+
 /// What one outer-loop step computed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OuterStep {
@@ -92,10 +120,49 @@ impl Admittance {
         gains: &Gains,
         dt: f64,
     ) -> Result<OuterStep, ControlFault> {
+        self.advance(x_d, x_d, None, wrench_base, gains, dt)
+    }
+
+    /// One step of length `dt` (s) with a desired pose that moves: `x_d_before` is the desired
+    /// pose the current `x_r` was computed with (the previous step's), `desired` the desired
+    /// pose and its derivatives at the end of this step.
+    ///
+    /// The displacement `x_d^r = x_r* x_d_before` is integrated exactly as in
+    /// [`step`](Self::step), and `x_r = x_d (x_d^r)*` is rebuilt on the new `x_d`, with
+    /// `ẋ_r = ẋ_d (x_d^r)* + x_d (ẋ_d^r)*` and
+    /// `ẍ_r = ẍ_d (x_d^r)* + 2 ẋ_d (ẋ_d^r)* + x_d (ẍ_d^r)*`: in free motion (`x_d^r = 1`, no
+    /// wrench) `x_r = x_d`. A desired pose at rest with `x_d_before = desired.x` is exactly
+    /// [`step`](Self::step), bit for bit.
+    ///
+    /// # Errors
+    /// As [`step`](Self::step).
+    pub fn step_moving(
+        &mut self,
+        x_d_before: &DualQuaternion,
+        desired: &DesiredMotion,
+        wrench_base: &Wrench,
+        gains: &Gains,
+        dt: f64,
+    ) -> Result<OuterStep, ControlFault> {
+        let motion = (!desired.is_at_rest()).then_some(desired);
+        self.advance(x_d_before, &desired.x, motion, wrench_base, gains, dt)
+    }
+
+    /// The step: displacement from `x_d_before`, `x_r` on `x_d`, the feed-forward of
+    /// `motion` when the desired pose moves.
+    fn advance(
+        &mut self,
+        x_d_before: &DualQuaternion,
+        x_d: &DualQuaternion,
+        motion: Option<&DesiredMotion>,
+        wrench_base: &Wrench,
+        gains: &Gains,
+        dt: f64,
+    ) -> Result<OuterStep, ControlFault> {
         let fault = ControlFault::Numerical {
             stage: Stage::Admittance,
         };
-        let x_dr = self.x_r.conj() * *x_d;
+        let x_dr = self.x_r.conj() * *x_d_before;
         let (a, y, switched) = representative(&x_dr, gains);
         let energy = energy_of(&a, &y, &self.zeta, gains);
 
@@ -121,8 +188,16 @@ impl Admittance {
         let (a_dot, a_ddot) = pose_derivatives(&r_next, &p_next, &omega, &v, &omega_dot, &v_dot);
         let x_dr_next = a_next.scale(sign);
         let x_r = *x_d * x_dr_next.conj();
-        let x_r_dot = *x_d * a_dot.scale(sign).conj();
-        let x_r_ddot = *x_d * a_ddot.scale(sign).conj();
+        let mut x_r_dot = *x_d * a_dot.scale(sign).conj();
+        let mut x_r_ddot = *x_d * a_ddot.scale(sign).conj();
+        if let Some(m) = motion {
+            // Product rule on x_r = x_d (x_d^r)*; skipped at rest so a constant x_d stays
+            // bit-identical to the fixed-pose law.
+            let dr_conj = x_dr_next.conj();
+            x_r_ddot =
+                x_r_ddot + m.x_ddot * dr_conj + (m.x_dot * a_dot.scale(sign).conj()).scale(2.0);
+            x_r_dot += m.x_dot * dr_conj;
+        }
 
         let power_in = -zeta.dot(&wrench_r);
         let power_dissipated = zeta.dot(&(b * zeta));

@@ -3,7 +3,7 @@
 use dq::{DualQuaternion, Vector6, Vector7};
 use kinematics::Lwr4;
 
-use crate::admittance::{Admittance, Energy};
+use crate::admittance::{Admittance, DesiredMotion, Energy};
 use crate::error::{ControlFault, InputField, Stage, all_finite};
 use crate::gains::Gains;
 use crate::inner::{InnerState, Kinematics, Reference, inner_step};
@@ -169,9 +169,46 @@ impl Controller {
         }
     }
 
+    /// One control cycle with a desired pose that moves: `desired` is `x_d`, `ẋ_d`, `ẍ_d` at
+    /// the end of this cycle (base frame). The outer loop integrates the displacement from
+    /// the previous cycle's `x_d` and rebuilds `x_r` on the new one
+    /// ([`Admittance::step_moving`]), so in free motion `x_r = x_d` and following it is the
+    /// inner loop's job. A `desired` at rest equal to [`x_d`](Self::x_d) is exactly
+    /// [`step`](Self::step). Never panics; on a fault (including a non-finite or non-unit
+    /// `desired`) the state, `x_d` included, is unchanged.
+    pub fn step_moving(
+        &mut self,
+        input: &ControlInput,
+        desired: &DesiredMotion,
+        gains: &Gains,
+    ) -> ControlOutput {
+        let result = check_motion(desired).and_then(|()| self.try_step_with(input, desired, gains));
+        match result {
+            Ok(out) => {
+                self.x_d = desired.x;
+                self.last = out;
+                out
+            }
+            Err(fault) => ControlOutput {
+                fault: Some(fault),
+                ..self.last
+            },
+        }
+    }
+
     fn try_step(
         &mut self,
         input: &ControlInput,
+        gains: &Gains,
+    ) -> Result<ControlOutput, ControlFault> {
+        let desired = DesiredMotion::at_rest(self.x_d);
+        self.try_step_with(input, &desired, gains)
+    }
+
+    fn try_step_with(
+        &mut self,
+        input: &ControlInput,
+        desired: &DesiredMotion,
         gains: &Gains,
     ) -> Result<ControlOutput, ControlFault> {
         let q = Vector7::from(input.q_measured);
@@ -192,7 +229,7 @@ impl Controller {
         }
 
         let mut outer = self.outer;
-        let o = outer.step(&self.x_d, &input.wrench_base, gains, dt)?;
+        let o = outer.step_moving(&self.x_d, desired, &input.wrench_base, gains, dt)?;
         let (x, j, j_dot) = self.robot.fk_jacobians(&q, &self.inner.q_dot);
         if !(x.is_finite() & all_finite(j.as_slice()) & all_finite(j_dot.as_slice())) {
             return Err(ControlFault::Numerical {
@@ -214,7 +251,7 @@ impl Controller {
             u: i.u.into(),
             x,
             x_r: o.x_r,
-            x_d: self.x_d,
+            x_d: desired.x,
             x_r_dot: o.x_r_dot,
             x_r_ddot: o.x_r_ddot,
             y_dr: o.y,
@@ -292,4 +329,15 @@ fn check_pose(x: &DualQuaternion) -> Result<DualQuaternion, ControlFault> {
         });
     }
     Ok(*x)
+}
+
+fn check_motion(desired: &DesiredMotion) -> Result<(), ControlFault> {
+    check_pose(&desired.x)?;
+    if desired.x_dot.is_finite() && desired.x_ddot.is_finite() {
+        Ok(())
+    } else {
+        Err(ControlFault::NonFiniteInput {
+            field: InputField::DesiredPose,
+        })
+    }
 }

@@ -25,7 +25,7 @@ mod spd6;
 pub mod stiffness;
 mod wrench;
 
-pub use admittance::{Admittance, Energy, OuterStep, energy_of, representative};
+pub use admittance::{Admittance, DesiredMotion, Energy, OuterStep, energy_of, representative};
 pub use controller::{ControlInput, ControlOutput, Controller, Flags, POSE_UNIT_TOLERANCE};
 pub use error::{ControlFault, GainError, InputField, Stage};
 pub use gains::{

@@ -46,6 +46,35 @@ fn ten_thousand_cycles_allocate_nothing() {
 }
 
 #[test]
+fn ten_thousand_cycles_with_a_moving_desired_pose_allocate_nothing() {
+    let gains = Gains::paper();
+    let robot = Lwr4::with_flange();
+    let x0 = robot.fk(&Vector7::from(Q0));
+    let x1 = x0 * pose([0.2, 0.4, 1.0], 0.3, [0.04, -0.03, 0.02]);
+    let path = motion::Segment::from_limits(&x0, &x1, &motion::Limits::default()).expect("valid");
+    let mut c = Controller::new(robot, Q0, None).expect("valid");
+    let before = alloc_count::allocations_on_this_thread();
+    let mut acc = 0.0;
+    for k in 1..=10_000 {
+        let d = path.evaluate(k as f64 * DT);
+        let desired = control::DesiredMotion {
+            x: d.x,
+            x_dot: d.x_dot,
+            x_ddot: d.x_ddot,
+        };
+        let input = ControlInput {
+            q_measured: c.q_cmd(),
+            wrench_base: Wrench::new(Vector3::new(1.0, -2.0, 0.5), Vector3::zeros()),
+            dt: DT,
+        };
+        acc += c.step_moving(&input, &desired, &gains).energy.total;
+    }
+    let after = alloc_count::allocations_on_this_thread();
+    assert!(acc.is_finite());
+    assert_eq!(after - before, 0, "{} allocations", after - before);
+}
+
+#[test]
 fn counter_sees_allocations() {
     // Guards against a counter that can never fire (allocator not installed).
     let n = alloc_count::allocations_during(|| {
