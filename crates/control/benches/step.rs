@@ -3,11 +3,11 @@
 use std::hint::black_box;
 
 use control::{
-    Admittance, ControlInput, Controller, DampedInverse, Gains, InnerState, Kinematics, Reference,
-    Wrench, inner_step,
+    Admittance, ControlInput, Controller, DampedInverse, DesiredMotion, Gains, InnerState,
+    Kinematics, Reference, Wrench, inner_step,
 };
 use criterion::{Criterion, criterion_group, criterion_main};
-use dq::{Vector3, Vector6, Vector7, q8, q8_dot};
+use dq::{DualQuaternion, Vector3, Vector6, Vector7, q8, q8_dot};
 
 #[path = "support/displaced.rs"]
 mod displaced;
@@ -45,6 +45,34 @@ fn bench(c: &mut Criterion) {
                     q_measured: q_now,
                     ..input
                 }),
+                &gains,
+            ))
+        })
+    });
+
+    // The same cycle with a desired pose that moves (a move through x_d, evaluated mid-way).
+    let x_d_now = moving.x_d();
+    let path = motion::Segment::from_limits(
+        &x_d_now,
+        &(x_d_now * DualQuaternion::from_translation(&Vector3::new(0.05, 0.0, 0.0))),
+        &motion::Limits::default(),
+    )
+    .expect("valid move");
+    let d = path.evaluate(0.4 * path.duration());
+    let desired = DesiredMotion {
+        x: d.x,
+        x_dot: d.x_dot,
+        x_ddot: d.x_ddot,
+    };
+    c.bench_function("full_step_moving", |b| {
+        b.iter(|| {
+            let mut k = moving;
+            black_box(k.step_moving(
+                black_box(&ControlInput {
+                    q_measured: q_now,
+                    ..input
+                }),
+                black_box(&desired),
                 &gains,
             ))
         })
