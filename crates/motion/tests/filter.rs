@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use dq::{DualQuaternion, Quaternion, Vector3};
+use dq::{DualQuaternion, Quaternion};
 use motion::{DEFAULT_NATURAL_FREQUENCY, Desired, FilterMode, Limits, MotionError, StreamFilter};
 
 const DT: f64 = 0.001;
@@ -220,5 +220,4 @@ fn bad_input_is_refused_and_changes_nothing() {
         ..Limits::default()
     };
     assert!(StreamFilter::at_rest(&x0, &bad, 5.0).is_err());
-    let _ = Vector3::zeros();
 }
