@@ -5,8 +5,14 @@
 //! Both work on the session clock (`rt_sys::session_ns`): monotonic, so a step of the wall
 //! clock never looks like a fast robot or a stall.
 
-/// Arrivals in the window [`ArrivalWatch`] compares: 40 sample times (200 ms at 5 ms).
-pub(crate) const ARRIVAL_WINDOW: usize = 40;
+/// Arrivals in the window [`ArrivalWatch`] compares: 200 ms of sample times, at least 40
+/// (200 ms at 5 ms) and at most [`ARRIVAL_WINDOW_MAX`] (200 at 1 ms): long enough that a
+/// hiccup of a few sample times on the way is small against it.
+pub(crate) const ARRIVAL_WINDOW_S: f64 = 0.2;
+/// Fewest arrivals in the window.
+pub(crate) const ARRIVAL_WINDOW_MIN: usize = 40;
+/// Most arrivals in the window (the ring's size).
+pub(crate) const ARRIVAL_WINDOW_MAX: usize = 200;
 /// The window's measurements may arrive this much faster than announced before the rate is a
 /// fault (relative), plus [`ARRIVAL_SLACK_NS`]: the window's span is measured end to end, so
 /// receive jitter counts once, not per arrival.
@@ -37,12 +43,14 @@ pub(crate) struct RateViolation {
 /// backlog was skipped over a long gap) starts the window again: what came before is not
 /// the same stream's pace. Single early or late arrivals (less than half, more than one and
 /// a half sample times after the one before) are counted; a whole window of
-/// [`ARRIVAL_WINDOW`] arrivals faster or slower than announced is a [`RateViolation`], after
-/// which the window starts again.
+/// [`ArrivalWatch::window`] arrivals faster or slower than announced is a [`RateViolation`],
+/// after which the window starts again.
 #[derive(Debug, Clone)]
 pub(crate) struct ArrivalWatch {
     /// `(receive time ns, sample times counted up to it)`, a ring.
-    ring: [(u64, u64); ARRIVAL_WINDOW],
+    ring: [(u64, u64); ARRIVAL_WINDOW_MAX],
+    /// Arrivals compared ([`ARRIVAL_WINDOW_S`] of sample times, within the bounds).
+    window: usize,
     len: usize,
     next: usize,
     counted: u64,
@@ -55,9 +63,17 @@ pub(crate) struct ArrivalWatch {
 }
 
 impl ArrivalWatch {
-    pub(crate) fn new() -> Self {
+    /// For the configured sample time `sample_time_s` (s).
+    pub(crate) fn new(sample_time_s: f64) -> Self {
+        let window = (ARRIVAL_WINDOW_S / sample_time_s).ceil();
+        let window = if window.is_finite() {
+            (window as usize).clamp(ARRIVAL_WINDOW_MIN, ARRIVAL_WINDOW_MAX)
+        } else {
+            ARRIVAL_WINDOW_MIN
+        };
         Self {
-            ring: [(0, 0); ARRIVAL_WINDOW],
+            ring: [(0, 0); ARRIVAL_WINDOW_MAX],
+            window,
             len: 0,
             next: 0,
             counted: 0,
@@ -110,12 +126,12 @@ impl ArrivalWatch {
         }
         self.last = Some((rx_ns, seq));
         self.counted += steps;
-        // Full before this arrival: `oldest` (overwritten now) is ARRIVAL_WINDOW arrivals ago.
-        let full = self.len == ARRIVAL_WINDOW;
+        // Full before this arrival: `oldest` (overwritten now) is `window` arrivals ago.
+        let full = self.len == self.window;
         let oldest = self.ring[self.next];
         self.ring[self.next] = (rx_ns, self.counted);
-        self.next = (self.next + 1) % ARRIVAL_WINDOW;
-        self.len = (self.len + 1).min(ARRIVAL_WINDOW);
+        self.next = (self.next + 1) % self.window;
+        self.len = (self.len + 1).min(self.window);
         if !full {
             return None;
         }
@@ -203,7 +219,7 @@ mod tests {
 
     #[test]
     fn arrivals_at_the_sample_time_pass_with_jitter() {
-        let mut w = ArrivalWatch::new();
+        let mut w = ArrivalWatch::new(0.005);
         for i in 0..1000u64 {
             // ±0.4 ms of jitter.
             let jitter = (i * 7919 % 9) * 100_000;
@@ -218,24 +234,24 @@ mod tests {
 
     #[test]
     fn arrivals_twice_as_fast_as_announced_are_a_violation_within_one_window() {
-        let mut w = ArrivalWatch::new();
-        let v = feed(&mut w, 2_500_000, ARRIVAL_WINDOW + 1, 0).expect("a violation");
+        let mut w = ArrivalWatch::new(0.005);
+        let v = feed(&mut w, 2_500_000, ARRIVAL_WINDOW_MIN + 1, 0).expect("a violation");
         assert!((v.mean_period_s - 0.0025).abs() < 1e-9, "{v:?}");
         assert_eq!(v.announced_s, 0.005);
         assert_eq!(w.early, 0, "2.5 ms is not less than half of 5 ms");
         // 6 % fast stays inside the tolerance.
-        let mut w = ArrivalWatch::new();
+        let mut w = ArrivalWatch::new(0.005);
         assert_eq!(feed(&mut w, 4_700_000, 500, 0), None);
     }
 
     #[test]
     fn lost_measurements_are_not_slow_arrivals_but_an_unannounced_slow_rate_is() {
-        let mut w = ArrivalWatch::new();
+        let mut w = ArrivalWatch::new(0.005);
         for i in 0..200u64 {
             // Every other measurement lost on the way: 10 ms apart, 2 sample times each.
             assert_eq!(w.observe(i * 10 * MS, (2 * i) as u16, 0.005), None);
         }
-        let mut w = ArrivalWatch::new();
+        let mut w = ArrivalWatch::new(0.005);
         let v = feed(&mut w, 10 * MS, 200, 0).expect("a violation");
         assert!((v.mean_period_s - 0.010).abs() < 1e-9, "{v:?}");
         assert!(w.late > 0);
@@ -245,7 +261,7 @@ mod tests {
     fn a_backlog_read_after_a_late_start_and_a_resynced_counter_are_no_rate() {
         // The KRC sent for 3 s before the loop ran: the oldest queued measurement, then the
         // newest 600 sequence numbers later (the backlog skipped), then on at 5 ms.
-        let mut w = ArrivalWatch::new();
+        let mut w = ArrivalWatch::new(0.005);
         assert_eq!(w.observe(0, 100, 0.005), None);
         for i in 0..200u64 {
             let seq = 700u16.wrapping_add(i as u16);
@@ -259,7 +275,7 @@ mod tests {
             );
         }
         // A counter that wraps is one stream.
-        let mut w = ArrivalWatch::new();
+        let mut w = ArrivalWatch::new(0.005);
         for i in 0..200u64 {
             let seq = u16::MAX.wrapping_sub(50).wrapping_add(i as u16);
             assert_eq!(w.observe(i * 5 * MS, seq, 0.005), None, "{i}");
@@ -267,8 +283,27 @@ mod tests {
     }
 
     #[test]
+    fn the_window_is_200_ms_of_sample_times_within_its_bounds() {
+        assert_eq!(ArrivalWatch::new(0.005).window, 40);
+        assert_eq!(ArrivalWatch::new(0.001).window, 200);
+        assert_eq!(ArrivalWatch::new(0.0005).window, ARRIVAL_WINDOW_MAX);
+        assert_eq!(ArrivalWatch::new(0.02).window, ARRIVAL_WINDOW_MIN);
+        // At 1 ms a hiccup of 30 ms on the way (then the measurements at once) is no fault.
+        let mut w = ArrivalWatch::new(0.001);
+        let mut t = 0;
+        for i in 0..1000u64 {
+            t = if (500..530).contains(&i) {
+                530 * MS
+            } else {
+                t.max(i * MS)
+            };
+            assert_eq!(w.observe(t, i as u16, 0.001), None, "{i}");
+        }
+    }
+
+    #[test]
     fn a_restart_forgets_the_window() {
-        let mut w = ArrivalWatch::new();
+        let mut w = ArrivalWatch::new(0.005);
         assert_eq!(feed(&mut w, 5 * MS, 30, 0), None);
         w.restart();
         // A burst after a silence: compared only with what follows it.

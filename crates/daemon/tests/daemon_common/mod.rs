@@ -327,6 +327,24 @@ pub fn no_change(s: String) -> String {
     s
 }
 
+/// The session log the rig's daemon wrote (its first file).
+pub fn first_log(rig: &Rig) -> PathBuf {
+    let logs = rig.dir.path().join("logs");
+    telemetry::naming::list_log_files(&logs)
+        .unwrap()
+        .into_iter()
+        .next()
+        .unwrap_or_else(|| panic!("no log in {}", logs.display()))
+}
+
+/// `dq-admittance replay LOG`'s summary; it must exit 0.
+pub fn replay_summary(log: &std::path::Path) -> String {
+    let out = Command::new(EXE).arg("replay").arg(log).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(out.status.success(), "replay {}: {text}", log.display());
+    text
+}
+
 /// `dq-admittance replay --verify --quiet LOG` must exit 0 and say `bit-exact`.
 pub fn assert_replays_bit_exact(log: &std::path::Path) {
     let out = std::process::Command::new(EXE)

@@ -5,11 +5,11 @@
 //! Needs libfaketime (`apt-get install faketime`); `.ci/run` installs it and runs these.
 
 use std::path::Path;
-use std::process::Command;
+
 use std::time::{Duration, Instant};
 
 use super::daemon_untrusted_krc::{Mode, commanding, start_with};
-use crate::daemon_common::{EXE, f, u};
+use crate::daemon_common::{self, f, u};
 
 const LONG: Duration = Duration::from_secs(120);
 const LIBFAKETIME: &str = "/usr/lib/x86_64-linux-gnu/faketime/libfaketimeMT.so.1";
@@ -75,14 +75,8 @@ fn clock_offset_and_steps_are_no_latency_no_age_and_no_stamp_jump() {
 
     // The log's stamps ran on: receive stamps span what the KRC's clock spans, not an hour
     // more or less, and the summary lists the step.
-    let log = std::fs::read_dir(rig.dir.path().join("logs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .unwrap();
-    let out = Command::new(EXE).arg("replay").arg(&log).output().unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{text}");
+    let log = daemon_common::first_log(&rig);
+    let text = daemon_common::replay_summary(&log);
     assert!(text.contains("wall clock steps: -3600"), "{text}");
     assert!(!text.contains("gaps:"), "{text}");
     let (items, _) = telemetry::read_all(&log).unwrap();

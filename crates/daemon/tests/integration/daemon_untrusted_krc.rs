@@ -462,18 +462,8 @@ fn the_daemon_sees_its_own_stalls_and_names_the_fallback_they_cause() {
         "{stderr}"
     );
     // The log shows both stalls and the gaps they left, in the replay summary.
-    let log = std::fs::read_dir(rig.dir.path().join("logs"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
-        .unwrap();
-    let out = Command::new(EXE)
-        .args(["replay"])
-        .arg(&log)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{text}");
+    let log = daemon_common::first_log(&rig);
+    let text = daemon_common::replay_summary(&log);
     eprintln!("replay summary:\n{text}");
     assert!(text.contains("RT stalls:"), "{text}");
     assert!(text.contains("gaps:"), "{text}");

@@ -106,8 +106,8 @@ impl RtLoop {
             .map_err(|e| RtStartError::Setup(format!("sensor.{e}")))?;
         let window = 2 * settings.config.sensor.rdt_rate_hz.max(1);
         let sources = RobotSources::new(settings.robot);
-        let pacing =
-            (settings.config.realtime.pacing == Pacing::SampleTime).then(ArrivalWatch::new);
+        let pacing = (settings.config.realtime.pacing == Pacing::SampleTime)
+            .then(|| ArrivalWatch::new(settings.config.robot.sample_time_s));
         let timeout_ns =
             super::receive_timeout(settings.config.robot.sample_time_s).as_nanos() as u64;
         let core = CycleCore::new(settings)?;
