@@ -220,6 +220,10 @@ fn displacement_m(s: &MonitorSnapshot) -> f64 {
     .sqrt()
 }
 
+/// Simulated seconds the emulator runs past the demo's length: the daemon's stop (the hold,
+/// then leaving command mode: at most 2 s) happens against a KRC that is still there.
+const EMULATOR_TAIL_S: f64 = 5.0;
+
 /// Runs the demo.
 ///
 /// # Errors
@@ -259,8 +263,13 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     if let Some(s) = &seconds {
         args.extend(["--duration", s]);
     }
-    let settings = fri_emulator::cli::settings_from(args).context("emulator settings")?;
+    let mut settings = fri_emulator::cli::settings_from(args).context("emulator settings")?;
     let run_length_s = settings.run_length_s();
+    if let Some(length) = run_length_s {
+        // The emulator outlives the demo: the daemon stops first, holding and leaving command
+        // mode with the KRC and the box still there (no `robot silent` at the end).
+        settings.config.timing.duration_s = length + EMULATOR_TAIL_S;
+    }
     let (mut emulator, bound) = InProcess::start(settings).context("starting the emulator")?;
     let (fri, netft, http) = (bound.fri, bound.netft, bound.http);
 
@@ -327,7 +336,10 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     while !daemon.is_finished() {
         std::thread::sleep(Duration::from_millis(50));
         let emulator_done = !emulator.running();
-        if emulator_done || started.elapsed() > limit {
+        // The demo's length in the controller's time (cycles), so lockstep ends alike.
+        let demo_done = run_length_s
+            .is_some_and(|length| daemon.snapshot().cycles as f64 * dt_ms >= length * 1000.0);
+        if demo_done || emulator_done || started.elapsed() > limit {
             break;
         }
         if bar.is_shown() {
@@ -354,9 +366,11 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         let state = daemon.side.state.lock().ok()?;
         Some((addr, state.live.to_json()))
     });
+    // The daemon first (it decelerates to a hold and leaves command mode while the KRC still
+    // answers), then the emulator.
     daemon.shutdown();
-    let _ = emulator.stop();
     let outcome = daemon.wait();
+    let _ = emulator.stop();
     let _ = std::fs::remove_dir_all(&work);
     Ok(DemoSummary {
         snapshot,

@@ -6,6 +6,7 @@ mod cli_kinematics;
 mod cli_margin;
 mod cli_ranges;
 mod demo_live;
+mod demo_stop;
 mod experiment_cli;
 mod experiment_equivalence;
 mod experiment_stack;

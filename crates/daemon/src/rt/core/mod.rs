@@ -229,6 +229,12 @@ impl CycleCore {
         &self.record
     }
 
+    /// True while the loop answers no measurement on purpose (a shutdown with the auto KRL
+    /// convention lets the KRC leave command mode by its own timing supervision).
+    pub fn deliberately_silent(&self) -> bool {
+        self.silent
+    }
+
     /// True once a shutdown has completed (the loop should end).
     pub fn stop_requested(&self) -> bool {
         self.stop_requested

@@ -17,10 +17,17 @@ impl RtLoop {
         (self.core.settings().config.robot.sample_time_s * 1e9) as u64
     }
 
+    /// A simulator in lockstep advances (measurements, the box's records) only for an
+    /// answer: while the loop answers none on purpose (the auto KRL stop), its world stands
+    /// still, and neither the robot's silence nor a waiting sensor is judged.
+    pub(super) fn world_paused(&self) -> bool {
+        self.pacing.is_none() && self.core.deliberately_silent()
+    }
+
     /// Robot liveness at `now_ns`: silence is the time since the last measurement from the
     /// session's KRC, whatever else arrives on the socket.
     pub(super) fn robot_liveness(&mut self, now_ns: u64) {
-        if self.robot_silent || self.last_measurement_ns == 0 {
+        if self.robot_silent || self.last_measurement_ns == 0 || self.world_paused() {
             return;
         }
         let since = now_ns.saturating_sub(self.last_measurement_ns);

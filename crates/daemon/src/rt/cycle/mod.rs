@@ -259,7 +259,9 @@ impl RtLoop {
     /// and a shutdown that waits for a KRC no longer there gives up.
     fn between_cycles(&mut self, now: u64) {
         self.robot_liveness(now);
-        if now.saturating_sub(self.sensor_serviced_ns) >= self.period_ns() / 2 {
+        if now.saturating_sub(self.sensor_serviced_ns) >= self.period_ns() / 2
+            && !self.world_paused()
+        {
             self.sensor_serviced_ns = now;
             self.drain_sensor(now);
             self.sensor_link(now);

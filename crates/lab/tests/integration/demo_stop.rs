@@ -1,0 +1,43 @@
+//! The demo stops the daemon before the emulator: the daemon's hold and its exit from command
+//! mode happen with the KRC and the box still there, so the end of a demo says nothing of a
+//! silent robot or a waiting sensor, and the log's stop is in order.
+
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_dq-lab");
+
+fn demo(extra: &[&str]) -> String {
+    let logs = tempfile::tempdir().unwrap();
+    let out = Command::new(BIN)
+        .args(["demo", "--seconds", "3"])
+        .args(extra)
+        .arg("--log-dir")
+        .arg(logs.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(stdout.contains("faults:            none"), "{stdout}");
+    // The log ends with the stop: the controller's last state change is logged.
+    let files = telemetry::naming::list_log_files(logs.path()).unwrap();
+    let (items, report) = telemetry::read_all(&files[0]).unwrap();
+    assert!(report.complete, "{report:?}");
+    let stopped = items.iter().any(|i| {
+        matches!(i, telemetry::LogItem::Event(e)
+            if e.kind == telemetry::EventKind::ControllerStateChanged { from: 4, to: 5 })
+    });
+    assert!(stopped, "no stopping -> stopped in the log");
+    stderr
+}
+
+#[test]
+fn a_demo_ends_without_robot_silent_or_sensor_waiting() {
+    for mode in [&["--lockstep"][..], &[][..]] {
+        let stderr = demo(mode);
+        for warning in ["robot silent", "sensor waiting", "warning"] {
+            assert!(!stderr.contains(warning), "{mode:?}: {warning}: {stderr}");
+        }
+        assert!(stderr.contains("stopping -> stopped"), "{mode:?}: {stderr}");
+    }
+}
