@@ -23,6 +23,9 @@ pub struct EventNotes {
     pub clock_steps: (u64, Option<f64>),
 }
 
+/// A stall at least this long is a journal warning (shorter ones are info), ms.
+const STALL_WARN_MS: u64 = 100;
+
 /// Foreign senders listed in [`EventNotes`] (the RT thread tracks 8).
 const FOREIGN_LISTED: usize = 8;
 
@@ -43,13 +46,25 @@ impl Journal {
                 missed_cycles,
             } => {
                 self.notes.last_stall = Some((ev.cycle, gap_ms, missed_cycles, ev.stamp_ns));
-                tracing::warn!(
-                    cycle = ev.cycle,
-                    gap_ms,
-                    missed_cycles,
-                    "RT thread stalled for {gap_ms} ms before cycle {}: {missed_cycles} cycles went unanswered (the KRC may fall back out of command mode)",
-                    ev.cycle
-                );
+                // Short gaps are a loaded machine without real-time settings more often than
+                // a fault: said, counted and logged, but a warning only from STALL_WARN_MS.
+                if gap_ms >= STALL_WARN_MS {
+                    tracing::warn!(
+                        cycle = ev.cycle,
+                        gap_ms,
+                        missed_cycles,
+                        "RT thread stalled for {gap_ms} ms before cycle {}: {missed_cycles} cycles went unanswered (the KRC may fall back out of command mode)",
+                        ev.cycle
+                    );
+                } else {
+                    tracing::info!(
+                        cycle = ev.cycle,
+                        gap_ms,
+                        missed_cycles,
+                        "RT thread stalled for {gap_ms} ms before cycle {}: {missed_cycles} cycles went unanswered",
+                        ev.cycle
+                    );
+                }
             }
             EventKind::ForeignSender {
                 ip: [a, b, c, d],

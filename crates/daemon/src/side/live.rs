@@ -15,7 +15,7 @@
 //! the SDK's own outbox of [`CLIENT_BACKLOG`] messages; when a client does not keep up, the
 //! SDK drops its oldest messages (that client's alone, not counted by the SDK).
 
-use std::net::{IpAddr, SocketAddr};
+use std::net::SocketAddr;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -322,15 +322,20 @@ async fn serve(
         channels,
         stats: stats.clone(),
     });
-    // An IP literal, so the SDK's bind needs no name lookup (which would start a thread).
-    let host = match bind.ip() {
-        IpAddr::V4(a) => a.to_string(),
-        IpAddr::V6(a) => format!("[{a}]"),
+    // The live view's address is the front door (every client's name for the protocol,
+    // `live_proxy`); the SDK's server listens behind it on an internal loopback port. An IP
+    // literal, so the SDK's bind needs no name lookup (which would start a thread).
+    let public = match tokio::net::TcpListener::bind(bind).await {
+        Ok(l) => l,
+        Err(e) => {
+            let _ = ready.send(Err(format!("live view on {bind}: {e}")));
+            return;
+        }
     };
     let started = WebSocketServer::new()
         .name("dq-admittance")
         .context(&ctx)
-        .bind(host, bind.port())
+        .bind(std::net::Ipv4Addr::LOCALHOST.to_string(), 0)
         .message_backlog_size(CLIENT_BACKLOG)
         .listener(listener.clone())
         .start()
@@ -342,10 +347,18 @@ async fn serve(
             return;
         }
     };
-    let addr = SocketAddr::new(bind.ip(), server.port());
+    let internal = SocketAddr::from((std::net::Ipv4Addr::LOCALHOST, server.port()));
+    let addr = match public.local_addr() {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = ready.send(Err(format!("live view on {bind}: {e}")));
+            return;
+        }
+    };
     if ready.send(Ok(addr)).is_err() {
         return;
     }
+    let front = tokio::spawn(super::live_proxy::serve(public, internal));
     let mut tick = tokio::time::interval(TICK);
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
@@ -362,6 +375,7 @@ async fn serve(
             _ = &mut stopped => break,
         }
     }
+    front.abort();
     stats.subscribed.store(0, Ordering::Relaxed);
     let _ = tokio::time::timeout(STOP_TIMEOUT, server.stop().wait()).await;
 }

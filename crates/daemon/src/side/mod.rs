@@ -9,6 +9,7 @@ pub mod control_socket;
 mod journal;
 pub mod launch;
 pub mod live;
+mod live_proxy;
 mod liveness;
 mod log;
 mod log_watch;

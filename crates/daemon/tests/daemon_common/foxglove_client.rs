@@ -1,6 +1,6 @@
 //! A small Foxglove WebSocket client for the live view's tests (daemon and demo): connects
 //! with the `foxglove.sdk.v1` subprotocol (the Foxglove SDK's name for what was
-//! `foxglove.websocket.v1`: the same messages; its server accepts only the new name), reads
+//! `foxglove.websocket.v1`: the same messages; the live view accepts both), reads
 //! `serverInfo` and the advertised
 //! channels, subscribes, and splits the binary `messageData` frames; the payloads are decoded
 //! by the tests with the telemetry crate's own decoders. Every read is bounded in time.
@@ -18,6 +18,12 @@ pub const SUBPROTOCOL: &str = "foxglove.sdk.v1";
 
 /// The HTTP status of a WebSocket handshake offering only `subprotocol` (101: accepted).
 pub fn handshake_status(addr: SocketAddr, subprotocol: &str) -> u16 {
+    handshake(addr, subprotocol).0
+}
+
+/// The HTTP status of a WebSocket handshake offering only `subprotocol`, and the subprotocol
+/// the server's answer names.
+pub fn handshake(addr: SocketAddr, subprotocol: &str) -> (u16, Option<String>) {
     let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5)).expect("connect");
     stream
         .set_read_timeout(Some(Duration::from_secs(5)))
@@ -27,10 +33,15 @@ pub fn handshake_status(addr: SocketAddr, subprotocol: &str) -> u16 {
         "Sec-WebSocket-Protocol",
         HeaderValue::from_str(subprotocol).unwrap(),
     );
+    let named = |h: &tungstenite::http::HeaderMap| {
+        h.get("Sec-WebSocket-Protocol")
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_owned)
+    };
     match tungstenite::client(request, stream) {
-        Ok((_, response)) => response.status().as_u16(),
+        Ok((_, response)) => (response.status().as_u16(), named(response.headers())),
         Err(tungstenite::HandshakeError::Failure(tungstenite::Error::Http(r))) => {
-            r.status().as_u16()
+            (r.status().as_u16(), named(r.headers()))
         }
         Err(e) => panic!("handshake: {e}"),
     }
@@ -63,6 +74,11 @@ impl FoxgloveClient {
     /// Connects, checks the subprotocol, reads `serverInfo` and the advertisements until
     /// `expect_channels` channels are known (at most 20 s).
     pub fn connect(addr: SocketAddr, expect_channels: usize) -> Self {
+        Self::connect_offering(addr, expect_channels, SUBPROTOCOL)
+    }
+
+    /// [`Self::connect`] offering only `subprotocol`.
+    pub fn connect_offering(addr: SocketAddr, expect_channels: usize, subprotocol: &str) -> Self {
         let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5)).expect("connect");
         stream
             .set_read_timeout(Some(Duration::from_millis(200)))
@@ -73,7 +89,7 @@ impl FoxgloveClient {
         let mut request = format!("ws://{addr}").into_client_request().unwrap();
         request.headers_mut().insert(
             "Sec-WebSocket-Protocol",
-            HeaderValue::from_static(SUBPROTOCOL),
+            HeaderValue::from_str(subprotocol).unwrap(),
         );
         let (ws, response) = tungstenite::client(request, stream).expect("websocket handshake");
         assert_eq!(
@@ -81,7 +97,7 @@ impl FoxgloveClient {
                 .headers()
                 .get("Sec-WebSocket-Protocol")
                 .and_then(|v| v.to_str().ok()),
-            Some(SUBPROTOCOL)
+            Some(subprotocol)
         );
         let mut client = Self {
             ws,

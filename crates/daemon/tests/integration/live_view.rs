@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::net::{SocketAddr, TcpListener};
 use std::time::{Duration, Instant};
 
-use daemon_common::foxglove_client::{Data, FoxgloveClient, addr_of, handshake_status};
+use daemon_common::foxglove_client::{Data, FoxgloveClient, addr_of, handshake, handshake_status};
 use daemon_common::{LONG_PUSH, Rig, RigOptions, u, write_scenario};
 use serde_json::Value;
 use telemetry::cdr::CdrReader;
@@ -96,10 +96,25 @@ fn the_live_view_serves_the_log_topics_and_they_decode() {
     let rig = rig(scenarios.path(), &daemon_common::no_change);
     let addr = live_addr(&rig);
     assert!(addr.ip().is_loopback() && addr.port() != 0, "{addr}");
-    // The SDK's server speaks the protocol under its current name only; a client that offers
-    // nothing else (the old name) is refused at the handshake.
-    assert_eq!(handshake_status(addr, "foxglove.sdk.v1"), 101);
-    assert_eq!(handshake_status(addr, "foxglove.websocket.v1"), 400);
+    // Every name of the protocol, each offered alone, is accepted and answered by that name
+    // (the old one too: Foxglove Studio 1.48, Lichtblick before its rename, ws-protocol's
+    // client); anything else is refused at the handshake.
+    for name in [
+        "foxglove.sdk.v1",
+        "foxglove.sdk.v1.1",
+        "foxglove.websocket.v1",
+    ] {
+        assert_eq!(
+            handshake(addr, name),
+            (101, Some(name.to_owned())),
+            "{name}"
+        );
+    }
+    assert_eq!(handshake_status(addr, "foxglove.websocket.v2"), 400);
+    // A client of the old name gets the channels as a current one does.
+    let legacy = FoxgloveClient::connect_offering(addr, CHANNELS.len(), "foxglove.websocket.v1");
+    assert_eq!(legacy.channels.len(), CHANNELS.len());
+    drop(legacy);
     let mut client = FoxgloveClient::connect(addr, CHANNELS.len());
     // Every channel of the log, with the log's schema and encoding.
     for spec in &CHANNELS {

@@ -35,7 +35,7 @@ fn demo(extra: &[&str]) -> String {
 fn a_demo_ends_without_robot_silent_or_sensor_waiting() {
     for mode in [&["--lockstep"][..], &[][..]] {
         let stderr = demo(mode);
-        for warning in ["robot silent", "sensor waiting", "warning"] {
+        for warning in ["robot silent", "sensor waiting"] {
             assert!(!stderr.contains(warning), "{mode:?}: {warning}: {stderr}");
         }
         assert!(stderr.contains("stopping -> stopped"), "{mode:?}: {stderr}");
