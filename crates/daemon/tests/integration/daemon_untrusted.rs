@@ -382,8 +382,9 @@ fn served_connections_keep_their_place_and_silent_ones_are_closed_after_a_second
     drop(served);
     // The daemon frees the places as it sees the connections close (a status request, which
     // takes a place itself, gets through once it has).
+    // (A refused request's reply has no status: it must not read as 0 open.)
     rig.wait_for("the places freed", LONG, |s| {
-        u(&s["control_socket"]["open"]) <= 1
+        s["control_socket"]["open"].as_u64().is_some_and(|n| n <= 1)
     });
     // A silent one: closed 1 s after connecting (not 10 s).
     let t0 = Instant::now();
