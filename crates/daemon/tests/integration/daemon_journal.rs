@@ -129,13 +129,15 @@ fn faults_reach_the_journal_as_errors_with_their_fields_and_routine_is_below_war
     assert_eq!(notice("running"), Some(6), "{entries:?}");
     // `journalctl -p warning` lists the fault; of the rest, only a machine without real-time
     // scheduling adds its warning, and a busy one may pause the lockstep emulator for longer
-    // than the 5 sample times after which a robot is reported silent (a real warning).
+    // than the 5 sample times after which a robot is reported silent, or the daemon itself
+    // for 100 ms or more (real warnings both).
     for e in entries.iter().filter(|e| priority(e) <= 4) {
         let m = field(e, "MESSAGE").unwrap_or_default();
         assert!(
             field(e, "FAULT_KIND").is_some()
                 || m.starts_with("real time not available")
-                || m.starts_with("robot silent"),
+                || m.starts_with("robot silent")
+                || m.starts_with("RT thread stalled"),
             "a warning that is not a fault: {e:?}"
         );
     }

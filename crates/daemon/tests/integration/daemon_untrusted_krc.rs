@@ -21,6 +21,11 @@ const LONG: Duration = Duration::from_secs(120);
 /// The proxy gives up after this long whatever the test does (every loop is bounded).
 const PROXY_LIFETIME: Duration = Duration::from_secs(300);
 
+/// One real-time rig of these tests at a time: each is an emulator cycling at 2.5-5 ms, a
+/// daemon and a proxy, and side by side on 2 cores they would load the machine for the
+/// suite's other timing-sensitive tests.
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
 /// What the proxy does to the measurements it forwards.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Mode {
@@ -45,11 +50,14 @@ pub(crate) struct Proxy {
     forwarded: Arc<AtomicU64>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
+    /// Held for the test's life ([`ONE_AT_A_TIME`]; a panicked test's is taken over).
+    _turn: std::sync::MutexGuard<'static, ()>,
 }
 
 impl Proxy {
-    /// A proxy on 127.0.0.1 (port 0) in front of the emulator's FRI socket `krc`.
-    fn start(krc: SocketAddr) -> Proxy {
+    /// A proxy on 127.0.0.1 (port 0) in front of the emulator's FRI socket `krc`, holding
+    /// the test's `turn`.
+    fn start(krc: SocketAddr, turn: std::sync::MutexGuard<'static, ()>) -> Proxy {
         let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
         socket
             .set_read_timeout(Some(Duration::from_millis(5)))
@@ -108,6 +116,7 @@ impl Proxy {
             forwarded,
             stop,
             thread: Some(thread),
+            _turn: turn,
         }
     }
 
@@ -147,8 +156,9 @@ pub(crate) fn start_with(
     }
     args.extend(["--quiet".into(), "--duration".into(), "2000".into()]);
     args.extend(["--sample-time".into(), emulator_dt.to_string()]);
+    let turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (emulator, bound) = start_emulator(&args);
-    let proxy = Proxy::start(bound.fri);
+    let proxy = Proxy::start(bound.fri, turn);
     proxy.set(mode);
     let text = daemon_common::config_text(dir.path());
     let config_path = dir.path().join("dq-admittance.toml");
