@@ -111,6 +111,26 @@ pub fn lockstep_pacing(text: &str) -> String {
     text.replacen(shipped, "\npacing = \"lockstep\"\n", 1)
 }
 
+/// `command` as `dq-admittance run` with the config at `config`, the box's RDT and web
+/// addresses, the robot's address and the KRL convention, the FRI port picked by the OS.
+pub fn run_args<'c>(
+    command: &'c mut Command,
+    config: &std::path::Path,
+    netft: SocketAddr,
+    http: SocketAddr,
+    robot: &str,
+    krl: &str,
+) -> &'c mut Command {
+    command
+        .arg("run")
+        .arg("--config")
+        .arg(config)
+        .args(["--fri-bind", "127.0.0.1:0"])
+        .args(["--netft", &netft.to_string()])
+        .args(["--netft-http", &http.to_string()])
+        .args(["--robot-address", robot, "--krl", krl])
+}
+
 impl Rig {
     pub fn start(o: RigOptions<'_>) -> Rig {
         let dir = tempfile::tempdir().unwrap();
@@ -171,21 +191,17 @@ impl Rig {
                 command.stderr(Stdio::piped());
             }
         }
-        let daemon = command
-            .arg("run")
-            .arg("--config")
-            .arg(&config_path)
-            .args(["--fri-bind", "127.0.0.1:0"])
-            .args([
-                "--netft",
-                &netft.to_string(),
-                "--netft-http",
-                &http.to_string(),
-            ])
-            .args(["--robot-address", &fri.to_string()])
-            .args(["--krl", if o.stanford { "stanford" } else { "auto" }])
-            .spawn()
-            .unwrap();
+        let krl = if o.stanford { "stanford" } else { "auto" };
+        let daemon = run_args(
+            &mut command,
+            &config_path,
+            netft,
+            http,
+            &fri.to_string(),
+            krl,
+        )
+        .spawn()
+        .unwrap();
         let socket = dir.path().join("control.sock");
         let mut rig = Rig {
             emulator,

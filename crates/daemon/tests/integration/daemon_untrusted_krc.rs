@@ -165,19 +165,21 @@ pub(crate) fn start_with(
     std::fs::write(&config_path, &text).unwrap();
     let robot = robot_address.map_or(proxy.addr.to_string(), str::to_owned);
     let stderr = std::fs::File::create(dir.path().join("stderr.log")).unwrap();
-    let daemon = Command::new(EXE)
+    let mut command = Command::new(EXE);
+    command
         .envs(env.iter().map(|(k, v)| (k, v)))
-        .arg("run")
-        .arg("--config")
-        .arg(&config_path)
-        .args(["--fri-bind", "127.0.0.1:0"])
-        .args(["--netft", &bound.netft.to_string()])
-        .args(["--netft-http", &bound.http.to_string()])
-        .args(["--robot-address", &robot, "--krl", "auto"])
         .stdout(Stdio::null())
-        .stderr(stderr)
-        .spawn()
-        .unwrap();
+        .stderr(stderr);
+    let daemon = daemon_common::run_args(
+        &mut command,
+        &config_path,
+        bound.netft,
+        bound.http,
+        &robot,
+        "auto",
+    )
+    .spawn()
+    .unwrap();
     let socket = dir.path().join("control.sock");
     let mut rig = Rig {
         emulator,
