@@ -29,10 +29,50 @@ const STALL_WARN_MS: u64 = 100;
 /// Foreign senders listed in [`EventNotes`] (the RT thread tracks 8).
 const FOREIGN_LISTED: usize = 8;
 
+/// The latched fault as the RT thread published it: bits, joint (0-based), value, limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct FaultDetail {
+    pub(super) bits: u32,
+    pub(super) joint: Option<u64>,
+    pub(super) value: f64,
+    pub(super) limit: f64,
+}
+
+impl FaultDetail {
+    /// From the monitor's fault fields (`None`: no fault latched).
+    pub(super) fn of(s: &crate::rt::MonitorSnapshot) -> Option<Self> {
+        use crate::rt::monitor::f64_of;
+        (s.fault_bits != 0).then(|| Self {
+            bits: u32::try_from(s.fault_bits).unwrap_or(u32::MAX),
+            joint: s.fault_joint.checked_sub(1),
+            value: f64_of(s.fault_value),
+            limit: f64_of(s.fault_limit),
+        })
+    }
+
+    /// `, joint 3, value 199.94, limit 0.8` (the parts that are known).
+    fn text(&self) -> String {
+        let mut t = String::new();
+        if let Some(j) = self.joint {
+            t.push_str(&format!(", joint {j}"));
+        }
+        if self.value.is_finite() {
+            t.push_str(&format!(", value {}", self.value));
+        }
+        if self.limit.is_finite() {
+            t.push_str(&format!(", limit {}", self.limit));
+        }
+        t
+    }
+}
+
 /// Says the RT thread's events on the journal and keeps [`EventNotes`].
 #[derive(Debug, Default)]
 pub(super) struct Journal {
     pub(super) notes: EventNotes,
+    /// The fault latched now, as last published (a `Fault` event names its joint and values
+    /// from it when the bits agree).
+    pub(super) fault: Option<FaultDetail>,
 }
 
 impl Journal {
@@ -99,6 +139,11 @@ impl Journal {
 
     fn fault(&self, ev: &Event, flags: u32) {
         let cycle = ev.cycle;
+        let detail = self
+            .fault
+            .filter(|f| f.bits == flags)
+            .map(|f| f.text())
+            .unwrap_or_default();
         let kind = fault_names(u64::from(flags));
         let after_stall = self
             .notes
@@ -109,13 +154,13 @@ impl Journal {
                 tracing::error!(
                     cycle,
                     fault_kind = kind.as_str(),
-                    "FAULT {kind} at cycle {cycle}: the KRC fell back out of command mode after the RT thread stalled for {gap_ms} ms before cycle {at} ({missed} cycles unanswered); holding; `dq-admittance clear-fault` to resume"
+                    "FAULT {kind} at cycle {cycle}{detail}: the KRC fell back out of command mode after the RT thread stalled for {gap_ms} ms before cycle {at} ({missed} cycles unanswered); holding; `dq-admittance clear-fault` to resume"
                 );
             }
             _ => tracing::error!(
                 cycle,
                 fault_kind = kind.as_str(),
-                "FAULT {kind} at cycle {cycle}: holding; `dq-admittance clear-fault` to resume"
+                "FAULT {kind} at cycle {cycle}{detail}: holding; `dq-admittance clear-fault` to resume"
             ),
         }
     }

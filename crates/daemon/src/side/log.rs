@@ -22,6 +22,7 @@ use telemetry::{CycleRecord, Event, EventKind, LogOptions, MessageTap, SessionLo
 use super::log_watch::{FileWatch, LINK_CHECK_EVERY};
 use super::{ReloadOutcome, SideOutcome};
 use crate::config::Config;
+use crate::rt::Monitor;
 
 /// The robot description attached to every log file.
 const URDF: &str = include_str!("../../../../config/lwr4plus.urdf");
@@ -250,17 +251,22 @@ impl Logger {
     /// Drains both channels in log-time order: before each record, every event already sent.
     /// The RT thread sends a cycle's events before its record, so they are all here by then;
     /// the writer puts each one between the cycles its stamp falls between.
-    pub(super) fn drain(&mut self, records: &Receiver<CycleRecord>, events: &Receiver<Event>) {
-        self.take_events(events);
+    pub(super) fn drain(
+        &mut self,
+        records: &Receiver<CycleRecord>,
+        events: &Receiver<Event>,
+        monitor: &Monitor,
+    ) {
+        self.take_events(events, monitor);
         while let Ok(rec) = records.try_recv() {
-            self.take_events(events);
+            self.take_events(events, monitor);
             if let Some(w) = self.writer.as_mut()
                 && let Err(e) = w.write_cycle(&rec)
             {
                 self.fail(&e);
             }
         }
-        self.take_events(events);
+        self.take_events(events, monitor);
         let until = crate::rt::sys::session_ns().saturating_sub(EVENT_HOLD_NS);
         if let Some(w) = self.writer.as_mut()
             && let Err(e) = w.release_events(until)
@@ -376,8 +382,13 @@ impl Logger {
         }
     }
 
-    fn take_events(&mut self, events: &Receiver<Event>) {
+    /// The events waiting, to the journal and the log. A fault's joint and values come from
+    /// `monitor`, which the RT thread updates before it sends the event.
+    fn take_events(&mut self, events: &Receiver<Event>, monitor: &Monitor) {
         while let Ok(ev) = events.try_recv() {
+            if matches!(ev.kind, EventKind::Fault { .. }) {
+                self.journal.fault = super::journal::FaultDetail::of(&monitor.snapshot());
+            }
             self.journal.event(&ev);
             self.event(&ev);
         }

@@ -317,7 +317,7 @@ async fn side_loop(
                         }
                     }
                 }
-                logger.drain(&records, &events);
+                logger.drain(&records, &events, &monitor);
                 if let Some(step_s) = clock.poll() {
                     logger.clock_stepped(step_s);
                 }
@@ -408,7 +408,7 @@ async fn side_loop(
         }
     }
     let _ = rt_thread.join();
-    logger.drain(&records, &events);
+    logger.drain(&records, &events, &monitor);
     notifier.notify("STOPPING=1");
     let outcome = logger.finish();
     if let Ok(mut s) = state.lock() {

@@ -250,10 +250,12 @@ fn a_joint_off_by_1_rad_or_at_1e30_faults_named_with_the_joint_and_holds() {
         "{later}"
     );
     assert_eq!(later["state"], "fault", "{later}");
-    assert!(
-        stderr_of(&mut rig).contains(&format!("FAULT {kind}")),
-        "the journal names the fault"
-    );
+    let stderr = stderr_of(&mut rig);
+    let line = stderr
+        .lines()
+        .find(|l| l.contains(&format!("FAULT {kind} at cycle")))
+        .unwrap_or_else(|| panic!("the journal names the fault: {stderr}"));
+    assert!(line.contains(", joint 3, value "), "{line}");
 
     // Clean again: clear-fault resumes; then one measurement with a joint at 1e30.
     proxy.set(Mode::Pass);

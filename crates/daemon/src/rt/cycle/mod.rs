@@ -171,10 +171,11 @@ impl RtLoop {
         });
     }
 
-    /// Hands the core's events to the side thread and publishes its counters.
+    /// Publishes the core's counters, then hands its events to the side thread (so the side
+    /// sees a fault's values with its event).
     fn publish(&self, events: &EventList) {
-        self.send_events(events);
         self.monitor.publish_core(&self.core.counters());
+        self.send_events(events);
     }
 
     /// Hands the core's events to the side thread (a full channel drops them).
@@ -329,11 +330,12 @@ impl RtLoop {
             AnswerMode::OnArrival => self.answer_on_arrival(msr, source, rx_ns),
             AnswerMode::Ahead => self.answer_ahead(msr, source, rx_ns),
         };
-        // Off the answer's path from here on.
-        self.send_events(&outcome.events);
-        self.sensor_link(sent_ns);
+        // Off the answer's path from here on. The counters before the events: the side
+        // names a fault's joint and values from them when its event arrives.
         self.core.finish_cycle(msr);
         self.monitor.publish_core(&self.core.counters());
+        self.send_events(&outcome.events);
+        self.sensor_link(sent_ns);
         self.last_msr = Some(*msr);
         self.arrival.observe(rx_ns);
         self.deadline_misses += u64::from(outcome.lost_measurements);
