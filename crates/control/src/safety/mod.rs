@@ -174,6 +174,16 @@ pub const MEASURED_STEP_SLACK_RAD: f64 = 0.002;
 /// leaves room for a slow servo and a joint that was pushed, and none for a corrupt value.
 pub const TRACKING_TOLERANCE_RAD: f64 = 0.1;
 
+/// Builds the faults of cycle `cycle`: `(kind, value, limit)` to a [`Fault`].
+fn fault_at(cycle: u64) -> impl Fn(FaultKind, f64, f64) -> Fault {
+    move |kind, value, limit| Fault {
+        kind,
+        cycle,
+        value,
+        limit,
+    }
+}
+
 /// A latched violation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fault {
@@ -360,12 +370,7 @@ impl Supervisor {
 
     /// Checks the measured inputs; latches and returns the first violation.
     pub fn check_inputs(&mut self, cycle: u64, input: &PreCheck) -> Option<Fault> {
-        let fault = |kind, value, limit| Fault {
-            kind,
-            cycle,
-            value,
-            limit,
-        };
+        let fault = fault_at(cycle);
         let found = if input.fallback {
             Some(fault(FaultKind::Fallback, f64::NAN, f64::NAN))
         } else if !input.quality_ok {
@@ -391,12 +396,7 @@ impl Supervisor {
     /// command can move them, near the last command.
     fn check_measured_joints(&self, cycle: u64, input: &PreCheck) -> Option<Fault> {
         let c = &self.config;
-        let fault = |kind, value, limit| Fault {
-            kind,
-            cycle,
-            value,
-            limit,
-        };
+        let fault = fault_at(cycle);
         // j indexes several parallel per-joint arrays and names the joint in the fault.
         #[allow(clippy::needless_range_loop)]
         for j in 0..7 {
@@ -442,12 +442,7 @@ impl Supervisor {
     fn check_wrench(&self, cycle: u64, w: &Wrench) -> Option<Fault> {
         let f = w.force.norm();
         let t = w.torque.norm();
-        let fault = |kind, value, limit| Fault {
-            kind,
-            cycle,
-            value,
-            limit,
-        };
+        let fault = fault_at(cycle);
         if !(f.is_finite() && t.is_finite()) {
             Some(fault(FaultKind::NonFinite, f64::NAN, f64::NAN))
         } else if f > self.config.max_force {
@@ -480,12 +475,7 @@ impl Supervisor {
         dt: f64,
     ) -> Option<Fault> {
         let c = &self.config;
-        let fault = |kind, value, limit| Fault {
-            kind,
-            cycle,
-            value,
-            limit,
-        };
+        let fault = fault_at(cycle);
         let finite = out.q_cmd.iter().chain(&out.qdot_cmd).all(|v| v.is_finite())
             && out.x_r.is_finite()
             && out.x_d.is_finite();

@@ -9,6 +9,16 @@ fn event(cycle: u64, kind: EventKind) -> Event {
     }
 }
 
+/// A cycle record of `cycle` with the fault flags `flags`.
+fn record(cycle: u64, flags: u32) -> CycleRecord {
+    let mut rec = CycleRecord {
+        cycle,
+        ..CycleRecord::default()
+    };
+    rec.output.fault_flags = flags;
+    rec
+}
+
 /// 101 stale-sensor faults, each re-latched in the cycle after its clear: the records'
 /// fault flags never drop to 0, so only the events tell them apart.
 #[test]
@@ -18,11 +28,7 @@ fn every_fault_occurrence_is_counted_with_its_first_and_last_cycle() {
     let mut scan = Scan::default();
     let mut last: Option<CycleRecord> = None;
     for cycle in 1..=300u64 {
-        let mut rec = CycleRecord {
-            cycle,
-            ..CycleRecord::default()
-        };
-        rec.output.fault_flags = if cycle >= 10 { stale } else { 0 };
+        let rec = record(cycle, if cycle >= 10 { stale } else { 0 });
         scan.cycle(&rec, last.as_ref());
         last = Some(rec);
         if (10..=210).contains(&cycle) && cycle % 2 == 0 {
@@ -70,16 +76,9 @@ fn without_fault_events_the_records_transitions_are_counted() {
     let mut scan = Scan::default();
     let mut last: Option<CycleRecord> = None;
     for cycle in 1..=40u64 {
-        let mut rec = CycleRecord {
-            cycle,
-            ..CycleRecord::default()
-        };
         // Latched at 5, cleared at 15, latched again at 25.
-        rec.output.fault_flags = if (5..15).contains(&cycle) || cycle >= 25 {
-            stale
-        } else {
-            0
-        };
+        let latched = (5..15).contains(&cycle) || cycle >= 25;
+        let rec = record(cycle, if latched { stale } else { 0 });
         scan.cycle(&rec, last.as_ref());
         last = Some(rec);
     }

@@ -213,22 +213,28 @@ impl Rig {
         };
         // The daemon bound its FRI port itself; its status says which (then the emulator
         // starts cycling towards it).
+        let fri_bind = rig.daemon_fri_bind();
+        rig.emulator.connect(fri_bind);
+        rig
+    }
+
+    /// The FRI address the daemon bound (port 0 resolved), once its status says it (at most
+    /// 60 s); panics with its stderr if it exits first.
+    pub fn daemon_fri_bind(&mut self) -> SocketAddr {
         let t0 = Instant::now();
-        let fri_bind = loop {
-            if let Some(a) = rig.try_status().and_then(|s| fri_bind(&s)) {
-                break a;
+        loop {
+            if let Some(a) = self.try_status().and_then(|s| fri_bind(&s)) {
+                return a;
             }
             assert!(
                 t0.elapsed() < Duration::from_secs(60),
                 "daemon did not come up"
             );
-            if let Ok(Some(s)) = rig.daemon.try_wait() {
-                panic!("daemon exited early: {s}: {}", rig.daemon_stderr());
+            if let Ok(Some(s)) = self.daemon.try_wait() {
+                panic!("daemon exited early: {s}: {}", self.daemon_stderr());
             }
             std::thread::sleep(Duration::from_millis(20));
-        };
-        rig.emulator.connect(fri_bind);
-        rig
+        }
     }
 
     pub fn daemon_stderr(&mut self) -> String {

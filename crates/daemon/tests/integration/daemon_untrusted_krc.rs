@@ -189,14 +189,8 @@ pub(crate) fn start_with(
         config_path,
         config_text: text,
     };
-    let up = rig.wait_for("the daemon's FRI address", LONG, |s| {
-        daemon_common::fri_bind(s).is_some()
-    });
-    *proxy.daemon.lock().unwrap() = daemon_common::fri_bind(&up);
+    *proxy.daemon.lock().unwrap() = Some(rig.daemon_fri_bind());
     rig.emulator.connect(proxy.addr);
-    if let Ok(Some(s)) = rig.daemon.try_wait() {
-        panic!("daemon exited early: {s}: {}", rig.daemon_stderr());
-    }
     (rig, proxy)
 }
 

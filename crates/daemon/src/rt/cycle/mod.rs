@@ -236,7 +236,7 @@ impl RtLoop {
                 }
             }
             if !cycled {
-                self.between_cycles(sys::session_ns());
+                self.between_cycles(now);
             }
             while let Ok(command) = self.commands.try_recv() {
                 let events = self.core.apply(command);
