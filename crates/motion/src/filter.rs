@@ -48,8 +48,10 @@ pub struct StreamFilter {
     p: Vector3,
     /// Last output.
     desired: Desired,
-    /// Newest target, on the same side as `r`.
+    /// Newest target, on the same side as `r`; moved on by `target_twist` every step.
     target: DualQuaternion,
+    /// The target's own twist (base frame), a feed-forward; zero for a target at rest.
+    target_twist: Twist,
     mode: FilterMode,
 }
 
@@ -79,8 +81,26 @@ impl StreamFilter {
             p: x.translation(),
             desired: Desired::at_rest(*x),
             target: *x,
+            target_twist: Twist::zero(),
             mode: FilterMode::Following,
         })
+    }
+
+    /// Taking over a desired pose that is moving (`desired`, e.g. a trajectory's at the
+    /// moment it is stopped): the filter starts at its pose and twist, with its pose as the
+    /// target; call [`stop`](Self::stop) to brake it, [`set_target`](Self::set_target) to
+    /// follow.
+    ///
+    /// # Errors
+    /// As [`at_rest`](Self::at_rest).
+    pub fn from_desired(
+        desired: &Desired,
+        limits: &Limits,
+        natural_frequency: f64,
+    ) -> Result<Self, MotionError> {
+        let mut filter = Self::at_rest(&desired.x, limits, natural_frequency)?;
+        filter.desired = Desired::moving(desired.x, desired.twist, Twist::zero());
+        Ok(filter)
     }
 
     /// The newest streamed pose (unit, base frame) becomes the target; after a
@@ -89,12 +109,35 @@ impl StreamFilter {
     /// # Errors
     /// The pose errors (waypoint 0); the filter is unchanged then.
     pub fn set_target(&mut self, target: &DualQuaternion) -> Result<(), MotionError> {
+        self.set_target_moving(target, &Twist::zero())
+    }
+
+    /// As [`set_target`](Self::set_target), for a target that moves with `twist` (base
+    /// frame, rad/s and m/s): the follower feeds the twist forward, `a = ωₙ² e + 2 ωₙ
+    /// (v_t - v)`, and moves the target on with it every step until the next sample, so a
+    /// stream with its twist is followed without the lag of the filter.
+    ///
+    /// # Errors
+    /// The pose errors (waypoint 0), [`MotionError::InvalidParameter`] for a non-finite
+    /// twist; the filter is unchanged then.
+    pub fn set_target_moving(
+        &mut self,
+        target: &DualQuaternion,
+        twist: &Twist,
+    ) -> Result<(), MotionError> {
         check_pose(target, 0)?;
+        if !(twist.angular.iter().chain(twist.linear.iter())).all(|v| v.is_finite()) {
+            return Err(MotionError::InvalidParameter {
+                what: "target twist",
+                value: f64::NAN,
+            });
+        }
         self.target = if self.r.dot(&target.p) < 0.0 {
             -*target
         } else {
             *target
         };
+        self.target_twist = *twist;
         self.mode = FilterMode::Following;
         Ok(())
     }
@@ -123,6 +166,7 @@ impl StreamFilter {
         let (v, w) = (self.desired.twist.linear, self.desired.twist.angular);
         let (v_next, w_next) = match self.mode {
             FilterMode::Following => {
+                self.advance_target(dt);
                 let e_lin = self.target.translation() - self.p;
                 let rotation_to_target = self.target.p * self.r.conj();
                 let short = if rotation_to_target.w < 0.0 {
@@ -131,8 +175,9 @@ impl StreamFilter {
                     rotation_to_target
                 };
                 let e_rot = short.log().vec3() * 2.0;
-                let a_lin = self.follow(&e_lin, &v, l.translation_acceleration);
-                let a_rot = self.follow(&e_rot, &w, l.rotation_acceleration);
+                let tw = self.target_twist;
+                let a_lin = self.follow(&e_lin, &(v - tw.linear), l.translation_acceleration);
+                let a_rot = self.follow(&e_rot, &(w - tw.angular), l.rotation_acceleration);
                 (
                     clamp_norm(v + a_lin * dt, l.translation_speed),
                     clamp_norm(w + a_rot * dt, l.rotation_speed),
@@ -162,6 +207,20 @@ impl StreamFilter {
         Ok(self.desired)
     }
 
+    /// Moves the target on by its twist over `dt` (nothing for a target at rest, so a
+    /// target without a twist stays bit for bit where it was set).
+    #[inline]
+    fn advance_target(&mut self, dt: f64) {
+        let tw = self.target_twist;
+        if tw == Twist::zero() {
+            return;
+        }
+        let p = self.target.translation() + tw.linear * dt;
+        let r = Quaternion::pure(&(tw.angular * (0.5 * dt))).exp() * self.target.p;
+        let r = r.scale(1.0 / r.norm());
+        self.target = DualQuaternion::from_rotation_translation(r, &p);
+    }
+
     /// The critically damped acceleration toward error `e` at velocity `v`, clamped to
     /// `a_max` by norm.
     #[inline]
@@ -178,6 +237,11 @@ impl StreamFilter {
     /// The target being followed.
     pub fn target(&self) -> DualQuaternion {
         self.target
+    }
+
+    /// The twist of the target (zero unless set with [`set_target_moving`](Self::set_target_moving)).
+    pub fn target_twist(&self) -> Twist {
+        self.target_twist
     }
 
     /// Following or stopping.

@@ -33,6 +33,7 @@
 mod desired;
 mod error;
 mod filter;
+mod generator;
 mod limits;
 mod segment;
 mod time_law;
@@ -41,6 +42,9 @@ mod trajectory;
 pub use desired::{Desired, Twist};
 pub use error::{Limit, MotionError};
 pub use filter::{DEFAULT_NATURAL_FREQUENCY, FilterMode, StreamFilter};
+pub use generator::{
+    Activity, Change, Generator, GeneratorSettings, MAX_PLAN_WAYPOINTS, MotionStatus, Refusal, Source,
+};
 pub use limits::Limits;
 pub use segment::{MAX_SEGMENT_ANGLE, POSE_UNIT_TOLERANCE, Segment};
 pub use time_law::{PEAK_ACCELERATION, PEAK_VELOCITY, Progress};

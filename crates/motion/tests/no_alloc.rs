@@ -3,7 +3,10 @@
 mod common;
 
 use common::*;
-use motion::{DEFAULT_NATURAL_FREQUENCY, Limits, Segment, StreamFilter, Trajectory, Waypoint};
+use motion::{
+    DEFAULT_NATURAL_FREQUENCY, Generator, GeneratorSettings, Limits, Segment, Source, StreamFilter,
+    Trajectory, Waypoint,
+};
 
 // Counts allocations per thread (crates/alloc-count).
 #[global_allocator]
@@ -24,6 +27,15 @@ fn evaluation_and_filter_steps_allocate_nothing() {
     });
     let trajectory = Trajectory::<4>::timed(&waypoints, &limits).expect("valid");
     let mut filter = StreamFilter::at_rest(&x0, &limits, DEFAULT_NATURAL_FREQUENCY).expect("valid");
+    let mut generator = Generator::at_rest(
+        &x0,
+        &GeneratorSettings {
+            limits,
+            natural_frequency: DEFAULT_NATURAL_FREQUENCY,
+            stream_timeout_s: 0.2,
+        },
+    )
+    .expect("valid");
     let mut acc = 0.0;
     let n = alloc_count::allocations_during(|| {
         for k in 0..10_000 {
@@ -38,6 +50,17 @@ fn evaluation_and_filter_steps_allocate_nothing() {
                 filter.stop();
             }
             acc += filter.step(0.001).map(|d| d.x.p.w).unwrap_or(0.0);
+            match k {
+                100 => {
+                    let _ = generator.start_plan(&waypoints[1..2], Source::Move, 1, false);
+                }
+                3_000 => generator.stop(),
+                k if k > 5_000 && k % 33 == 0 => {
+                    let _ = generator.stream_sample(&x1, None);
+                }
+                _ => {}
+            }
+            acc += generator.step(0.001).map(|(d, _)| d.x.p.w).unwrap_or(0.0);
         }
     });
     assert!(acc.is_finite());
