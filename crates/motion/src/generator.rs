@@ -136,6 +136,8 @@ struct Queued {
     id: u32,
 }
 
+// Inline by design (`Copy`, no heap in the RT thread): every variant lives in the same slot.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum State {
     Idle,

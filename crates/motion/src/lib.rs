@@ -43,7 +43,8 @@ pub use desired::{Desired, Twist};
 pub use error::{Limit, MotionError};
 pub use filter::{DEFAULT_NATURAL_FREQUENCY, FilterMode, StreamFilter};
 pub use generator::{
-    Activity, Change, Generator, GeneratorSettings, MAX_PLAN_WAYPOINTS, MotionStatus, Refusal, Source,
+    Activity, Change, Generator, GeneratorSettings, MAX_PLAN_WAYPOINTS, MotionStatus, Refusal,
+    Source,
 };
 pub use limits::Limits;
 pub use segment::{MAX_SEGMENT_ANGLE, POSE_UNIT_TOLERANCE, Segment};

@@ -76,16 +76,26 @@ fn a_move_from_the_limits_ends_on_its_target_at_rest() {
 fn fifty_millimetres_in_two_seconds_is_accepted_with_the_defaults() {
     let x0 = start();
     let mut g = Generator::at_rest(&x0, &settings()).expect("valid");
-    g.start_plan(&target(shifted(&x0, [0.0, 0.05, 0.0]), 2.0), Source::Move, 1, false)
-        .expect("accepted as shipped");
+    g.start_plan(
+        &target(shifted(&x0, [0.0, 0.05, 0.0]), 2.0),
+        Source::Move,
+        1,
+        false,
+    )
+    .expect("accepted as shipped");
 }
 
 #[test]
 fn a_second_motion_is_busy_unless_it_replaces_the_first() {
     let x0 = start();
     let mut g = Generator::at_rest(&x0, &settings()).expect("valid");
-    g.start_plan(&target(shifted(&x0, [0.05, 0.0, 0.0]), 2.0), Source::Move, 1, false)
-        .expect("valid");
+    g.start_plan(
+        &target(shifted(&x0, [0.05, 0.0, 0.0]), 2.0),
+        Source::Move,
+        1,
+        false,
+    )
+    .expect("valid");
     run(&mut g, 100, |_| false);
     let other = shifted(&x0, [0.0, 0.0, 0.03]);
     assert_eq!(
@@ -98,7 +108,10 @@ fn a_second_motion_is_busy_unless_it_replaces_the_first() {
     let (changes, v_max, a_max) = run(&mut g, 10_000, Generator::is_idle);
     assert_eq!(changes, vec![Change::Started(2), Change::Finished(2)]);
     assert!(g.desired().x.max_abs_diff(&other) < 1e-12);
-    assert!(v_max <= 0.1 + 1e-9 && a_max <= 0.25 + 1e-3, "{v_max} {a_max}");
+    assert!(
+        v_max <= 0.1 + 1e-9 && a_max <= 0.25 + 1e-3,
+        "{v_max} {a_max}"
+    );
 }
 
 #[test]
@@ -106,10 +119,18 @@ fn a_plan_over_the_limits_is_refused_naming_the_limit() {
     let x0 = start();
     let mut g = Generator::at_rest(&x0, &settings()).expect("valid");
     let refusal = g
-        .start_plan(&target(shifted(&x0, [0.3, 0.0, 0.0]), 1.0), Source::Move, 1, false)
+        .start_plan(
+            &target(shifted(&x0, [0.3, 0.0, 0.0]), 1.0),
+            Source::Move,
+            1,
+            false,
+        )
         .expect_err("0.3 m in 1 s is too fast");
     let text = refusal.to_string();
-    assert!(text.contains("translation speed") && text.contains("0.1"), "{text}");
+    assert!(
+        text.contains("translation speed") && text.contains("0.1"),
+        "{text}"
+    );
     assert!(g.is_idle());
 }
 
@@ -117,8 +138,13 @@ fn a_plan_over_the_limits_is_refused_naming_the_limit() {
 fn stop_brakes_a_move_to_rest_within_the_acceleration_limit() {
     let x0 = start();
     let mut g = Generator::at_rest(&x0, &settings()).expect("valid");
-    g.start_plan(&target(shifted(&x0, [0.1, 0.0, 0.0]), f64::NAN), Source::Move, 3, false)
-        .expect("valid");
+    g.start_plan(
+        &target(shifted(&x0, [0.1, 0.0, 0.0]), f64::NAN),
+        Source::Move,
+        3,
+        false,
+    )
+    .expect("valid");
     run(&mut g, 200, |_| false);
     let speed = g.desired().twist.linear.norm();
     assert!(speed > 0.05, "moving at {speed}");
@@ -210,8 +236,13 @@ fn after_a_stop_the_stream_must_pause_before_it_is_taken_again() {
 fn a_stream_is_busy_during_a_move_and_a_halt_ends_any_motion_at_once() {
     let x0 = start();
     let mut g = Generator::at_rest(&x0, &settings()).expect("valid");
-    g.start_plan(&target(shifted(&x0, [0.05, 0.0, 0.0]), 2.0), Source::Move, 1, false)
-        .expect("valid");
+    g.start_plan(
+        &target(shifted(&x0, [0.05, 0.0, 0.0]), 2.0),
+        Source::Move,
+        1,
+        false,
+    )
+    .expect("valid");
     run(&mut g, 50, |_| false);
     assert_eq!(
         g.stream_sample(&x0, None),
@@ -232,8 +263,13 @@ fn identical_inputs_give_identical_bits() {
         let mut out = Vec::new();
         for k in 0..600 {
             if k == 10 {
-                g.start_plan(&target(shifted(&x0, [0.02, 0.01, 0.0]), 1.0), Source::Move, 1, false)
-                    .expect("valid");
+                g.start_plan(
+                    &target(shifted(&x0, [0.02, 0.01, 0.0]), 1.0),
+                    Source::Move,
+                    1,
+                    false,
+                )
+                .expect("valid");
             }
             if k == 150 {
                 g.stop();

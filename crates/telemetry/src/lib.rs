@@ -40,7 +40,8 @@ pub use error::{CdrError, CdrErrorKind, TelemetryError};
 pub use order::{OrderReport, check_order};
 pub use reader::{ConfigSnapshot, LogItem, LogReader, MetadataRecord, RecoveryReport, read_all};
 pub use record::{
-    ControllerOutputs, CycleRecord, CycleTiming, Event, EventKind, FriInputs, JOINTS, SensorInputs,
+    ControllerOutputs, CycleRecord, CycleTiming, Event, EventKind, FriInputs, JOINTS, MotionInput,
+    MotionInputKind, SensorInputs, motion_change,
 };
 pub use writer::{
     LogOptions, MessageTap, SESSION_METADATA, SessionLogWriter, TappedMessage, WriterStats,

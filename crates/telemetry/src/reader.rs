@@ -165,6 +165,7 @@ impl RecoveryReport {
 enum Topic {
     ControllerState,
     Events,
+    MotionInput,
     Config,
     FlightRecorder,
     Other,
@@ -328,6 +329,11 @@ impl Decoder {
             schemas::TOPIC_CONFIG => {
                 Some((Topic::Config, schemas::STRING, schemas::string_definition()))
             }
+            schemas::TOPIC_MOTION_INPUT => Some((
+                Topic::MotionInput,
+                schemas::MOTION_INPUT,
+                schemas::motion_input_definition(),
+            )),
             schemas::TOPIC_FLIGHT_RECORDER => Some((
                 Topic::FlightRecorder,
                 schemas::FLIGHT_RECORDER,
@@ -382,6 +388,7 @@ impl Decoder {
                 LogItem::Cycle(rec)
             }),
             Topic::Events => messages::decode_event(data).map(LogItem::Event),
+            Topic::MotionInput => messages::decode_motion_input(data).map(LogItem::Event),
             Topic::Config => messages::decode_string(data).map(|toml| {
                 LogItem::Config(ConfigSnapshot {
                     log_time_ns: header.log_time,

@@ -174,6 +174,44 @@ pub struct Event {
     pub kind: EventKind,
 }
 
+/// What a [`MotionInput`] is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MotionInputKind {
+    /// One waypoint of a move or trajectory (`index` of `count`; the plan starts at the last).
+    Waypoint = 1,
+    /// `dq-admittance stop`.
+    Stop = 2,
+    /// A streamed sample taken by the RT thread.
+    StreamSample = 3,
+}
+
+/// An input that moves the desired pose, as the RT thread applied it between two cycles:
+/// replay applies it at the same boundary. Logged on `/lwr/motion_input`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionInput {
+    /// Cycles processed before it was applied.
+    pub after_cycles: u64,
+    /// What it is.
+    pub kind: MotionInputKind,
+    /// Source code of the motion (1 move, 2 trajectory, 3 stream).
+    pub source: u8,
+    /// The plan replaces a running motion.
+    pub replace: bool,
+    /// Plan id (waypoints), or the stream's sequence number (samples).
+    pub id: u32,
+    /// Waypoint index, from 0.
+    pub index: u16,
+    /// Waypoints in the plan.
+    pub count: u16,
+    /// Waypoint: time from the plan's start, s (NaN: the shortest the limits allow).
+    /// Sample: the sender's time, s.
+    pub time_s: f64,
+    /// Pose, unit dual quaternion `[P.w, P.x, P.y, P.z, D.w, D.x, D.y, D.z]`, base frame.
+    pub pose: [f64; 8],
+    /// Sample: its twist `[ωx, ωy, ωz, vx, vy, vz]` (rad/s, m/s, base frame), if it had one.
+    pub twist: Option<[f64; 6]>,
+}
+
 /// The kinds of [`Event`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum EventKind {
@@ -317,6 +355,35 @@ pub enum EventKind {
         /// Datagrams from it so far.
         datagrams: u64,
     },
+    /// An input to the motion of the desired pose (written on `/lwr/motion_input`, not on
+    /// `/lwr/events`).
+    MotionInput(MotionInput),
+    /// The motion of the desired pose changed.
+    Motion {
+        /// What happened: 1 started, 2 finished, 3 refused at its start, 4 stream silent
+        /// (braking), 5 at rest after a stop, 6 ended by a fault.
+        change: u8,
+        /// Source code (1 move, 2 trajectory, 3 stream; 0 none).
+        source: u8,
+        /// Plan id (0 for a stream).
+        id: u32,
+    },
+}
+
+/// [`EventKind::Motion`] `change` codes.
+pub mod motion_change {
+    /// A plan started.
+    pub const STARTED: u8 = 1;
+    /// A plan reached its last waypoint.
+    pub const FINISHED: u8 = 2;
+    /// A plan queued behind a stop no longer fitted the limits from where the stop ended.
+    pub const REFUSED: u8 = 3;
+    /// The stream went silent for its timeout: braking to rest.
+    pub const STREAM_SILENT: u8 = 4;
+    /// Braking ended at rest.
+    pub const AT_REST: u8 = 5;
+    /// A fault ended the motion.
+    pub const FAULTED: u8 = 6;
 }
 
 impl EventKind {
@@ -344,6 +411,8 @@ impl EventKind {
             Self::Stall { .. } => 19,
             Self::ClockStepped { .. } => 20,
             Self::ForeignSender { .. } => 21,
+            Self::MotionInput(_) => 22,
+            Self::Motion { .. } => 23,
         }
     }
 
@@ -361,6 +430,10 @@ impl EventKind {
                 crate::schemas::LOG_WARN
             }
             Self::FriQualityChanged { from, to } if to < from => crate::schemas::LOG_WARN,
+            Self::Motion {
+                change: motion_change::REFUSED | motion_change::FAULTED,
+                ..
+            } => crate::schemas::LOG_WARN,
             _ => crate::schemas::LOG_INFO,
         }
     }
@@ -459,6 +532,42 @@ impl core::fmt::Display for EventKind {
                 f,
                 "FRI datagrams from {a}.{b}.{c}.{d}:{port}, not the session's KRC ({datagrams} so far)"
             ),
+            Self::MotionInput(m) => match m.kind {
+                MotionInputKind::Waypoint => write!(
+                    f,
+                    "motion {} waypoint {} of {} after cycle {}",
+                    m.id,
+                    m.index + 1,
+                    m.count,
+                    m.after_cycles
+                ),
+                MotionInputKind::Stop => write!(f, "stop requested after cycle {}", m.after_cycles),
+                MotionInputKind::StreamSample => {
+                    write!(f, "stream sample {} after cycle {}", m.id, m.after_cycles)
+                }
+            },
+            Self::Motion { change, source, id } => {
+                let what = match source {
+                    1 => "move",
+                    2 => "trajectory",
+                    3 => "stream",
+                    _ => "motion",
+                };
+                match *change {
+                    motion_change::STARTED => write!(f, "{what} {id} started"),
+                    motion_change::FINISHED => write!(f, "{what} {id} reached its target"),
+                    motion_change::REFUSED => write!(
+                        f,
+                        "{what} {id} refused at its start: from where the stop ended it exceeds the motion limits"
+                    ),
+                    motion_change::STREAM_SILENT => {
+                        write!(f, "stream silent: the desired pose brakes to rest")
+                    }
+                    motion_change::AT_REST => write!(f, "the desired pose is at rest"),
+                    motion_change::FAULTED => write!(f, "{what} {id} ended by a fault"),
+                    other => write!(f, "{what} {id}: motion change {other}"),
+                }
+            }
         }
     }
 }

@@ -52,6 +52,8 @@ pub const TOPIC_TF: &str = "/tf";
 pub const TOPIC_TF_STATIC: &str = "/tf_static";
 /// The URDF, once per file (`std_msgs/msg/String`).
 pub const TOPIC_ROBOT_DESCRIPTION: &str = "/robot_description";
+/// Inputs that move the desired pose, as applied (`dq_admittance_msgs/msg/MotionInput`).
+pub const TOPIC_MOTION_INPUT: &str = "/lwr/motion_input";
 /// Human-readable events (`rcl_interfaces/msg/Log`).
 pub const TOPIC_ROSOUT: &str = "/rosout";
 
@@ -71,6 +73,8 @@ pub const LOG: &str = "rcl_interfaces/msg/Log";
 pub const CONTROLLER_STATE: &str = "dq_admittance_msgs/msg/ControllerState";
 /// `dq_admittance_msgs/msg/Event`.
 pub const EVENT: &str = "dq_admittance_msgs/msg/Event";
+/// `dq_admittance_msgs/msg/MotionInput`.
+pub const MOTION_INPUT: &str = "dq_admittance_msgs/msg/MotionInput";
 /// `dq_admittance_msgs/msg/FlightRecorder`.
 pub const FLIGHT_RECORDER: &str = "dq_admittance_msgs/msg/FlightRecorder";
 
@@ -186,23 +190,58 @@ const EVENT_FIELDS_V3: &str = "# ARRIVAL_RATE: total = cycles processed before, 
      # to = cycles missed; CLOCK_STEPPED: values[0] = step of the wall clock, s;\n\
      # FOREIGN_SENDER: from = IPv4 address (big-endian), to = port, total = datagrams\n";
 
+/// Kinds added by the fourth layout (same fields).
+const EVENT_KINDS_V4: &str = "uint8 MOTION=23\n";
+const EVENT_FIELDS_V4: &str = "# MOTION: from = change (1 started, 2 finished, 3 refused at its start,\n\
+     # 4 stream silent, 5 at rest, 6 ended by a fault), to = source (1 move, 2 trajectory,\n\
+     # 3 stream), total = plan id\n";
+
 /// Schema text of `dq_admittance_msgs/msg/Event` (this version writes it).
 pub fn event_definition() -> String {
     join(&[
         &format!(
-            "{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_KINDS_V3}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}{EVENT_FIELDS_V3}"
+            "{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_KINDS_V3}{EVENT_KINDS_V4}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}{EVENT_FIELDS_V3}{EVENT_FIELDS_V4}"
         ),
+        TIME_DEF,
+    ])
+}
+
+/// Schema text of `dq_admittance_msgs/msg/MotionInput`.
+pub fn motion_input_definition() -> String {
+    join(&[
+        "# An input that moves the desired pose, as the RT thread applied it between two cycles.\n\
+         uint8 WAYPOINT=1\nuint8 STOP=2\nuint8 STREAM_SAMPLE=3\n\
+         builtin_interfaces/Time stamp\n\
+         uint64 cycle\n\
+         uint64 after_cycles  # cycles processed before it was applied\n\
+         uint8 kind\n\
+         uint8 source   # 1 move, 2 trajectory, 3 stream\n\
+         bool replace   # the plan replaces a running motion\n\
+         uint32 id      # plan id; STREAM_SAMPLE: the sender's sequence number\n\
+         uint16 index   # waypoint index, from 0\n\
+         uint16 count   # waypoints in the plan\n\
+         float64 time   # WAYPOINT: s from the plan's start (NaN: from the limits);\n\
+         # STREAM_SAMPLE: the sender's time, s\n\
+         float64[8] pose  # unit dual quaternion P(w x y z) D(w x y z), base frame\n\
+         bool has_twist\n\
+         float64[6] twist  # angular rad/s, linear m/s, base frame\n",
         TIME_DEF,
     ])
 }
 
 /// Schema texts of `dq_admittance_msgs/msg/Event` written by earlier versions whose CDR layout
 /// is the same (only kinds were added since), so their logs are read as they are.
-pub fn event_definitions_compatible() -> [String; 2] {
+pub fn event_definitions_compatible() -> [String; 3] {
     [
         join(&[&format!("{EVENT_KINDS_V1}{EVENT_FIELDS_V1}"), TIME_DEF]),
         join(&[
             &format!("{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}"),
+            TIME_DEF,
+        ]),
+        join(&[
+            &format!(
+                "{EVENT_KINDS_V1}{EVENT_KINDS_V2}{EVENT_KINDS_V3}{EVENT_FIELDS_V1}{EVENT_FIELDS_V2}{EVENT_FIELDS_V3}"
+            ),
             TIME_DEF,
         ]),
     ]
@@ -260,7 +299,7 @@ const fn spec(topic: &'static str, schema_name: &'static str, latched: bool) -> 
 
 /// Every channel the writer registers, in the order it registers them (each file, and the
 /// live view, advertise exactly these).
-pub const CHANNELS: [ChannelSpec; 16] = [
+pub const CHANNELS: [ChannelSpec; 17] = [
     spec(TOPIC_JOINT_STATES, JOINT_STATE, false),
     spec(TOPIC_JOINT_COMMAND, JOINT_STATE, false),
     spec(TOPIC_WRENCH, WRENCH_STAMPED, false),
@@ -271,6 +310,7 @@ pub const CHANNELS: [ChannelSpec; 16] = [
     spec(TOPIC_POSE_DESIRED, POSE_STAMPED, false),
     spec(TOPIC_CONTROLLER_STATE, CONTROLLER_STATE, false),
     spec(TOPIC_EVENTS, EVENT, false),
+    spec(TOPIC_MOTION_INPUT, MOTION_INPUT, false),
     spec(TOPIC_FLIGHT_RECORDER, FLIGHT_RECORDER, false),
     spec(TOPIC_CONFIG, STRING, true),
     spec(TOPIC_TF, TF_MESSAGE, false),
@@ -290,6 +330,7 @@ pub fn definition(schema_name: &str) -> Option<String> {
         LOG => log_definition(),
         CONTROLLER_STATE => controller_state_definition(),
         EVENT => event_definition(),
+        MOTION_INPUT => motion_input_definition(),
         FLIGHT_RECORDER => flight_recorder_definition(),
         _ => return None,
     })

@@ -114,3 +114,58 @@ fn the_first_event_layout_is_still_accepted_and_the_new_one_differs() {
     assert!(new.contains("uint8 ROBOT_SILENT=13"), "{new}");
     assert!(new.contains("uint8 CALIBRATION_MISMATCH=17"), "{new}");
 }
+
+#[test]
+fn motion_events_and_inputs_round_trip() {
+    let ev = Event {
+        stamp_ns: 1_700_000_000_123_456_789,
+        cycle: 400,
+        kind: EventKind::Motion {
+            change: telemetry::motion_change::REFUSED,
+            source: 2,
+            id: 12,
+        },
+    };
+    let mut buf = Vec::new();
+    event(&mut buf, &ev);
+    assert_eq!(decode_event(&buf).unwrap(), ev);
+    assert_eq!(ev.kind.code(), 23);
+    for (kind, twist) in [
+        (telemetry::MotionInputKind::Waypoint, None),
+        (
+            telemetry::MotionInputKind::StreamSample,
+            Some([0.1, -0.2, 0.3, 0.01, 0.02, -0.03]),
+        ),
+        (telemetry::MotionInputKind::Stop, None),
+    ] {
+        let input = Event {
+            stamp_ns: 1_700_000_000_223_456_789,
+            cycle: 401,
+            kind: EventKind::MotionInput(telemetry::MotionInput {
+                after_cycles: 400,
+                kind,
+                source: 1,
+                replace: true,
+                id: 77,
+                index: 2,
+                count: 5,
+                time_s: if twist.is_some() { 12.5 } else { f64::NAN },
+                pose: [0.5, 0.5, 0.5, 0.5, -0.1, 0.2, 0.3, -0.4],
+                twist,
+            }),
+        };
+        let mut buf = Vec::new();
+        telemetry::messages::motion_input(
+            &mut buf,
+            input.stamp_ns,
+            input.cycle,
+            match &input.kind {
+                EventKind::MotionInput(m) => m,
+                _ => unreachable!(),
+            },
+        );
+        let back = telemetry::messages::decode_motion_input(&buf).unwrap();
+        // NaN != NaN: compare the bits.
+        assert_eq!(format!("{back:?}"), format!("{input:?}"));
+    }
+}

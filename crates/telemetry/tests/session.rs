@@ -329,8 +329,8 @@ fn assert_self_contained(path: &Path) -> (Vec<u64>, bool) {
     assert!(topics[schemas::TOPIC_TF_STATIC][0].0 <= first_cycle_time);
     let bytes = std::fs::read(path).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    assert_eq!(summary.schemas.len(), 9);
-    assert_eq!(summary.channels.len(), 16);
+    assert_eq!(summary.schemas.len(), 10);
+    assert_eq!(summary.channels.len(), 17);
     assert!(!summary.metadata_indexes.is_empty());
     assert!(
         summary

@@ -53,6 +53,7 @@ pub(crate) struct File {
     pub(crate) control_socket: ControlSocket,
     pub(crate) logging: Logging,
     pub(crate) live: Live,
+    pub(crate) motion: Motion,
 }
 
 #[derive(Debug, Default, Deserialize)]
@@ -163,6 +164,21 @@ pub(crate) struct Logging {
     pub(crate) rotate_size_mb: Key<i64>,
     pub(crate) rotate_duration_s: Key<f64>,
     pub(crate) tf_rate_hz: Key<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+pub(crate) struct Motion {
+    pub(crate) translation_speed_m_s: Key<f64>,
+    pub(crate) rotation_speed_rad_s: Key<f64>,
+    pub(crate) translation_acceleration_m_s2: Key<f64>,
+    pub(crate) rotation_acceleration_rad_s2: Key<f64>,
+    pub(crate) workspace_min_m: Key<Vector3>,
+    pub(crate) workspace_max_m: Key<Vector3>,
+    pub(crate) stream_enabled: Key<bool>,
+    pub(crate) stream_bind: Key<SocketAddr>,
+    pub(crate) stream_timeout_s: Key<f64>,
+    pub(crate) stream_max_age_s: Key<f64>,
+    pub(crate) stream_natural_frequency_rad_s: Key<f64>,
 }
 
 #[derive(Debug, Default, Deserialize)]

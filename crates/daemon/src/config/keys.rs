@@ -109,6 +109,11 @@ impl Sink {
         }
         for section in schema::SECTIONS {
             let present = root.iter().any(|(k, _)| k.get_ref().as_ref() == section);
+            // A section of optional keys only may be left out (files from before it).
+            let optional = schema::keys_of(section).all(|k| !k.required);
+            if !present && optional {
+                continue;
+            }
             if !present {
                 let message = format!("missing section [{section}]");
                 self.issues.push(ConfigIssue::new(section, None, message));

@@ -59,6 +59,8 @@ pub struct Config {
     pub logging: LoggingConfig,
     /// `[live]`.
     pub live: LiveConfig,
+    /// `[motion]` (every key optional).
+    pub motion: MotionConfig,
     /// Line (1-based) of each key in the file, for messages about it later (reload).
     pub key_lines: std::collections::BTreeMap<&'static str, usize>,
 }
@@ -269,6 +271,73 @@ pub struct RealtimeConfig {
     pub answer: AnswerMode,
     /// How the KRC paces its measurements; `sample_time` when the key is absent.
     pub pacing: Pacing,
+}
+
+/// `[motion]`: how the desired pose may move, and the streamed reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionConfig {
+    /// Speed and acceleration limits of the desired pose (every move, trajectory and stream).
+    pub limits: motion::Limits,
+    /// Corner of the workspace box with the smallest coordinates, m, base frame: no plan or
+    /// streamed sample may take the desired tool point outside the box.
+    pub workspace_min_m: dq::Vector3,
+    /// Corner with the largest coordinates, m, base frame.
+    pub workspace_max_m: dq::Vector3,
+    /// Listen for a streamed reference.
+    pub stream_enabled: bool,
+    /// Where the streamed reference arrives (UDP; loopback by default).
+    pub stream_bind: SocketAddr,
+    /// A stream silent this long brakes the desired pose to rest, s.
+    pub stream_timeout_s: f64,
+    /// A sample later than this after it was sent (by the sender's clock, its offset
+    /// estimated from the samples) is refused as stale, s.
+    pub stream_max_age_s: f64,
+    /// Natural frequency of the follower that smooths the stream, rad/s.
+    pub stream_natural_frequency_rad_s: f64,
+}
+
+impl Default for MotionConfig {
+    /// The values when the keys are absent: 0.1 m/s, 0.5 rad/s, 0.25 m/s², 1 rad/s²; a box
+    /// of ±0.85 m in x and y and 0.05..1.25 m in z; stream on 127.0.0.1:30300, 0.2 s
+    /// timeout, 0.1 s maximum age, 5 rad/s follower.
+    fn default() -> Self {
+        Self {
+            limits: motion::Limits::default(),
+            workspace_min_m: dq::Vector3::new(-0.85, -0.85, 0.05),
+            workspace_max_m: dq::Vector3::new(0.85, 0.85, 1.25),
+            stream_enabled: true,
+            stream_bind: SocketAddr::from(([127, 0, 0, 1], 30300)),
+            stream_timeout_s: 0.2,
+            stream_max_age_s: 0.1,
+            stream_natural_frequency_rad_s: motion::DEFAULT_NATURAL_FREQUENCY,
+        }
+    }
+}
+
+impl MotionConfig {
+    /// The generator's settings.
+    pub fn generator(&self) -> motion::GeneratorSettings {
+        motion::GeneratorSettings {
+            limits: self.limits,
+            natural_frequency: self.stream_natural_frequency_rad_s,
+            stream_timeout_s: self.stream_timeout_s,
+        }
+    }
+
+    /// The first coordinate of `p` (m, base frame) outside the workspace box: its axis
+    /// (0 x, 1 y, 2 z), value and the bound it crosses.
+    pub fn outside_workspace(&self, p: &dq::Vector3) -> Option<(usize, f64, f64)> {
+        (0..3).find_map(|i| {
+            // NaN is outside too.
+            if p[i].is_nan() || p[i] < self.workspace_min_m[i] {
+                Some((i, p[i], self.workspace_min_m[i]))
+            } else if p[i] > self.workspace_max_m[i] {
+                Some((i, p[i], self.workspace_max_m[i]))
+            } else {
+                None
+            }
+        })
+    }
 }
 
 /// `[realtime] pacing`: how measurements are paced, which decides whether their arrival rate

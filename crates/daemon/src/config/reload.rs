@@ -201,6 +201,32 @@ pub fn key_values(c: &Config) -> Vec<(&'static str, String)> {
         ("logging.tf_rate_hz", d(&c.logging.tf_rate_hz)),
         ("live.enabled", d(&c.live.enabled)),
         ("live.bind", d(&c.live.bind)),
+        (
+            "motion.translation_speed_m_s",
+            d(&c.motion.limits.translation_speed),
+        ),
+        (
+            "motion.rotation_speed_rad_s",
+            d(&c.motion.limits.rotation_speed),
+        ),
+        (
+            "motion.translation_acceleration_m_s2",
+            d(&c.motion.limits.translation_acceleration),
+        ),
+        (
+            "motion.rotation_acceleration_rad_s2",
+            d(&c.motion.limits.rotation_acceleration),
+        ),
+        ("motion.workspace_min_m", d(&c.motion.workspace_min_m)),
+        ("motion.workspace_max_m", d(&c.motion.workspace_max_m)),
+        ("motion.stream_enabled", d(&c.motion.stream_enabled)),
+        ("motion.stream_bind", d(&c.motion.stream_bind)),
+        ("motion.stream_timeout_s", d(&c.motion.stream_timeout_s)),
+        ("motion.stream_max_age_s", d(&c.motion.stream_max_age_s)),
+        (
+            "motion.stream_natural_frequency_rad_s",
+            d(&c.motion.stream_natural_frequency_rad_s),
+        ),
     ];
     match s.calibration {
         Calibration::Auto => kv.push(("sensor.calibration", "auto".to_owned())),

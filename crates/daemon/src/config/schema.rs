@@ -63,7 +63,7 @@ const fn restart_optional(key: &'static str) -> KeySpec {
 }
 
 /// Sections in file order.
-pub const SECTIONS: [&str; 12] = [
+pub const SECTIONS: [&str; 13] = [
     "network",
     "robot",
     "sensor",
@@ -76,6 +76,7 @@ pub const SECTIONS: [&str; 12] = [
     "control_socket",
     "logging",
     "live",
+    "motion",
 ];
 
 /// Every key, grouped by section in file order.
@@ -148,6 +149,17 @@ pub const KEYS: &[KeySpec] = &[
     live("logging.tf_rate_hz"),
     restart("live.enabled"),
     restart("live.bind"),
+    restart_optional("motion.translation_speed_m_s"),
+    restart_optional("motion.rotation_speed_rad_s"),
+    restart_optional("motion.translation_acceleration_m_s2"),
+    restart_optional("motion.rotation_acceleration_rad_s2"),
+    restart_optional("motion.workspace_min_m"),
+    restart_optional("motion.workspace_max_m"),
+    restart_optional("motion.stream_enabled"),
+    restart_optional("motion.stream_bind"),
+    restart_optional("motion.stream_timeout_s"),
+    restart_optional("motion.stream_max_age_s"),
+    restart_optional("motion.stream_natural_frequency_rad_s"),
 ];
 
 /// The spec of `section.name`, if it exists.

@@ -16,8 +16,8 @@ use super::physical::{
 };
 use super::{
     AnswerMode, Calibration, Conditioning, Config, ControlSocketConfig, DesiredPose, LiveConfig,
-    LoggingConfig, NetworkConfig, Pacing, RealtimeConfig, ReloadConfig, RobotConfig, SafetyLimits,
-    SensorConfig,
+    LoggingConfig, MotionConfig, NetworkConfig, Pacing, RealtimeConfig, ReloadConfig, RobotConfig,
+    SafetyLimits, SensorConfig,
 };
 
 /// FRI cycle times the KRC supports (s).
@@ -66,6 +66,7 @@ fn build(f: &File, s: &mut Sink, source: &str) -> Option<Config> {
     let control_socket = control_socket(&f.control_socket, s);
     let logging = logging(&f.logging, s, sample_time);
     let live = live(&f.live, s);
+    let motion = motion_section(&f.motion, s);
     if let (Some((law, outer_switching)), Some((dissipation, inner_switching))) = (law, inner) {
         inputs.options = Some(Options {
             law,
@@ -88,6 +89,7 @@ fn build(f: &File, s: &mut Sink, source: &str) -> Option<Config> {
         control_socket: control_socket?,
         logging: logging?,
         live: live?,
+        motion: motion?,
         key_lines: Default::default(),
     })
 }
@@ -475,4 +477,97 @@ fn live(l: &file::Live, s: &mut Sink) -> Option<LiveConfig> {
         enabled: enabled?,
         bind: bind?,
     })
+}
+
+fn motion_section(m: &file::Motion, s: &mut Sink) -> Option<MotionConfig> {
+    let d = MotionConfig::default();
+    let mut positive = |k: &file::Key<f64>, default: f64, max: f64, unit: &str| match k {
+        None => Some(default),
+        k => s.number_where(
+            k,
+            |v| v > 0.0 && v <= max,
+            &format!("must be within (0, {max}] {unit}"),
+        ),
+    };
+    let translation_speed = positive(
+        &m.translation_speed_m_s,
+        d.limits.translation_speed,
+        2.0,
+        "m/s",
+    );
+    let rotation_speed = positive(
+        &m.rotation_speed_rad_s,
+        d.limits.rotation_speed,
+        6.0,
+        "rad/s",
+    );
+    let translation_acceleration = positive(
+        &m.translation_acceleration_m_s2,
+        d.limits.translation_acceleration,
+        20.0,
+        "m/s²",
+    );
+    let rotation_acceleration = positive(
+        &m.rotation_acceleration_rad_s2,
+        d.limits.rotation_acceleration,
+        60.0,
+        "rad/s²",
+    );
+    let stream_timeout_s = positive(&m.stream_timeout_s, d.stream_timeout_s, 10.0, "s");
+    let stream_max_age_s = positive(&m.stream_max_age_s, d.stream_max_age_s, 10.0, "s");
+    let stream_natural_frequency_rad_s = positive(
+        &m.stream_natural_frequency_rad_s,
+        d.stream_natural_frequency_rad_s,
+        100.0,
+        "rad/s",
+    );
+    let workspace_min_m = value_or(s, &m.workspace_min_m, d.workspace_min_m);
+    let workspace_max_m = value_or(s, &m.workspace_max_m, d.workspace_max_m);
+    let stream_enabled = value_or(s, &m.stream_enabled, d.stream_enabled);
+    let stream_bind = value_or(s, &m.stream_bind, d.stream_bind);
+    if let (Some(lo), Some(hi)) = (workspace_min_m, workspace_max_m)
+        && let Some(i) = (0..3).find(|&i| lo[i] >= hi[i])
+    {
+        let axis = ["x", "y", "z"][i];
+        let message = format!(
+            "must be above workspace_min_m in every coordinate; {axis}: {} is not above {}",
+            hi[i], lo[i]
+        );
+        if m.workspace_max_m.is_some() {
+            s.report(&m.workspace_max_m, message);
+        } else {
+            s.report(&m.workspace_min_m, message);
+        }
+        return None;
+    }
+    if let Some(a) = stream_bind
+        && (a.ip().is_multicast() || a.ip() == std::net::Ipv4Addr::BROADCAST)
+    {
+        let message = format!("must be a local address to listen on, found {a}");
+        s.report(&m.stream_bind, message);
+        return None;
+    }
+    Some(MotionConfig {
+        limits: motion::Limits {
+            translation_speed: translation_speed?,
+            rotation_speed: rotation_speed?,
+            translation_acceleration: translation_acceleration?,
+            rotation_acceleration: rotation_acceleration?,
+        },
+        workspace_min_m: workspace_min_m?,
+        workspace_max_m: workspace_max_m?,
+        stream_enabled: stream_enabled?,
+        stream_bind: stream_bind?,
+        stream_timeout_s: stream_timeout_s?,
+        stream_max_age_s: stream_max_age_s?,
+        stream_natural_frequency_rad_s: stream_natural_frequency_rad_s?,
+    })
+}
+
+/// The value of an optional key, `default` when the file leaves it out.
+fn value_or<T: Clone>(s: &mut Sink, k: &file::Key<T>, default: T) -> Option<T> {
+    match k {
+        None => Some(default),
+        k => s.value(k),
+    }
 }

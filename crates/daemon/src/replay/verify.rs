@@ -159,6 +159,7 @@ impl Verifier {
                 mean_period_s,
                 announced_s,
             },
+            EventKind::MotionInput(input) => RtCommand::Motion(input),
             other => return Err(format!("not a command event: {other}")),
         })
     }

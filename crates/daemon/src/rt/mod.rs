@@ -115,6 +115,9 @@ pub enum RtCommand {
         /// The sample time the measurements announce, s.
         announced_s: f64,
     },
+    /// An input that moves the desired pose (a waypoint of a plan, a stop, a streamed
+    /// sample); its `after_cycles` is filled in when it is applied.
+    Motion(telemetry::MotionInput),
 }
 
 /// Channels and shared state of a running RT thread.

@@ -55,6 +55,8 @@ macro_rules! monitor {
         #[derive(Debug, Default)]
         pub struct Monitor {
             $($(#[$doc])* pub $name: AtomicU64,)*
+            /// The desired pose and measured joints of the last cycle.
+            pub pose: PoseCell,
         }
 
         /// A consistent-enough copy of [`Monitor`] (each field read once).
@@ -201,6 +203,98 @@ monitor! {
     /// Single measurements far off the KRC's stream (a copy re-sent late, a lone jump), each
     /// counted once and not answered.
     stray_measurements,
+    /// Motion of the desired pose: 0 idle, 1 moving, 2 stopping, 3 streaming.
+    motion_activity,
+    /// Its source: 0 none, 1 move, 2 trajectory, 3 stream.
+    motion_source,
+    /// Plan id (streams: samples taken).
+    motion_id,
+    /// Time since the plan started (f64 bits), s.
+    motion_elapsed_s,
+    /// The plan's duration (f64 bits), s.
+    motion_duration_s,
+    /// Target translation, base x/y/z (f64 bits), m.
+    motion_target_x,
+    /// y.
+    motion_target_y,
+    /// z.
+    motion_target_z,
+    /// Plans started.
+    motion_plans_started,
+    /// Plans that reached their last waypoint.
+    motion_plans_finished,
+    /// Plans the RT thread refused (it had left command mode, another motion started first).
+    motion_plans_refused,
+    /// Motions ended by a fault.
+    motion_faulted,
+    /// The RT thread's last refusal: kind code (1 not commanding, 2 busy, 3 stream stopped,
+    /// 4 invalid) << 32 | the input's id; 0: none.
+    motion_last_refusal,
+    /// Streamed samples taken.
+    stream_taken,
+    /// Samples the RT thread refused: not commanding.
+    stream_not_commanding,
+    /// Samples refused: a move or trajectory runs.
+    stream_busy,
+    /// Samples refused: the stream was stopped and has not paused.
+    stream_stopped,
+    /// Samples refused: not unit (the RT thread's own check).
+    stream_invalid,
+}
+
+/// The desired pose and the measured joints of the last cycle, published together (a
+/// sequence lock: the side thread reads both from the same cycle or retries).
+#[derive(Debug, Default)]
+pub struct PoseCell {
+    sequence: AtomicU64,
+    x_d: [AtomicU64; 8],
+    q: [AtomicU64; 7],
+}
+
+/// What [`PoseCell`] holds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PublishedPose {
+    /// Desired pose, `[P; D]` coefficients, base frame.
+    pub x_d: [f64; 8],
+    /// Measured joints, rad.
+    pub q: [f64; 7],
+}
+
+impl PoseCell {
+    /// Stores both (RT thread only: one writer).
+    pub fn store(&self, x_d: &[f64; 8], q: &[f64; 7]) {
+        use std::sync::atomic::{Ordering::Release, fence};
+        let s = self.sequence.load(Relaxed);
+        self.sequence.store(s.wrapping_add(1), Relaxed);
+        fence(Release);
+        for (a, v) in self.x_d.iter().zip(x_d) {
+            store_f64(a, *v);
+        }
+        for (a, v) in self.q.iter().zip(q) {
+            store_f64(a, *v);
+        }
+        self.sequence.store(s.wrapping_add(2), Release);
+    }
+
+    /// Both from the same store; `None` before the first, or when 16 tries all overlapped a
+    /// store (never seen: a store takes nanoseconds).
+    pub fn load(&self) -> Option<PublishedPose> {
+        use std::sync::atomic::{Ordering::Acquire, fence};
+        for _ in 0..16 {
+            let before = self.sequence.load(Acquire);
+            if before == 0 {
+                return None;
+            }
+            let x_d = self.x_d.each_ref().map(|a| f64_of(a.load(Relaxed)));
+            let q = self.q.each_ref().map(|a| f64_of(a.load(Relaxed)));
+            fence(Acquire);
+            if before.is_multiple_of(2) && self.sequence.load(Relaxed) == before {
+                return Some(PublishedPose { x_d, q });
+            }
+            std::hint::spin_loop();
+        }
+        None
+    }
 }
 
 impl Monitor {
@@ -240,6 +334,36 @@ impl Monitor {
         store_f64(&self.max_displacement_m, c.max_displacement_m);
         store_f64(&self.force_at_max_n, c.force_at_max_n);
         store_f64(&self.max_command_step_rad, c.max_command_step_rad);
+        let m = &c.motion;
+        self.motion_activity.store(u64::from(m.activity), Relaxed);
+        self.motion_source.store(u64::from(m.source), Relaxed);
+        self.motion_id.store(u64::from(m.id), Relaxed);
+        store_f64(&self.motion_elapsed_s, m.elapsed_s);
+        store_f64(&self.motion_duration_s, m.duration_s);
+        let [x, y, z] = m.target_m;
+        store_f64(&self.motion_target_x, x);
+        store_f64(&self.motion_target_y, y);
+        store_f64(&self.motion_target_z, z);
+        self.motion_plans_started.store(m.plans_started, Relaxed);
+        self.motion_plans_finished.store(m.plans_finished, Relaxed);
+        self.motion_plans_refused.store(m.plans_refused, Relaxed);
+        self.motion_faulted.store(m.motions_faulted, Relaxed);
+        let refusal = m.last_refusal.map_or(0, |(kind, id)| {
+            let code: u64 = match kind {
+                super::core::MotionRefusalKind::NotCommanding => 1,
+                super::core::MotionRefusalKind::Busy => 2,
+                super::core::MotionRefusalKind::StreamStopped => 3,
+                super::core::MotionRefusalKind::Invalid => 4,
+            };
+            code << 32 | u64::from(id)
+        });
+        self.motion_last_refusal.store(refusal, Relaxed);
+        self.stream_taken.store(m.samples_taken, Relaxed);
+        self.stream_not_commanding
+            .store(m.samples_not_commanding, Relaxed);
+        self.stream_busy.store(m.samples_busy, Relaxed);
+        self.stream_stopped.store(m.samples_stopped, Relaxed);
+        self.stream_invalid.store(m.samples_invalid, Relaxed);
     }
 }
 
@@ -290,6 +414,7 @@ mod tests {
             max_displacement_m: 0.5,
             force_at_max_n: 4.0,
             max_command_step_rad: 0.01,
+            motion: crate::rt::core::MotionCounters::default(),
         };
         let m = Monitor::default();
         m.publish_core(&c);

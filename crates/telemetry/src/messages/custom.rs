@@ -7,7 +7,7 @@
 
 use crate::cdr::{CdrReader, CdrWriter};
 use crate::error::{CdrError, CdrErrorKind};
-use crate::record::{CycleRecord, Event, EventKind};
+use crate::record::{CycleRecord, Event, EventKind, MotionInput, MotionInputKind};
 use crate::schemas;
 
 /// A value with a fixed CDR layout and a `ros2msg` type name.
@@ -291,6 +291,11 @@ pub fn event(buf: &mut Vec<u8>, ev: &Event) {
             port,
             datagrams,
         } => (from, to, total) = (u32::from_be_bytes(ip), u32::from(port), datagrams),
+        EventKind::Motion { change, source, id } => {
+            (from, to, total) = (u32::from(change), u32::from(source), u64::from(id));
+        }
+        // Written on its own channel (`motion_input`); never reaches here.
+        EventKind::MotionInput(_) => {}
     }
     let mut w = CdrWriter::new(buf);
     w.stamp(ev.stamp_ns);
@@ -385,11 +390,84 @@ pub fn decode_event(bytes: &[u8]) -> Result<Event, CdrError> {
             port: u16::try_from(to).map_err(|_| bad("to"))?,
             datagrams: total,
         },
+        23 => EventKind::Motion {
+            change: u8_of(from, "from")?,
+            source: u8_of(to, "to")?,
+            id: u32::try_from(total).map_err(|_| bad("total"))?,
+        },
         _ => return Err(bad("kind")),
     };
     Ok(Event {
         stamp_ns,
         cycle,
         kind,
+    })
+}
+
+/// Encodes a `dq_admittance_msgs/msg/MotionInput`.
+pub fn motion_input(buf: &mut Vec<u8>, stamp_ns: u64, cycle: u64, m: &MotionInput) {
+    let mut w = CdrWriter::new(buf);
+    w.stamp(stamp_ns);
+    w.u64(cycle);
+    w.u64(m.after_cycles);
+    w.u8(m.kind as u8);
+    w.u8(m.source);
+    w.bool(m.replace);
+    w.u32(m.id);
+    w.u16(m.index);
+    w.u16(m.count);
+    w.f64(m.time_s);
+    for v in m.pose {
+        w.f64(v);
+    }
+    w.bool(m.twist.is_some());
+    for v in m.twist.unwrap_or([0.0; 6]) {
+        w.f64(v);
+    }
+}
+
+/// Decodes a `dq_admittance_msgs/msg/MotionInput` into the [`Event`] that carried it.
+pub fn decode_motion_input(bytes: &[u8]) -> Result<Event, CdrError> {
+    let mut r = CdrReader::new(bytes, schemas::MOTION_INPUT)?;
+    let stamp_ns = r.stamp("stamp")?;
+    let cycle = r.u64("cycle")?;
+    let after_cycles = r.u64("after_cycles")?;
+    let kind = match r.u8("kind")? {
+        1 => MotionInputKind::Waypoint,
+        2 => MotionInputKind::Stop,
+        3 => MotionInputKind::StreamSample,
+        _ => {
+            return Err(CdrError {
+                message: schemas::MOTION_INPUT,
+                field: "kind",
+                kind: CdrErrorKind::BadValue,
+            });
+        }
+    };
+    let source = r.u8("source")?;
+    let replace = r.bool("replace")?;
+    let id = r.u32("id")?;
+    let index = r.u16("index")?;
+    let count = r.u16("count")?;
+    let time_s = r.f64("time")?;
+    let pose = <[f64; 8]>::get(&mut r, "pose")?;
+    let has_twist = r.bool("has_twist")?;
+    let twist = <[f64; 6]>::get(&mut r, "twist")?;
+    r.finish()?;
+    Ok(Event {
+        stamp_ns,
+        cycle,
+        kind: EventKind::MotionInput(MotionInput {
+            after_cycles,
+            kind,
+            source,
+            replace,
+            id,
+            index,
+            count,
+            time_s,
+            pose,
+            twist: has_twist.then_some(twist),
+        }),
     })
 }

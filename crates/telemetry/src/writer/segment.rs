@@ -43,6 +43,7 @@ struct Channels {
     pose_desired: u16,
     controller_state: u16,
     events: u16,
+    motion_input: u16,
     flight_recorder: u16,
     config: u16,
     tf: u16,
@@ -403,6 +404,11 @@ impl<W: Write + Seek> Segment<W> {
     ) -> Result<(), TelemetryError> {
         let seq = self.event_seq;
         self.event_seq = self.event_seq.wrapping_add(1);
+        if let crate::EventKind::MotionInput(input) = &ev.kind {
+            // An input, not news: its own channel, no /rosout line.
+            messages::motion_input(buf, ev.stamp_ns, ev.cycle, input);
+            return self.put(self.ch.motion_input, seq, ev.stamp_ns, buf);
+        }
         messages::event(buf, ev);
         self.put(self.ch.events, seq, ev.stamp_ns, buf)?;
         let text = format!("cycle {}: {}", ev.cycle, ev.kind);
@@ -530,6 +536,7 @@ fn register_channels<W: Write + Seek>(w: &mut Writer<W>) -> Result<Channels, mca
         pose_desired,
         controller_state,
         events,
+        motion_input,
         flight_recorder,
         config,
         tf,
@@ -549,6 +556,7 @@ fn register_channels<W: Write + Seek>(w: &mut Writer<W>) -> Result<Channels, mca
         pose_desired,
         controller_state,
         events,
+        motion_input,
         flight_recorder,
         config,
         tf,
@@ -575,6 +583,7 @@ mod tests {
             schemas::TOPIC_POSE_DESIRED,
             schemas::TOPIC_CONTROLLER_STATE,
             schemas::TOPIC_EVENTS,
+            schemas::TOPIC_MOTION_INPUT,
             schemas::TOPIC_FLIGHT_RECORDER,
             schemas::TOPIC_CONFIG,
             schemas::TOPIC_TF,

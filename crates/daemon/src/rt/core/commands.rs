@@ -120,6 +120,7 @@ impl CycleCore {
                     limit: announced_s,
                 });
             }
+            RtCommand::Motion(input) => self.apply_motion(input),
             RtCommand::Shutdown => {
                 self.event(EventKind::ShutdownRequested {
                     after_cycles: after,

@@ -143,6 +143,8 @@ pub struct CoreCounters {
     pub force_at_max_n: f64,
     /// Largest joint command step between two cycles, rad.
     pub max_command_step_rad: f64,
+    /// The moving desired pose.
+    pub motion: super::MotionCounters,
 }
 
 impl Default for CoreCounters {
@@ -171,6 +173,7 @@ impl Default for CoreCounters {
             max_displacement_m: 0.0,
             force_at_max_n: 0.0,
             max_command_step_rad: 0.0,
+            motion: super::MotionCounters::default(),
         }
     }
 }

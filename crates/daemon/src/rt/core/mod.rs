@@ -29,10 +29,12 @@ mod ahead;
 mod commands;
 mod effects;
 mod modes;
+mod motion;
 mod rehearse;
 mod stages;
 pub use ahead::{Answered, Arrival};
 pub use effects::{CoreCounters, EVENT_CAPACITY, EventList, PublishedFault};
+pub use motion::{MotionCounters, MotionRefusalKind};
 pub use stages::{Arrived, Sensed};
 
 use super::monitor::RtState;
@@ -91,7 +93,12 @@ pub struct CycleCore {
     supervisor: Supervisor,
     robot: kinematics::Lwr4,
     controller: Option<Controller>,
+    /// The desired pose now (moved by `generator`; fixed when no motion runs).
     x_d: Option<DualQuaternion>,
+    /// Makes `x_d` move (from the first entry into command mode on).
+    generator: Option<::motion::Generator>,
+    /// The waypoints of a plan still arriving.
+    plan: motion::PlanBuffer,
     gains: Gains,
     ramp: Option<Ramp>,
     hold: Option<Hold>,
@@ -164,6 +171,8 @@ impl CycleCore {
             robot,
             controller: None,
             x_d,
+            generator: None,
+            plan: motion::PlanBuffer::default(),
             ramp: None,
             hold: None,
             last_command: [0.0; 7],
@@ -273,6 +282,13 @@ impl CycleCore {
         }
     }
 
+    /// The desired pose (`[P; D]`, base frame) and the measured joints (rad) of the last
+    /// cycle, once the desired pose is known (the side thread plans motions from them).
+    pub fn pose_now(&self) -> Option<([f64; 8], [f64; 7])> {
+        let x_d = self.x_d?;
+        Some((x_d.vec8().into(), self.record.measured_joints()))
+    }
+
     /// The caller has waited long enough for measurements during a shutdown.
     pub fn give_up_waiting(&mut self) {
         if self.shutting_down {
@@ -336,6 +352,8 @@ impl CycleCore {
 
 #[cfg(test)]
 mod ahead_tests;
+#[cfg(test)]
+mod motion_tests;
 #[cfg(test)]
 #[path = "ramp_tests.rs"]
 mod ramp_tests;

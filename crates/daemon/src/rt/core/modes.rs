@@ -21,6 +21,7 @@ impl CycleCore {
                     // `desired_pose.source = "start"`: the pose at the first entry stays x_d.
                     self.x_d = Some(c.x_d());
                 }
+                self.reset_motion(&c.x_d());
                 self.controller = Some(c);
             }
             Err(_) => self.controller = None,
@@ -55,7 +56,11 @@ impl CycleCore {
                     wrench_base,
                     dt,
                 };
-                let stepped = self.controller.as_mut().map(|c| c.step(&input, &gains));
+                let desired = self.next_desired(dt);
+                let stepped = self.controller.as_mut().map(|c| match &desired {
+                    None => c.step(&input, &gains),
+                    Some(d) => c.step_moving(&input, d, &gains),
+                });
                 if let Some(out) = stepped {
                     match self
                         .supervisor
@@ -162,6 +167,7 @@ impl CycleCore {
 
     pub(super) fn latch(&mut self, fault: Fault) {
         let latched = self.supervisor.latch(fault);
+        self.halt_motion();
         if self.hold.is_none() {
             self.hold = Some(Hold::start(
                 self.last_command,

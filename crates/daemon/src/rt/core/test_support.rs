@@ -89,6 +89,19 @@ impl Driver {
     pub(super) fn cycle(&mut self, with_sample: bool) -> CycleOutcome {
         self.cycle_in(FriState::Command, with_sample)
     }
+
+    /// One command-mode cycle with a sensor record in which the arm is where the last
+    /// command put it (an ideal position servo).
+    pub(super) fn cycle_following(&mut self) -> CycleOutcome {
+        self.seq = self.seq.wrapping_add(1);
+        let mut msr = measurement(self.seq, FriState::Command);
+        let commanded = self.core.record().output.joint_position_command;
+        if commanded.iter().any(|q| *q != 0.0) {
+            msr.data.msr_jnt_pos = commanded.map(|q| q as f32);
+        }
+        let sample = sample(self.seq);
+        self.core.step(&input(&msr, Some(sample)), &mut self.tx)
+    }
 }
 
 /// A core as [`core`], with `realtime.answer = answer`.

@@ -334,6 +334,9 @@ impl RtLoop {
         // names a fault's joint and values from them when its event arrives.
         self.core.finish_cycle(msr);
         self.monitor.publish_core(&self.core.counters());
+        if let Some((x_d, q)) = self.core.pose_now() {
+            self.monitor.pose.store(&x_d, &q);
+        }
         self.send_events(&outcome.events);
         self.sensor_link(sent_ns);
         self.last_msr = Some(*msr);
