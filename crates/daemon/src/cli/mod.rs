@@ -1,6 +1,7 @@
 //! Command-line interface: one variant of [`Command`] per subcommand, each in its own module.
 
 mod check_config;
+mod motion;
 mod replay;
 mod run;
 mod status;
@@ -37,6 +38,13 @@ enum Command {
     Tare(status::SocketArgs),
     /// Clear a latched fault (the controller restarts bumplessly from the measured pose).
     ClearFault(status::SocketArgs),
+    /// Move the desired pose to a pose (--to) or by a displacement (--by), compliant all the
+    /// way; exit 0 when accepted (after the dry run), 1 naming why it was refused.
+    Move(motion::MoveArgs),
+    /// Follow the waypoints of a CSV or TOML file (validated whole, and dry-run, first).
+    Trajectory(motion::TrajectoryArgs),
+    /// Bring the desired pose to rest within the acceleration limits and hold there.
+    Stop(status::SocketArgs),
     /// Summarise a session log; --verify re-runs the RT core on it bit for bit, --config
     /// re-simulates it with other gains (CSV and figures: `dq-lab replay`).
     Replay(replay::Args),
@@ -50,6 +58,9 @@ pub(crate) fn run(cli: Cli) -> ExitCode {
         Command::Status(args) => status::run(&args, "status"),
         Command::Tare(args) => status::run(&args, "tare"),
         Command::ClearFault(args) => status::run(&args, "clear-fault"),
+        Command::Move(args) => motion::run_move(&args),
+        Command::Trajectory(args) => motion::run_trajectory(&args),
+        Command::Stop(args) => motion::run_stop(&args),
         Command::Replay(args) => replay::run(&args),
     }
 }

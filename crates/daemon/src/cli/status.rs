@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use dq_admittance::outln;
 use dq_admittance::output;
-use dq_admittance::side::control_socket::request;
+use dq_admittance::side::control_socket::request_value;
 use serde_json::Value;
 
 /// Where the control socket is.
@@ -22,7 +22,8 @@ pub(crate) struct SocketArgs {
     json: bool,
 }
 
-fn socket_path(args: &SocketArgs) -> Result<PathBuf, String> {
+/// The socket of `args`: `--socket`, else the config's `control_socket.path`.
+pub(crate) fn socket_path(args: &SocketArgs) -> Result<PathBuf, String> {
     if let Some(p) = &args.socket {
         return Ok(p.clone());
     }
@@ -48,21 +49,35 @@ fn socket_path(args: &SocketArgs) -> Result<PathBuf, String> {
 
 /// Sends `cmd` and prints the reply.
 pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
+    run_request(args, &serde_json::json!({"cmd": cmd}))
+}
+
+/// Sends `request` and prints the reply; 0 when it was accepted.
+pub(crate) fn run_request(args: &SocketArgs, request: &Value) -> ExitCode {
+    match send(args, request) {
+        Ok(reply) if reply.get("ok").and_then(Value::as_bool) == Some(true) => ExitCode::SUCCESS,
+        Ok(_) => ExitCode::FAILURE,
+        Err(code) => code,
+    }
+}
+
+/// Sends `request`, prints the reply (the error on stderr) and returns it; `Err` with the
+/// exit status when there is no reply to act on.
+pub(crate) fn send(args: &SocketArgs, request: &Value) -> Result<Value, ExitCode> {
     let path = match socket_path(args) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("dq-admittance: {e}");
-            return ExitCode::from(super::EXIT_BAD_INPUT);
+            return Err(ExitCode::from(super::EXIT_BAD_INPUT));
         }
     };
-    let reply = match request(&path, cmd) {
+    let reply = match request_value(&path, request) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("dq-admittance: {e:#}");
-            return ExitCode::from(super::EXIT_IO);
+            return Err(ExitCode::from(super::EXIT_IO));
         }
     };
-    let ok = reply.get("ok").and_then(Value::as_bool).unwrap_or(false);
     let printed = if args.json {
         outln!("{reply}")
     } else if let Some(status) = reply.get("status") {
@@ -76,13 +91,9 @@ pub(crate) fn run(args: &SocketArgs, cmd: &str) -> ExitCode {
         Ok(())
     };
     if let Err(e) = printed {
-        return output::exit_after(&e, "dq-admittance");
+        return Err(output::exit_after(&e, "dq-admittance"));
     }
-    if ok {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    }
+    Ok(reply)
 }
 
 /// A value as the operator reads it: a string without its JSON quotes, anything else as JSON.
@@ -213,11 +224,64 @@ fn print_status(s: &Value) -> std::io::Result<()> {
         g("malformed_netft")
     )?;
     print_untrusted(&g("untrusted"))?;
+    print_motion(&g("motion"))?;
     outln!("gains:            {}", g("gains"))?;
     if let Some(r) = s.get("last_reload").filter(|r| !r.is_null()) {
         outln!("last reload:      {r}")?;
     }
     Ok(())
+}
+
+/// The motion of the desired pose and the streamed reference.
+fn print_motion(m: &Value) -> std::io::Result<()> {
+    let target = m["target_m"]
+        .as_array()
+        .map(|v| {
+            let mm: Vec<String> = v
+                .iter()
+                .map(|x| format!("{:.4}", x.as_f64().unwrap_or(f64::NAN)))
+                .collect();
+            mm.join(", ")
+        })
+        .unwrap_or_default();
+    let source = text(&m["source"]);
+    match m["activity"].as_str() {
+        Some("moving") => outln!(
+            "motion:           {source} {} to [{target}] m, {:.0} % ({:.2} s left)",
+            m["id"],
+            m["progress"].as_f64().unwrap_or(0.0) * 100.0,
+            m["time_left_s"].as_f64().unwrap_or(0.0)
+        )?,
+        Some("streaming") => outln!("motion:           streaming, target [{target}] m")?,
+        Some("stopping") => outln!("motion:           stopping ({source})")?,
+        _ => outln!(
+            "motion:           idle ({} plans finished, {} refused by the RT thread, {} ended by a fault)",
+            m["plans_finished"],
+            m["plans_refused_by_rt"],
+            m["ended_by_fault"]
+        )?,
+    }
+    let st = &m["stream"];
+    let refused: u64 = st["refused"]
+        .as_object()
+        .map(|r| r.values().filter_map(Value::as_u64).sum())
+        .unwrap_or(0);
+    let listening = match (st["listening"].as_str(), st["error"].as_str()) {
+        (Some(a), _) => format!("udp {a}"),
+        (None, Some(e)) => format!("not listening ({e})"),
+        (None, None) => "off".to_owned(),
+    };
+    outln!(
+        "stream:           {listening}; {} Hz from {}, {} taken, {} refused{}",
+        st["rate_hz"],
+        st["sender"].as_str().unwrap_or("nobody"),
+        st["taken"],
+        refused,
+        st["last_refusal"]
+            .as_str()
+            .map(|r| format!(" (last: {r})"))
+            .unwrap_or_default()
+    )
 }
 
 /// What the checks of untrusted input found: foreign senders, stalls, pacing, clock steps.

@@ -343,7 +343,8 @@ pub fn start(
 ) -> Result<RtHandles, RtStartError> {
     let realtime_config = *realtime;
     let (go, go_rx) = bounded::<RtSettings>(1);
-    let (commands, commands_rx) = bounded::<RtCommand>(16);
+    // A whole plan (up to 63 waypoints) and a burst of streamed samples fit.
+    let (commands, commands_rx) = bounded::<RtCommand>(256);
     let (records_tx, records) = bounded::<CycleRecord>(LOG_CHANNEL_CAPACITY);
     let (events_tx, events) = bounded::<Event>(EVENT_CHANNEL_CAPACITY);
     let monitor = Arc::new(Monitor::default());

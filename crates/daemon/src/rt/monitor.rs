@@ -223,6 +223,8 @@ monitor! {
     motion_plans_started,
     /// Plans that reached their last waypoint.
     motion_plans_finished,
+    /// Id of the last plan that reached its last waypoint (0: none).
+    motion_last_finished,
     /// Plans the RT thread refused (it had left command mode, another motion started first).
     motion_plans_refused,
     /// Motions ended by a fault.
@@ -346,6 +348,8 @@ impl Monitor {
         store_f64(&self.motion_target_z, z);
         self.motion_plans_started.store(m.plans_started, Relaxed);
         self.motion_plans_finished.store(m.plans_finished, Relaxed);
+        self.motion_last_finished
+            .store(u64::from(m.last_finished), Relaxed);
         self.motion_plans_refused.store(m.plans_refused, Relaxed);
         self.motion_faulted.store(m.motions_faulted, Relaxed);
         let refusal = m.last_refusal.map_or(0, |(kind, id)| {

@@ -12,11 +12,20 @@ use serde_json::{Value, json};
 /// Connecting (with the reason in the operator's terms: not in the socket's group, no daemon
 /// listening), writing or reading failed, or the reply is not JSON.
 pub fn request(path: &Path, cmd: &str) -> anyhow::Result<Value> {
+    request_value(path, &json!({"cmd": cmd}))
+}
+
+/// As [`request`], with the whole request object (`{"cmd": "move", "motion": {...}}`).
+///
+/// # Errors
+/// As [`request`].
+pub fn request_value(path: &Path, request: &Value) -> anyhow::Result<Value> {
     use std::io::{BufRead as _, Write as _};
     let mut stream =
         std::os::unix::net::UnixStream::connect(path).map_err(|e| connect_error(path, &e))?;
-    stream.set_read_timeout(Some(std::time::Duration::from_secs(5)))?;
-    writeln!(stream, "{}", json!({"cmd": cmd}))?;
+    // A plan's dry run takes up to a few seconds.
+    stream.set_read_timeout(Some(std::time::Duration::from_secs(15)))?;
+    writeln!(stream, "{request}")?;
     let mut line = String::new();
     std::io::BufReader::new(stream).read_line(&mut line)?;
     serde_json::from_str(&line).with_context(|| format!("bad reply {line:?}"))

@@ -37,7 +37,7 @@ use serde_json::{Value, json};
 use tokio::io::{AsyncReadExt as _, AsyncWriteExt as _};
 
 use super::SideState;
-pub use super::control_client::{group_name, request};
+pub use super::control_client::{group_name, request, request_value};
 pub use super::request::{MAX_REQUEST_BYTES, Request, RequestError, parse_request};
 use crate::rt::{Monitor, RtCommand};
 
@@ -178,6 +178,8 @@ pub struct Context {
     pub commands: Sender<RtCommand>,
     /// Samples per tare.
     pub tare_samples: u32,
+    /// Ids of the plans sent.
+    pub plan_ids: Arc<super::motion_requests::PlanIds>,
 }
 
 fn error(message: impl std::fmt::Display) -> Value {
@@ -214,6 +216,8 @@ fn answer(request: Request, ctx: &Context) -> Value {
                 None => error("side state unavailable"),
             }
         }
+        Request::Motion(m) => super::motion_requests::motion(ctx, &m, &ctx.plan_ids),
+        Request::Stop => super::motion_requests::stop(ctx),
         Request::Tare => match tare_refusal(&ctx.monitor) {
             Some(why) => error(why),
             None => tare(ctx),
@@ -235,6 +239,11 @@ fn answer(request: Request, ctx: &Context) -> Value {
 /// averages the next records, so without a stream it would wait for records that may never
 /// come and then take whatever the first ones after a restart say as the bias.
 fn tare_refusal(monitor: &Monitor) -> Option<String> {
+    if let Some(running) = super::motion_requests::running_motion(monitor) {
+        return Some(format!(
+            "the desired pose is moving ({running}): tare needs the arm still; stop first"
+        ));
+    }
     if monitor.sensor_last_record_ns.load(Ordering::Relaxed) == 0 {
         return Some("no sensor record yet: tare needs the sensor streaming".into());
     }

@@ -1,13 +1,18 @@
-//! Control-socket requests: one line of JSON, `{"cmd": "status" | "tare" | "clear-fault"}`.
+//! Control-socket requests: one line of JSON, `{"cmd": "status" | "tare" | "clear-fault" |
+//! "stop"}`, or `{"cmd": "move" | "trajectory", "motion": {...}}` with a
+//! [`MotionRequest`] (its `source` is the command's).
 //! Parsing is pure (bytes in, typed request or typed error out) so it can be fuzzed.
 
 use serde_json::Value;
 
-/// Longest request line, bytes (without its newline).
-pub const MAX_REQUEST_BYTES: usize = 4096;
+use crate::plan::MotionRequest;
+
+/// Longest request line, bytes (without its newline): a trajectory of the most waypoints a
+/// plan takes fits.
+pub const MAX_REQUEST_BYTES: usize = 16384;
 
 /// What a client asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Request {
     /// The full status report.
     Status,
@@ -15,6 +20,10 @@ pub enum Request {
     Tare,
     /// Clear a latched fault.
     ClearFault,
+    /// A move or a trajectory.
+    Motion(MotionRequest),
+    /// Brake any motion to rest.
+    Stop,
 }
 
 /// Why a request line was not understood (the text is the reply's `error`).
@@ -39,8 +48,11 @@ pub enum RequestError {
     #[error("missing \"cmd\"")]
     MissingCmd,
     /// `"cmd"` names no command.
-    #[error("unknown cmd {0:?} (status, tare, clear-fault)")]
+    #[error("unknown cmd {0:?} (status, tare, clear-fault, move, trajectory, stop)")]
     UnknownCmd(String),
+    /// A motion's `"motion"` object is missing or malformed.
+    #[error("bad motion: {0}")]
+    Motion(String),
 }
 
 /// Parses one request line (without its newline; a trailing `\r` is allowed).
@@ -62,6 +74,17 @@ pub fn parse_request(line: &[u8]) -> Result<Request, RequestError> {
         Some("status") => Ok(Request::Status),
         Some("tare") => Ok(Request::Tare),
         Some("clear-fault") => Ok(Request::ClearFault),
+        Some("stop") => Ok(Request::Stop),
+        Some(cmd @ ("move" | "trajectory")) => {
+            let Some(Value::Object(fields)) = value.get("motion") else {
+                return Err(RequestError::Motion("missing object \"motion\"".into()));
+            };
+            let mut fields = fields.clone();
+            fields.insert("source".into(), Value::String(cmd.to_owned()));
+            serde_json::from_value(Value::Object(fields))
+                .map(Request::Motion)
+                .map_err(|e| RequestError::Motion(e.to_string()))
+        }
         Some(other) => Err(RequestError::UnknownCmd(truncated(other))),
         None => Err(RequestError::MissingCmd),
     }
@@ -120,7 +143,29 @@ mod tests {
         let e = RequestError::TooLong {
             limit: MAX_REQUEST_BYTES,
         };
-        assert_eq!(e.to_string(), "request line longer than 4096 bytes");
+        assert_eq!(e.to_string(), "request line longer than 16384 bytes");
+    }
+
+    #[test]
+    fn motions_parse_and_a_bad_one_says_why() {
+        let line = br#"{"cmd":"move","motion":{"relative":true,"waypoints":[{"translation_m":[0.05,0,0],"time_s":2.0}]}}"#;
+        let Ok(Request::Motion(m)) = parse_request(line) else {
+            panic!("not a motion");
+        };
+        assert_eq!(m.source, crate::plan::RequestSource::Move);
+        assert!(m.relative && !m.replace);
+        assert_eq!(m.waypoints[0].time_s, Some(2.0));
+        assert_eq!(parse_request(br#"{"cmd":"stop"}"#), Ok(Request::Stop));
+        let Err(RequestError::Motion(why)) = parse_request(
+            br#"{"cmd":"trajectory","motion":{"waypoints":[{"translation_m":[0,0]}]}}"#,
+        ) else {
+            panic!("accepted");
+        };
+        assert!(why.contains("length 2"), "{why}");
+        assert!(matches!(
+            parse_request(br#"{"cmd":"move"}"#),
+            Err(RequestError::Motion(_))
+        ));
     }
 
     #[test]

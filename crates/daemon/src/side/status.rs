@@ -45,6 +45,10 @@ pub struct SideState {
     pub pacing: crate::config::Pacing,
     /// What the RT thread's events said (foreign senders, stalls, clock steps).
     pub notes: super::journal::EventNotes,
+    /// What motions are planned and dry-run against (the running configuration).
+    pub plan_basis: crate::plan::PlanBasis,
+    /// The streamed reference's receiver.
+    pub stream: std::sync::Arc<super::stream::StreamStats>,
 }
 
 impl SideState {
@@ -65,6 +69,8 @@ impl SideState {
             answer: config.realtime.answer,
             pacing: config.realtime.pacing,
             notes: super::journal::EventNotes::default(),
+            plan_basis: crate::plan::PlanBasis::of(config),
+            stream: std::sync::Arc::default(),
         };
         s.set_gains(config);
         s
@@ -72,6 +78,7 @@ impl SideState {
 
     /// Records the gains of `config`.
     pub fn set_gains(&mut self, config: &Config) {
+        self.plan_basis = crate::plan::PlanBasis::of(config);
         let spec = config.gains.spec();
         let a = &spec.admittance;
         let diag3 = |m: &dq::Matrix3| [m[(0, 0)], m[(1, 1)], m[(2, 2)]];
@@ -245,6 +252,10 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         map.insert("answer".into(), json!(side.answer.as_str()));
         map.insert("answered_ahead".into(), json!(s.answered_ahead));
         map.insert("untrusted".into(), untrusted_json(s, side));
+        map.insert(
+            "motion".into(),
+            super::motion_requests::motion_json(s, side),
+        );
     }
     value
 }

@@ -72,6 +72,8 @@ pub struct MotionCounters {
     pub plans_started: u64,
     /// Plans that reached their last waypoint.
     pub plans_finished: u64,
+    /// The id of the last plan that reached its last waypoint (0: none).
+    pub last_finished: u32,
     /// Plans refused by the core (counted by the side thread's refusals too in status).
     pub plans_refused: u64,
     /// Motions ended by a fault.
@@ -274,6 +276,7 @@ impl CycleCore {
             }
             Some(Change::Finished(id)) => {
                 self.counters.motion.plans_finished += 1;
+                self.counters.motion.last_finished = id;
                 self.event(EventKind::Motion {
                     change: motion_change::FINISHED,
                     source,
