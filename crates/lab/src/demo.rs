@@ -111,6 +111,8 @@ pub struct DemoOptions {
     pub log_dir: Option<PathBuf>,
     /// Serve the live view on this address (port 0: the OS picks), or not at all.
     pub live: Option<std::net::SocketAddr>,
+    /// Listen for a streamed reference on this address (port 0: the OS picks), or not.
+    pub stream: Option<std::net::SocketAddr>,
     /// Print progress lines (and the live view's address, on stdout).
     pub progress: bool,
 }
@@ -298,6 +300,10 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     config.live.enabled = options.live.is_some();
     if let Some(bind) = options.live {
         config.live.bind = bind;
+    }
+    config.motion.stream_enabled = options.stream.is_some();
+    if let Some(bind) = options.stream {
+        config.motion.stream_bind = bind;
     }
     let stiffness = config.gains.spec().admittance.k_p[(0, 0)];
     let dt_ms = config.robot.sample_time_s * 1000.0;

@@ -211,7 +211,8 @@ fn answer(request: Request, ctx: &Context) -> Value {
             let side = ctx.state.lock().map(|s| s.clone()).ok();
             match side {
                 Some(side) => {
-                    json!({"ok": true, "status": super::status::to_json(&snapshot, &side)})
+                    let pose = ctx.monitor.pose.load();
+                    json!({"ok": true, "status": super::status::to_json(&snapshot, &side, pose)})
                 }
                 None => error("side state unavailable"),
             }

@@ -177,12 +177,19 @@ pub fn stop(ctx: &Context) -> Value {
     }
 }
 
-/// The motion of the desired pose for status: what moves it, its progress, what was
-/// refused (by the RT thread and by the stream's receiver).
+/// The motion of the desired pose for status: the desired pose now, what moves it, its
+/// progress, what was refused (by the RT thread and by the stream's receiver).
 pub fn motion_json(
     s: &crate::rt::monitor::MonitorSnapshot,
     side: &super::status::SideState,
+    pose: Option<crate::rt::monitor::PublishedPose>,
 ) -> Value {
+    let desired = pose.map(|p| {
+        let x = dq::DualQuaternion::from_vec8(&dq::Vector8::from(p.x_d));
+        let t = x.translation();
+        let r = x.rotation();
+        json!({"translation_m": [t.x, t.y, t.z], "rotation": [r.w, r.x, r.y, r.z]})
+    });
     let activity = match s.motion_activity {
         1 => "moving",
         2 => "stopping",
@@ -224,6 +231,7 @@ pub fn motion_json(
         );
     }
     json!({
+        "desired_pose": desired,
         "activity": activity,
         "source": (s.motion_source != 0).then(|| source_name(s.motion_source)),
         "id": s.motion_id,

@@ -172,8 +172,12 @@ fn liveness_json(s: &MonitorSnapshot, now_ns: u64) -> (Value, Value) {
     (sensor, robot)
 }
 
-/// The full status as JSON.
-pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
+/// The full status as JSON (`pose`: the desired pose and joints the RT thread published).
+pub fn to_json(
+    s: &MonitorSnapshot,
+    side: &SideState,
+    pose: Option<crate::rt::monitor::PublishedPose>,
+) -> Value {
     let fault = (s.fault_bits != 0).then(|| {
         json!({
             "kind": fault_name(s.fault_bits),
@@ -254,7 +258,7 @@ pub fn to_json(s: &MonitorSnapshot, side: &SideState) -> Value {
         map.insert("untrusted".into(), untrusted_json(s, side));
         map.insert(
             "motion".into(),
-            super::motion_requests::motion_json(s, side),
+            super::motion_requests::motion_json(s, side, pose),
         );
     }
     value

@@ -98,6 +98,11 @@ pub fn config_text(dir: &std::path::Path) -> String {
         )
         // Tests run side by side: the OS picks the live view's port (status says which).
         .replace("\nbind = \"127.0.0.1:8765\"", "\nbind = \"127.0.0.1:0\"")
+        // And the streamed reference's.
+        .replace(
+            "stream_bind = \"127.0.0.1:30300\"",
+            "stream_bind = \"127.0.0.1:0\"",
+        )
 }
 
 /// `text` with `realtime.pacing = "lockstep"`: the emulator in lockstep sends measurements

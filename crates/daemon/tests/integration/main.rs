@@ -18,6 +18,7 @@ mod daemon_liveness;
 mod daemon_log;
 mod daemon_log_loss;
 mod daemon_loopback;
+mod daemon_motion;
 mod daemon_side_faults;
 mod daemon_systemd;
 mod daemon_untrusted;

@@ -34,6 +34,18 @@ pub(crate) struct DemoArgs {
     /// No live view.
     #[arg(long)]
     no_live: bool,
+    /// Where the daemon listens for a streamed reference (UDP; port 0: the OS picks, and
+    /// `dq-admittance status` says which).
+    #[arg(
+        long,
+        value_name = "IP:PORT",
+        default_value = "127.0.0.1:30300",
+        conflicts_with = "no_stream"
+    )]
+    stream: SocketAddr,
+    /// No streamed reference.
+    #[arg(long)]
+    no_stream: bool,
 }
 
 pub(crate) fn run(args: &DemoArgs) -> ExitCode {
@@ -43,6 +55,7 @@ pub(crate) fn run(args: &DemoArgs) -> ExitCode {
         lockstep: args.lockstep,
         log_dir: args.log_dir.clone(),
         live: (!args.no_live).then_some(args.live),
+        stream: (!args.no_stream).then_some(args.stream),
         progress: true,
     }) {
         Ok(summary) => match dq_admittance::out!("{}", summary.render()) {

@@ -130,7 +130,7 @@ pub fn config_text(
         control::simulation::AnswerTiming::OnArrival => "\"on_arrival\"",
         control::simulation::AnswerTiming::Ahead => "\"ahead\"",
     };
-    let edits: [(&str, &str, String); 22] = [
+    let edits: [(&str, &str, String); 23] = [
         ("admittance", "law", law_name.into()),
         ("inner_loop", "dissipation", dissipation.into()),
         (
@@ -182,6 +182,7 @@ pub fn config_text(
         // The emulator runs in lockstep, far faster than the sample time.
         ("realtime", "pacing", "\"lockstep\"".into()),
         ("live", "enabled", "false".into()),
+        ("motion", "stream_enabled", "false".into()),
     ];
     let mut text = dq_admittance::config::SHIPPED_CONFIG.to_owned();
     for (section, key, value) in &edits {

@@ -25,6 +25,8 @@ fn demo_prints_the_live_address_and_serves_the_topics() {
             "600",
             "--live",
             "127.0.0.1:0",
+            "--stream",
+            "127.0.0.1:0",
         ])
         .arg("--log-dir")
         .arg(logs.path())

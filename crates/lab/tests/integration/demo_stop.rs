@@ -9,7 +9,7 @@ const BIN: &str = env!("CARGO_BIN_EXE_dq-lab");
 fn demo(extra: &[&str]) -> String {
     let logs = tempfile::tempdir().unwrap();
     let out = Command::new(BIN)
-        .args(["demo", "--seconds", "3"])
+        .args(["demo", "--seconds", "3", "--stream", "127.0.0.1:0"])
         .args(extra)
         .arg("--log-dir")
         .arg(logs.path())
