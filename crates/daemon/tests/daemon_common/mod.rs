@@ -46,6 +46,8 @@ pub struct RigOptions<'a> {
     pub stanford: bool,
     /// Real time at 1 ms instead of lockstep at 5 ms.
     pub realtime_1ms: bool,
+    /// Real time at 5 ms instead of lockstep (more slack than 1 ms on a busy machine).
+    pub realtime_5ms: bool,
     pub edit: &'a dyn Fn(String) -> String,
     /// Extra emulator configuration (TOML tables), e.g. a sensor offset.
     pub emulator_toml: &'a str,
@@ -74,6 +76,7 @@ pub fn start_long_push(scenario_dir: &std::path::Path) -> Rig {
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit: &no_change,
         emulator_toml: "",
         journal: None,
@@ -156,6 +159,8 @@ impl Rig {
         args.push("--quiet".into());
         if o.realtime_1ms {
             args.extend(["--sample-time".into(), "0.001".into()]);
+        } else if o.realtime_5ms {
+            args.extend(["--sample-time".into(), "0.005".into()]);
         } else {
             args.push("--lockstep".into());
         }
@@ -176,6 +181,7 @@ impl Rig {
         let mut text = (o.edit)(config_text(dir.path()));
         if o.realtime_1ms {
             text = text.replace("sample_time_s = 0.005", "sample_time_s = 0.001");
+        } else if o.realtime_5ms {
         } else {
             text = lockstep_pacing(&text);
         }

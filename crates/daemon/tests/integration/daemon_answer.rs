@@ -24,6 +24,7 @@ fn an_ahead_session_replays_bit_exact() {
         duration_s: None,
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit: &ahead,
         emulator_toml: "",
         journal: None,

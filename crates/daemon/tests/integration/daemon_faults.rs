@@ -31,6 +31,7 @@ fn run_with_emulator(
         duration_s: Some(duration_s),
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit,
         emulator_toml,
         journal: None,

@@ -69,6 +69,7 @@ fn faults_reach_the_journal_as_errors_with_their_fields_and_routine_is_below_war
         // Paced in real time: a lockstep emulator would run through its 2000 s while the test
         // waits on a busy machine, and commands (the clear) act only while cycles run.
         realtime_1ms: true,
+        realtime_5ms: false,
         edit: &no_change,
         emulator_toml: "",
         journal: Some(&socket_path),

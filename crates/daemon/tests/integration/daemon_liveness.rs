@@ -30,6 +30,7 @@ pub(crate) fn rig(
         duration_s: Some(duration_s),
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit: if log { &no_change } else { &no_log },
         emulator_toml: "",
         journal: None,

@@ -56,6 +56,7 @@ fn a_session_log_is_in_order_with_set_poses_only_and_the_config_in_force() {
         duration_s: None,
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit: &no_change,
         emulator_toml: "",
         journal: None,

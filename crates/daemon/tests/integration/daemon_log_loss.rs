@@ -42,6 +42,7 @@ fn a_deleted_log_directory_is_reported_at_once_and_logging_resumes() {
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit: &edit,
         emulator_toml: "",
         journal: None,

@@ -33,7 +33,7 @@ fn desired(status: &Value) -> [f64; 3] {
     [f(&t[0]), f(&t[1]), f(&t[2])]
 }
 
-pub fn quiet_rig(dir: &std::path::Path, push: bool) -> Rig {
+fn quiet_rig(dir: &std::path::Path, push: bool) -> Rig {
     let scenario = if push {
         daemon_common::LONG_PUSH
     } else {
@@ -45,6 +45,7 @@ pub fn quiet_rig(dir: &std::path::Path, push: bool) -> Rig {
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit: &daemon_common::no_change,
         emulator_toml: "",
         journal: None,
@@ -147,6 +148,23 @@ fn moves_trajectories_stops_and_refusals_replay_bit_exact() {
     assert!(out.status.success(), "{}", text(&out));
     assert_eq!(u(&rig.status()["motion"]["last_finished"]), 4);
 
+    // A reload during a move ramps the new gains in; the move goes on to its target.
+    let out = cli(&rig, &["move", "--by", "0,-0.02,0", "--duration", "4"]);
+    assert!(out.status.success(), "{}", text(&out));
+    let updates = u(&rig.status()["gain_updates"]);
+    let stiffer = rig.config_text.replace(
+        "stiffness_translation = 80.0",
+        "stiffness_translation = 120.0",
+    );
+    assert_ne!(stiffer, rig.config_text);
+    rig.reload_with(&stiffer);
+    let s = rig.wait_for("the reload applied", LONG, |s| {
+        u(&s["gain_updates"]) > updates
+    });
+    assert_eq!(s["motion"]["activity"], "moving", "the move goes on: {s}");
+    let s = wait_idle(&rig);
+    assert_eq!(u(&s["motion"]["last_finished"]), 5, "{s}");
+
     // A trajectory from a file, validated whole: a bad line is named and nothing moves.
     let dir = tempfile::tempdir().unwrap();
     let here = desired(&rig.status());
@@ -176,7 +194,7 @@ fn moves_trajectories_stops_and_refusals_replay_bit_exact() {
         (0..3).all(|i| (back[i] - here[i]).abs() < 1e-9),
         "{back:?} {here:?}"
     );
-    assert_eq!(u(&s["motion"]["plans_finished"]), 3, "{s}");
+    assert_eq!(u(&s["motion"]["plans_finished"]), 4, "{s}");
 
     // The session replays bit for bit, the motions with it.
     rig.signal("TERM");
@@ -185,7 +203,7 @@ fn moves_trajectories_stops_and_refusals_replay_bit_exact() {
     daemon_common::assert_replays_bit_exact(&log);
     let summary = daemon_common::replay_summary(&log);
     assert!(
-        summary.contains("motion:           4 moves, 1 trajectories (8 waypoints in all), 1 stops"),
+        summary.contains("motion:           5 moves, 1 trajectories (9 waypoints in all), 1 stops"),
         "{summary}"
     );
 }
@@ -206,6 +224,7 @@ fn a_fault_ends_a_move_and_clear_fault_does_not_resume_it() {
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit: &limit,
         emulator_toml: "",
         journal: None,

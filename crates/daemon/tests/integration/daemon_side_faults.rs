@@ -22,6 +22,7 @@ fn long_push_rig(dir: &Path, realtime_1ms: bool, edit: &dyn Fn(String) -> String
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms,
+        realtime_5ms: false,
         edit,
         emulator_toml: "",
         journal: None,

@@ -24,6 +24,7 @@ fn rig(dir: &std::path::Path, edit: &dyn Fn(String) -> String) -> Rig {
         duration_s: Some(2000.0),
         stanford: false,
         realtime_1ms: false,
+        realtime_5ms: false,
         edit,
         emulator_toml: "",
         journal: None,

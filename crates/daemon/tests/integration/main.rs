@@ -20,6 +20,7 @@ mod daemon_log_loss;
 mod daemon_loopback;
 mod daemon_motion;
 mod daemon_side_faults;
+mod daemon_stream;
 mod daemon_systemd;
 mod daemon_untrusted;
 mod daemon_untrusted_krc;
