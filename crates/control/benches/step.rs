@@ -6,7 +6,7 @@ use control::{
     Admittance, ControlInput, Controller, DampedInverse, DesiredMotion, Gains, InnerState,
     Kinematics, Reference, Wrench, inner_step,
 };
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use dq::{DualQuaternion, Vector3, Vector6, Vector7, q8, q8_dot};
 
 #[path = "support/displaced.rs"]
@@ -76,6 +76,59 @@ fn bench(c: &mut Criterion) {
                 &gains,
             ))
         })
+    });
+
+    // What a command cycle of the daemon runs during a move: the generator's step (the
+    // trajectory evaluated at the cycle's time) and the moving step.
+    let mut generator = motion::Generator::at_rest(
+        &x_d_now,
+        &motion::GeneratorSettings {
+            limits: motion::Limits::default(),
+            natural_frequency: motion::DEFAULT_NATURAL_FREQUENCY,
+            stream_timeout_s: 0.2,
+        },
+    )
+    .expect("valid");
+    generator
+        .start_plan(
+            &[motion::Waypoint {
+                time: f64::NAN,
+                pose: path.end(),
+            }],
+            motion::Source::Move,
+            1,
+            false,
+        )
+        .expect("within the limits");
+    for _ in 0..100 {
+        black_box(generator.step(0.005).ok());
+    }
+    let planned = generator;
+    c.bench_function("generator_and_full_step_moving", |b| {
+        // The copies each iteration starts from are made outside the timing (the generator is
+        // several kB; the RT thread steps it in place).
+        b.iter_batched_ref(
+            || (planned, moving),
+            |(g, k)| {
+                let desired = g
+                    .step(black_box(0.005))
+                    .map(|(d, _)| DesiredMotion {
+                        x: d.x,
+                        x_dot: d.x_dot,
+                        x_ddot: d.x_ddot,
+                    })
+                    .unwrap_or(DesiredMotion::at_rest(x_d_now));
+                black_box(k.step_moving(
+                    black_box(&ControlInput {
+                        q_measured: q_now,
+                        ..input
+                    }),
+                    &desired,
+                    &gains,
+                ))
+            },
+            BatchSize::SmallInput,
+        )
     });
 
     let outer = *moving.admittance();

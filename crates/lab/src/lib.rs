@@ -5,6 +5,7 @@
 //! - [`demo`]: the daemon against the emulator on loopback, with a summary;
 //! - [`experiment`]: the paper's section IV-A and IV-D in simulation;
 //! - [`export`]: a session log as one CSV row per cycle and as PNG figures;
+//! - [`path`]: a square path through the stack, in free motion and under a push;
 //! - [`latency_bench`]: the bare UDP echo (the end-to-end benchmark's floor) and the response
 //!   time of every logged cycle.
 pub mod demo;
@@ -12,3 +13,4 @@ pub mod experiment;
 pub mod export;
 pub mod latency_bench;
 pub mod margin;
+pub mod path;

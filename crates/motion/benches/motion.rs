@@ -3,9 +3,12 @@
 
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use dq::{DualQuaternion, Quaternion, Vector3};
-use motion::{DEFAULT_NATURAL_FREQUENCY, Limits, Segment, StreamFilter, Trajectory, Waypoint};
+use motion::{
+    DEFAULT_NATURAL_FREQUENCY, Generator, GeneratorSettings, Limits, Segment, Source, StreamFilter,
+    Trajectory, Waypoint,
+};
 
 fn pose(axis: [f64; 3], angle: f64, translation: [f64; 3]) -> DualQuaternion {
     DualQuaternion::from_rotation_translation(
@@ -45,6 +48,44 @@ fn bench(c: &mut Criterion) {
             let mut f = moving;
             black_box(f.step(black_box(0.001)).ok())
         })
+    });
+
+    // The generator as the RT thread steps it (in place): a 16-waypoint plan, and a stream.
+    // The copy each iteration starts from is made outside the timing (it is several kB).
+    let settings = GeneratorSettings {
+        limits,
+        natural_frequency: DEFAULT_NATURAL_FREQUENCY,
+        stream_timeout_s: 0.2,
+    };
+    let mut planned = Generator::at_rest(&x0, &settings).expect("valid");
+    planned
+        .start_plan(&waypoints[1..], Source::Trajectory, 1, false)
+        .expect("valid");
+    for _ in 0..5_000 {
+        black_box(planned.step(0.001).ok());
+    }
+    c.bench_function("generator_step_trajectory16", |b| {
+        b.iter_batched_ref(
+            || planned,
+            |g| black_box(g.step(black_box(0.001)).ok()),
+            BatchSize::SmallInput,
+        )
+    });
+    let mut streaming = Generator::at_rest(&x0, &settings).expect("valid");
+    streaming.stream_sample(&x1, None).expect("taken");
+    for _ in 0..200 {
+        black_box(streaming.step(0.001).ok());
+    }
+    eprintln!(
+        "size of a Generator: {} bytes",
+        std::mem::size_of::<Generator>()
+    );
+    c.bench_function("generator_step_stream", |b| {
+        b.iter_batched_ref(
+            || streaming,
+            |g| black_box(g.step(black_box(0.001)).ok()),
+            BatchSize::SmallInput,
+        )
     });
 }
 

@@ -5,6 +5,7 @@ mod demo;
 mod kinematics;
 mod latency_bench;
 mod margin;
+mod path;
 mod replay;
 
 use std::process::ExitCode;
@@ -35,6 +36,9 @@ enum Command {
     /// The stability margin answering one cycle ahead (`realtime.answer = "ahead"`) costs the
     /// shipped gains: the stiffest stable contact and the delay margin, linearised per axis.
     Margin(margin::MarginArgs),
+    /// A square path through the stack (emulator and daemon in lockstep), in free motion and
+    /// under a push perpendicular to it: tracking error, apparent stiffness, figures.
+    Path(path::PathArgs),
     /// `dq-admittance replay` (summary, --verify, --config what-if) plus --csv and --plot
     /// exports of every cycle.
     Replay(replay::LabReplayArgs),
@@ -55,6 +59,7 @@ pub(crate) fn run(cli: Cli) -> ExitCode {
         Command::Demo(args) => demo::run(&args),
         Command::Experiment(args) => dq_lab::experiment::run_cli(&args),
         Command::Margin(args) => margin::run(&args),
+        Command::Path(args) => path::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Kinematics(args) => kinematics::run(&args),
         Command::LatencyFloor(args) => latency_bench::run_floor(&args),
