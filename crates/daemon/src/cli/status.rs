@@ -185,7 +185,11 @@ fn print_status(s: &Value) -> std::io::Result<()> {
     )?;
     outln!("sensor losses:    {}", g("sensor_losses"))?;
     outln!("tares:            {}", g("tares"))?;
-    outln!("log drops:        {}", g("log_drops"))?;
+    outln!(
+        "log drops:        {} cycle records, {} events",
+        g("log_drops"),
+        g("events_dropped")
+    )?;
     print_log_files(&g("log_files"))?;
     match s.get("log_error") {
         Some(Value::String(e)) => outln!("log error:        {e}")?,

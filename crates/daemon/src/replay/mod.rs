@@ -12,6 +12,7 @@
 
 pub mod command;
 mod measurement;
+mod motion_tally;
 mod source;
 mod summary;
 mod verify;

@@ -149,6 +149,9 @@ monitor! {
     sensor_held_cycles,
     /// Cycle records dropped because the log channel was full.
     log_drops,
+    /// Events the RT thread could not hand to the side thread (its channel full): not in
+    /// the log, so a replay cannot apply a lost command event.
+    events_dropped,
     /// Gain sets applied (reloads whose ramp started).
     gain_updates,
     /// A gain ramp is in progress (1/0).

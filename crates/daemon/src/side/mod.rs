@@ -251,7 +251,7 @@ async fn side_loop(
         })
         .unwrap_or_default();
     let plan_ids = std::sync::Arc::new(motion_requests::PlanIds::default());
-    start_stream(&settings.config.motion, &monitor, &commands, &state);
+    stream::start(&settings.config.motion, &monitor, &commands, &state);
     let listener = match tokio::net::UnixListener::from_std(listener) {
         Ok(l) => Some(l),
         Err(e) => {
@@ -559,52 +559,5 @@ fn reload_config(settings: &mut SideSettings, commands: &Sender<RtCommand>) -> R
             changed.join(", ")
         ),
         changed,
-    }
-}
-
-/// Binds the streamed reference's socket (`motion.stream_bind`) and starts its receiver; a
-/// socket that cannot be bound is said on the journal and in status, and the daemon runs on
-/// without the stream.
-fn start_stream(
-    config: &crate::config::MotionConfig,
-    monitor: &Arc<Monitor>,
-    commands: &crossbeam_channel::Sender<RtCommand>,
-    state: &Arc<Mutex<SideState>>,
-) {
-    let Some(stats) = state.lock().ok().map(|s| s.stream.clone()) else {
-        return;
-    };
-    if !config.stream_enabled {
-        return;
-    }
-    let bound = std::net::UdpSocket::bind(config.stream_bind)
-        .and_then(|s| s.set_nonblocking(true).map(|()| s))
-        .and_then(tokio::net::UdpSocket::from_std);
-    let result = match bound {
-        Ok(socket) => {
-            let local = socket.local_addr().ok();
-            tokio::spawn(stream::serve(
-                socket,
-                *config,
-                monitor.clone(),
-                commands.clone(),
-                stats.clone(),
-            ));
-            match local {
-                Some(a) => {
-                    tracing::info!("streamed reference on udp {a}");
-                    Ok(a)
-                }
-                None => Err("the stream's socket has no local address".to_owned()),
-            }
-        }
-        Err(e) => {
-            let message = format!("cannot listen on {}: {e}", config.stream_bind);
-            tracing::warn!("streamed reference: {message}; running without it");
-            Err(message)
-        }
-    };
-    if let Ok(mut b) = stats.bound.lock() {
-        *b = Some(result);
     }
 }

@@ -216,6 +216,7 @@ pub fn to_json(
         "sensor_losses": s.sensor_losses,
         "sensor_held_cycles": s.sensor_held_cycles,
         "log_drops": s.log_drops,
+        "events_dropped": s.events_dropped,
         "gain_updates": s.gain_updates,
         "ramping": s.ramping != 0,
         "tares": s.tares,

@@ -320,3 +320,50 @@ pub async fn serve(
         }
     }
 }
+
+/// Binds the streamed reference's socket (`motion.stream_bind`) and starts its receiver; a
+/// socket that cannot be bound is said on the journal and in status, and the daemon runs on
+/// without the stream.
+pub fn start(
+    config: &crate::config::MotionConfig,
+    monitor: &Arc<Monitor>,
+    commands: &crossbeam_channel::Sender<RtCommand>,
+    state: &Arc<Mutex<super::status::SideState>>,
+) {
+    let Some(stats) = state.lock().ok().map(|s| s.stream.clone()) else {
+        return;
+    };
+    if !config.stream_enabled {
+        return;
+    }
+    let bound = std::net::UdpSocket::bind(config.stream_bind)
+        .and_then(|s| s.set_nonblocking(true).map(|()| s))
+        .and_then(tokio::net::UdpSocket::from_std);
+    let result = match bound {
+        Ok(socket) => {
+            let local = socket.local_addr().ok();
+            tokio::spawn(serve(
+                socket,
+                *config,
+                monitor.clone(),
+                commands.clone(),
+                stats.clone(),
+            ));
+            match local {
+                Some(a) => {
+                    tracing::info!("streamed reference on udp {a}");
+                    Ok(a)
+                }
+                None => Err("the stream's socket has no local address".to_owned()),
+            }
+        }
+        Err(e) => {
+            let message = format!("cannot listen on {}: {e}", config.stream_bind);
+            tracing::warn!("streamed reference: {message}; running without it");
+            Err(message)
+        }
+    };
+    if let Ok(mut b) = stats.bound.lock() {
+        *b = Some(result);
+    }
+}

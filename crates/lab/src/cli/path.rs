@@ -21,8 +21,8 @@ pub(crate) struct PathArgs {
     quiet: bool,
 }
 
-/// A push in (0, 40] N (the shipped wrench limit is 80 N; at K = 80 N/m, 40 N is 0.5 m,
-/// beyond the shipped bound on the reference displacement).
+/// A push in (0, 20] N: at K = 80 N/m, 20 N moves the reference 0.24 m, within the shipped
+/// bound on its displacement (`limits.max_translation_m = 0.3`).
 fn force(text: &str) -> Result<f64, String> {
     let f: f64 = text.parse().map_err(|e| format!("{e}"))?;
     if f.is_finite() && f > 0.0 && f <= 20.0 {

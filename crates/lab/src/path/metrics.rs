@@ -155,6 +155,21 @@ pub fn stiffness(samples: &[Sample], k: f64, keep: impl Fn(&Sample) -> bool) -> 
     }
 }
 
+/// The mean of `f` over `samples` (zeros when there are none).
+pub fn mean(samples: &[Sample], f: impl Fn(&Sample) -> [f64; 3]) -> [f64; 3] {
+    let n = samples.len().max(1) as f64;
+    samples.iter().fold([0.0; 3], |acc, s| {
+        let v = f(s);
+        [acc[0] + v[0] / n, acc[1] + v[1] / n, acc[2] + v[2] / n]
+    })
+}
+
+/// The angle of the tool's z axis (of the pose `x`, a logged `vec8`) from base −z, degrees.
+pub fn tool_z_from_down_deg(x: &[f64; 8]) -> f64 {
+    let r = pose(x).rotation().rotation_matrix();
+    (-r[(2, 2)]).clamp(-1.0, 1.0).acos().to_degrees()
+}
+
 /// Whether `t_s` lies within `window_s` after one of the `corners` (s).
 pub fn near_corner(t_s: f64, corners: &[f64], window_s: f64) -> bool {
     corners.iter().any(|c| t_s >= *c && t_s < c + window_s)
@@ -185,6 +200,13 @@ mod tests {
         assert!((k.mean - 78.0).abs() < 1e-9, "{k:?}");
         assert!((k.min - 76.0).abs() < 1e-9 && (k.max - 80.0).abs() < 1e-9);
         assert!((k.worst_deviation - 0.05).abs() < 1e-9);
+        let m = mean(&s, |s| s.force_n);
+        assert!((m[2] - 7.8).abs() < 1e-12 && m[0] == 0.0);
+        // The flange pointing down (half a turn about x): 0 degrees; about y by 150: 30.
+        assert!(tool_z_from_down_deg(&[0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]).abs() < 1e-6);
+        let (c, sn) = (75f64.to_radians().cos(), 75f64.to_radians().sin());
+        let tilted = tool_z_from_down_deg(&[c, 0.0, -sn, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert!((tilted - 30.0).abs() < 1e-9, "{tilted}");
         let late = stiffness(&s, 80.0, |s| !near_corner(s.t_s, &[0.0], 0.5));
         assert_eq!(late.cycles, 1);
         assert!((late.mean - 76.0).abs() < 1e-9);

@@ -158,6 +158,16 @@ pub struct PushReport {
     pub whole: Stiffness,
     /// Without [`CORNER_WINDOW_S`] after each corner.
     pub away_from_corners: Stiffness,
+    /// Mean conditioned force over the plan, N (base frame).
+    pub force_mean_n: [f64; 3],
+    /// Mean `p(x) − p(x_d)` over the plan, mm.
+    pub displacement_mean_mm: [f64; 3],
+    /// Mean `F / K` over the plan, mm: the spring's displacement for the force used.
+    pub predicted_mm: [f64; 3],
+    /// Angle of the tool's z axis from base −z at the plan's start, degrees: the deadband
+    /// acts per axis of the tool frame, so a tilted tool shrinks a base-z push by more
+    /// than the band and turns part of it sideways.
+    pub tool_z_from_down_deg: f64,
     /// Every cycle of the whole path within [`TOLERANCE`] of K.
     pub within_tolerance: bool,
 }
@@ -245,6 +255,14 @@ pub fn run(options: &PathOptions) -> anyhow::Result<PathOutcome> {
         k,
         whole,
         away_from_corners: away,
+        force_mean_n: metrics::mean(&push, |s| s.force_n),
+        displacement_mean_mm: metrics::mean(&push, |s| s.error().map(|e| e * 1e3)),
+        predicted_mm: metrics::mean(&push, |s| s.force_n.map(|f| f / k * 1e3)),
+        tool_z_from_down_deg: push_log
+            .records
+            .iter()
+            .find(|r| r.cycle == push_log.plan_cycles.0)
+            .map_or(f64::NAN, |r| metrics::tool_z_from_down_deg(&r.output.x)),
         within_tolerance: whole.cycles > 0 && whole.worst_deviation <= TOLERANCE,
     };
     let mut report = PathReport {
@@ -310,9 +328,24 @@ impl PathReport {
             s.deadband_mode,
             s.force_n - s.deadband_n
         ));
+        let v = |a: [f64; 3], digits: usize| {
+            format!("[{:.digits$}, {:.digits$}, {:.digits$}]", a[0], a[1], a[2])
+        };
+        out.push_str(&format!(
+            "  the deadband acts per axis of the tool frame, whose z axis is {:.1} deg from base -z at the plan's start:
+  mean conditioned force {} N (base frame); mean p(x) - p(x_d) {} mm, mean F/K {} mm
+",
+            s.tool_z_from_down_deg,
+            v(s.force_mean_n, 4),
+            v(s.displacement_mean_mm, 3),
+            v(s.predicted_mm, 3)
+        ));
         for (name, k) in [
             ("whole path", &s.whole),
-            (&format!("without {CORNER_WINDOW_S} s after each corner") as &str, &s.away_from_corners),
+            (
+                &format!("without {CORNER_WINDOW_S} s after each corner") as &str,
+                &s.away_from_corners,
+            ),
         ] {
             out.push_str(&format!(
                 "  {name} ({} cycles): F_z mean {:.3} N, d_z mean {:.3} mm\n",

@@ -184,7 +184,10 @@ fn stiffness_figure(path: &Path, push: &[Sample], report: &PathReport) -> anyhow
     let e = |e: DrawingAreaErrorKind<_>| err(e.to_string());
     let s = &report.stiffness;
     let k = s.k;
-    let line: Vec<(f64, f64)> = push.iter().map(|p| (p.t_s, apparent_stiffness(p))).collect();
+    let line: Vec<(f64, f64)> = push
+        .iter()
+        .map(|p| (p.t_s, apparent_stiffness(p)))
+        .collect();
     let (t0, t1) = range(line.iter().map(|p| p.0));
     let band = (k * (1.0 - TOLERANCE), k * (1.0 + TOLERANCE));
     let (y0, y1) = range(
@@ -227,7 +230,9 @@ fn stiffness_figure(path: &Path, push: &[Sample], report: &PathReport) -> anyhow
         )))
         .map_err(e)?
         .label(format!("K ± {:.0} %", 100.0 * TOLERANCE))
-        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 20, y + 5)], band_color.mix(0.3).filled()));
+        .legend(move |(x, y)| {
+            Rectangle::new([(x, y - 5), (x + 20, y + 5)], band_color.mix(0.3).filled())
+        });
     chart
         .draw_series(corners().into_iter().map(|c| {
             Rectangle::new(

@@ -100,8 +100,8 @@ fn daemon_config(
     scratch: &Path,
     bound: &fri_emulator::io::Bound,
 ) -> anyhow::Result<(Config, Overrides)> {
-    let config =
-        Config::from_toml_str(text, "dq-lab path (shipped config)").map_err(|e| anyhow::anyhow!("{e}"))?;
+    let config = Config::from_toml_str(text, "dq-lab path (shipped config)")
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let overrides = Overrides {
         fri_bind: Some((std::net::Ipv4Addr::LOCALHOST, 0).into()),
         robot: Some((bound.fri.ip(), Some(bound.fri.port()))),
@@ -124,7 +124,8 @@ impl Scratch {
     fn new(label: &str) -> std::io::Result<Self> {
         static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!("dq-lab-path-{}-{n}-{label}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("dq-lab-path-{}-{n}-{label}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir)?;
         Ok(Self(dir))
@@ -139,7 +140,10 @@ impl Drop for Scratch {
 
 /// The emulator's settings: as `dq-lab demo --lockstep` starts it, for `duration_s` of
 /// emulated time, with the run's wrench.
-fn emulator_settings(spec: &RunSpec, duration_s: f64) -> anyhow::Result<fri_emulator::io::RunSettings> {
+fn emulator_settings(
+    spec: &RunSpec,
+    duration_s: f64,
+) -> anyhow::Result<fri_emulator::io::RunSettings> {
     let duration = duration_s.to_string();
     let args = [
         "fri-emulator",
@@ -192,8 +196,9 @@ pub fn run(spec: &RunSpec) -> anyhow::Result<RunLog> {
     let scratch = Scratch::new(spec.label)?;
     let plan_s = spec.waypoints.last().map_or(0.0, |w| w.0);
     let needed_s = spec.start_after_s.max(REST_BEFORE_S) + plan_s + AFTER_FINISH_S;
-    let (mut emulator, bound) = InProcess::start(emulator_settings(spec, needed_s + EMULATOR_SLACK_S)?)
-        .context("starting the emulator")?;
+    let (mut emulator, bound) =
+        InProcess::start(emulator_settings(spec, needed_s + EMULATOR_SLACK_S)?)
+            .context("starting the emulator")?;
     let text = config_text()?;
     let (config, overrides) = daemon_config(&text, &scratch.0, &bound)?;
     let socket = scratch.0.join("control.sock");
@@ -261,7 +266,10 @@ fn drive(
     let label = spec.label;
     let alive = |what: &str| -> anyhow::Result<()> {
         if started.elapsed() > spec.wall_limit {
-            anyhow::bail!("{label}: {what}: not within {:?} of wall time", spec.wall_limit);
+            anyhow::bail!(
+                "{label}: {what}: not within {:?} of wall time",
+                spec.wall_limit
+            );
         }
         if !emulator.running() {
             anyhow::bail!("{label}: {what}: the emulator ended");
@@ -298,16 +306,23 @@ fn drive(
     }
     let status = request_value(socket, &serde_json::json!({"cmd": "status"}))?;
     let t = &status["status"]["motion"]["desired_pose"]["translation_m"];
-    let start: [f64; 3] = serde_json::from_value(t.clone())
-        .with_context(|| format!("{label}: no status.motion.desired_pose.translation_m in {status}"))?;
+    let start: [f64; 3] = serde_json::from_value(t.clone()).with_context(|| {
+        format!("{label}: no status.motion.desired_pose.translation_m in {status}")
+    })?;
     let request = trajectory(start, &spec.waypoints);
     let mut motion = serde_json::to_value(&request)?;
     if let Some(map) = motion.as_object_mut() {
         map.remove("source");
     }
-    let reply = request_value(socket, &serde_json::json!({"cmd": "trajectory", "motion": motion}))?;
+    let reply = request_value(
+        socket,
+        &serde_json::json!({"cmd": "trajectory", "motion": motion}),
+    )?;
     if reply["ok"] != serde_json::Value::Bool(true) {
-        anyhow::bail!("{label}: the daemon refused the trajectory: {}", reply["error"]);
+        anyhow::bail!(
+            "{label}: the daemon refused the trajectory: {}",
+            reply["error"]
+        );
     }
     let id = reply["id"]
         .as_u64()
@@ -391,7 +406,9 @@ fn read_log(
                 EventKind::Motion { change, id, .. } if id == plan_id => match change {
                     motion_change::STARTED => plan.0 = Some(e.cycle),
                     motion_change::FINISHED => plan.1 = Some(e.cycle),
-                    other => anyhow::bail!("plan {plan_id}: motion change {other} at cycle {}", e.cycle),
+                    other => {
+                        anyhow::bail!("plan {plan_id}: motion change {other} at cycle {}", e.cycle)
+                    }
                 },
                 _ => {}
             },

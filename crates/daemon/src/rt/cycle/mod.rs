@@ -179,9 +179,17 @@ impl RtLoop {
     }
 
     /// Hands the core's events to the side thread (a full channel drops them).
+    /// Hands the events to the side thread; one that does not fit (the channel full, or the
+    /// cycle's list full) is counted in `events_dropped`, never silently lost.
     fn send_events(&self, events: &EventList) {
+        let mut dropped = u64::from(events.dropped());
         for event in events.iter() {
-            let _ = self.events.try_send(*event);
+            if self.events.try_send(*event).is_err() {
+                dropped += 1;
+            }
+        }
+        if dropped > 0 {
+            self.monitor.events_dropped.fetch_add(dropped, Relaxed);
         }
     }
 
