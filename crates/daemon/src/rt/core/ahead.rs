@@ -178,9 +178,13 @@ impl CycleCore {
     }
 
     /// Whether the state lets a command be prepared (and used): commanding, no fault, no
-    /// hold, not shutting down.
+    /// hold, not shutting down, and the desired pose at rest (while it moves, the cycle is
+    /// answered on arrival: the motion generator steps once per sent command, in place).
     fn may_prepare(&self) -> bool {
-        self.controller.is_some()
+        self.generator
+            .as_ref()
+            .is_none_or(::motion::Generator::is_idle)
+            && self.controller.is_some()
             && self.hold.is_none()
             && !self.shutting_down
             && self.supervisor.fault().is_none()

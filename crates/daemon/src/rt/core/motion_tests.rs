@@ -171,3 +171,24 @@ fn a_streamed_sample_is_refused_during_a_move_and_taken_after_it() {
         "a stream that stops brakes to rest"
     );
 }
+
+#[test]
+fn answering_ahead_a_move_runs_on_arrival_and_reaches_its_target() {
+    let (core, _) = super::test_support::core_answering(crate::config::AnswerMode::Ahead);
+    let mut d = Driver::new(core);
+    for _ in 0..20 {
+        d.cycle(true);
+    }
+    let ahead_before = d.core.counters().answered_ahead;
+    assert!(ahead_before > 0, "answered ahead at rest");
+    let start = x_d(&d);
+    let target = shifted(&start, [0.0, 0.01, 0.0]);
+    d.core.apply(waypoint(1, 0, 1, 0.5, &target));
+    for _ in 0..100 {
+        d.cycle_following();
+    }
+    assert!(x_d(&d).max_abs_diff(&target) < 1e-12);
+    assert_eq!(d.core.counters().motion.plans_finished, 1);
+    // At most the cycle after the end was prepared ahead again.
+    assert!(d.core.counters().answered_ahead <= ahead_before + 1);
+}
