@@ -1,7 +1,8 @@
-//! The dry run of a plan: the whole motion in free space through the controller and the
-//! supervisor the RT thread runs, with an arm that goes where it is commanded (an ideal
-//! position servo: the next measurement is this command), no external wrench, at the
-//! sample time. A plan whose command would cross a joint limit (with its margin and the
+//! The dry run of a plan: the whole motion through the controller and the supervisor the
+//! RT thread runs, with an arm that goes where it is commanded (an ideal position servo: the
+//! next measurement is this command) and the wrench measured when the plan was asked for
+//! held constant (a push that goes on; an arm held away from `x_d` by a contact stays
+//! there instead of springing back in the simulation), at the sample time. A plan whose command would cross a joint limit (with its margin and the
 //! braking distance), exceed the joint speed or acceleration limits, or make the inner loop
 //! damp its pseudo-inverse (near a singular configuration) is refused, naming the time and
 //! the joint. Cost: one controller step per sample time of the plan (about 2 µs each).
@@ -27,7 +28,8 @@ pub struct DryRunReport {
     pub max_tracking_m: f64,
 }
 
-/// The plan's waypoints after the current desired pose `x_d`, from the arm at `q` (rad).
+/// The plan's waypoints after the current desired pose `x_d`, from the arm at `q` (rad)
+/// under `wrench` (base frame).
 ///
 /// # Errors
 /// Why the plan would fail: the time (s from its start), the joint and the number.
@@ -37,6 +39,7 @@ pub fn dry_run(
     x_d: &DualQuaternion,
     waypoints: &[Waypoint],
     source: Source,
+    wrench: &Wrench,
 ) -> Result<DryRunReport, String> {
     let dt = basis.dt;
     let mut generator = Generator::at_rest(x_d, &basis.motion.generator())
@@ -67,7 +70,7 @@ pub fn dry_run(
         };
         let input = ControlInput {
             q_measured,
-            wrench_base: Wrench::ZERO,
+            wrench_base: *wrench,
             dt,
         };
         let out = controller.step_moving(

@@ -132,7 +132,7 @@ fn name(k: usize, w: &RequestWaypoint) -> String {
 }
 
 /// Resolves, checks and dry-runs `request` from the desired pose `x_d` with the arm at `q`
-/// (rad). `Err` says why, naming the waypoint, the limit and the number over it, or the
+/// (rad) under `wrench` (base frame, N and Nm; held through the dry run). `Err` says why, naming the waypoint, the limit and the number over it, or the
 /// time and the joint of the dry run.
 ///
 /// # Errors
@@ -141,6 +141,7 @@ pub fn plan(
     basis: &PlanBasis,
     x_d: &DualQuaternion,
     q: &[f64; 7],
+    wrench: &control::Wrench,
     request: &MotionRequest,
 ) -> Result<Plan, String> {
     let n = request.waypoints.len();
@@ -195,7 +196,7 @@ pub fn plan(
             "the plan lasts {duration:.1} s; at most {MAX_PLAN_S} s is accepted"
         ));
     }
-    let report = dry_run(basis, q, x_d, &waypoints, source)?;
+    let report = dry_run(basis, q, x_d, &waypoints, source, wrench)?;
     Ok(Plan { waypoints, report })
 }
 

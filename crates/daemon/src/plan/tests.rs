@@ -46,7 +46,7 @@ fn fifty_millimetres_in_two_seconds_passes_as_shipped_and_lands_where_asked() {
         true,
         vec![point([0.05, 0.0, 0.0], Some(2.0))],
     );
-    let plan = plan(&basis, &x, &Q, &r).expect("accepted");
+    let plan = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).expect("accepted");
     let target = plan.waypoints[0].pose;
     let d = target.translation() - x.translation();
     assert!((d - dq::Vector3::new(0.05, 0.0, 0.0)).norm() < 1e-12);
@@ -66,7 +66,7 @@ fn a_move_too_fast_for_the_limits_is_refused_with_the_limit_and_the_number() {
         true,
         vec![point([0.2, 0.0, 0.0], Some(1.0))],
     );
-    let e = plan(&basis, &x, &Q, &r).unwrap_err();
+    let e = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
     assert!(
         e.contains("translation speed") && e.contains("0.375") && e.contains("0.1"),
         "{e}"
@@ -79,7 +79,7 @@ fn a_waypoint_outside_the_workspace_is_refused_naming_axis_and_bound() {
     let mut w = point([0.0, 0.0, 1.4], None);
     w.line = Some(3);
     let r = request(RequestSource::Trajectory, false, vec![w]);
-    let e = plan(&basis, &x, &Q, &r).unwrap_err();
+    let e = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
     assert!(
         e.contains("waypoint 1 (line 3)") && e.contains("z = 1.4000 m") && e.contains("1.25"),
         "{e}"
@@ -102,7 +102,7 @@ fn a_plan_into_a_joint_limit_is_refused_with_its_time_and_joint() {
         false,
         vec![point([target.x, target.y, target.z], Some(20.0))],
     );
-    let e = plan(&basis, &x, &Q, &r).unwrap_err();
+    let e = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
     assert!(e.starts_with("at t = "), "{e}");
     assert!(e.contains("joint") || e.contains("singular"), "{e}");
 }
@@ -119,7 +119,7 @@ fn times_for_some_waypoints_only_are_refused() {
             point([p.x, p.y, p.z], None),
         ],
     );
-    let e = plan(&basis, &x, &Q, &r).unwrap_err();
+    let e = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
     assert!(e.contains("every waypoint or for none"), "{e}");
 }
 
@@ -132,7 +132,7 @@ fn a_limit_error_of_a_file_names_the_line() {
     let mut b = point([p.x + 0.2, p.y, p.z + 0.01], Some(1.5));
     b.line = Some(3);
     let r = request(RequestSource::Trajectory, false, vec![a, b]);
-    let e = plan(&basis, &x, &Q, &r).unwrap_err();
+    let e = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
     assert!(e.starts_with("waypoint 2 (line 3):"), "{e}");
 }
 
@@ -145,7 +145,7 @@ fn the_tool_frame_moves_along_the_effector_axes() {
         vec![point([0.0, 0.0, 0.03], None)],
     );
     r.frame = Frame::Tool;
-    let plan = plan(&basis, &x, &Q, &r).expect("accepted");
+    let plan = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).expect("accepted");
     let moved = plan.waypoints[0].pose.translation() - x.translation();
     let z_tool = x.rotation().rotation_matrix().column(2).into_owned();
     assert!((moved - z_tool * 0.03).norm() < 1e-12, "{moved:?}");
@@ -158,6 +158,6 @@ fn a_non_unit_rotation_is_refused() {
     let mut w = point([0.0, 0.0, 0.0], None);
     w.rotation = Some([1.0, 0.1, 0.0, 0.0]);
     let r = request(RequestSource::Move, true, vec![w]);
-    let e = plan(&basis, &x, &Q, &r).unwrap_err();
+    let e = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
     assert!(e.contains("norm"), "{e}");
 }

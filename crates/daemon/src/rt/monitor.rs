@@ -247,13 +247,14 @@ monitor! {
     stream_invalid,
 }
 
-/// The desired pose and the measured joints of the last cycle, published together (a
+/// The desired pose, the measured joints and the wrench of the last cycle, published together (a
 /// sequence lock: the side thread reads both from the same cycle or retries).
 #[derive(Debug, Default)]
 pub struct PoseCell {
     sequence: AtomicU64,
     x_d: [AtomicU64; 8],
     q: [AtomicU64; 7],
+    wrench: [AtomicU64; 6],
 }
 
 /// What [`PoseCell`] holds.
@@ -263,11 +264,13 @@ pub struct PublishedPose {
     pub x_d: [f64; 8],
     /// Measured joints, rad.
     pub q: [f64; 7],
+    /// Conditioned wrench, base frame: force N, torque Nm.
+    pub wrench: [f64; 6],
 }
 
 impl PoseCell {
     /// Stores both (RT thread only: one writer).
-    pub fn store(&self, x_d: &[f64; 8], q: &[f64; 7]) {
+    pub fn store(&self, x_d: &[f64; 8], q: &[f64; 7], wrench: &[f64; 6]) {
         use std::sync::atomic::{Ordering::Release, fence};
         let s = self.sequence.load(Relaxed);
         self.sequence.store(s.wrapping_add(1), Relaxed);
@@ -276,6 +279,9 @@ impl PoseCell {
             store_f64(a, *v);
         }
         for (a, v) in self.q.iter().zip(q) {
+            store_f64(a, *v);
+        }
+        for (a, v) in self.wrench.iter().zip(wrench) {
             store_f64(a, *v);
         }
         self.sequence.store(s.wrapping_add(2), Release);
@@ -292,9 +298,10 @@ impl PoseCell {
             }
             let x_d = self.x_d.each_ref().map(|a| f64_of(a.load(Relaxed)));
             let q = self.q.each_ref().map(|a| f64_of(a.load(Relaxed)));
+            let wrench = self.wrench.each_ref().map(|a| f64_of(a.load(Relaxed)));
             fence(Acquire);
             if before.is_multiple_of(2) && self.sequence.load(Relaxed) == before {
-                return Some(PublishedPose { x_d, q });
+                return Some(PublishedPose { x_d, q, wrench });
             }
             std::hint::spin_loop();
         }

@@ -97,7 +97,9 @@ pub fn motion(ctx: &Context, request: &MotionRequest, ids: &PlanIds) -> Value {
         return error("side state unavailable");
     };
     let x_d = dq::DualQuaternion::from_vec8(&dq::Vector8::from(pose.x_d));
-    let plan = match crate::plan::plan(&basis, &x_d, &pose.q, request) {
+    let [fx, fy, fz, tx, ty, tz] = pose.wrench;
+    let wrench = control::Wrench::new(dq::Vector3::new(fx, fy, fz), dq::Vector3::new(tx, ty, tz));
+    let plan = match crate::plan::plan(&basis, &x_d, &pose.q, &wrench, request) {
         Ok(plan) => plan,
         Err(why) => return error(why),
     };

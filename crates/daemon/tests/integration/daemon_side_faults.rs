@@ -334,7 +334,7 @@ fn ten_megabyte_line_is_refused_without_buffering_it() {
     let reply: Value = serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line:?}"));
     assert_eq!(reply["ok"], false, "{reply}");
     assert!(
-        reply["error"].as_str().unwrap().contains("4096 bytes"),
+        reply["error"].as_str().unwrap().contains("16384 bytes"),
         "{reply}"
     );
     let s = rig.status();

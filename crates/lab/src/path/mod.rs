@@ -24,10 +24,36 @@
 //!   The [`TOLERANCE`] applies to every cycle of the whole path.
 //!
 //! Figures ([`plots`]): `path_free.png`, `tracking_error.png`, `push_stiffness.png`; the
-//! report ([`PathReport::render`]) goes to `path_report.txt` and stdout.
+//! report ([`PathReport::render`]) goes to `path_report.txt` and stdout, and as JSON to
+//! `path_report.json`.
 //!
-//! Measured on the project VM (2 cores, `dq-lab path`, release and debug builds alike since
-//! lockstep is deterministic up to the emulator's noise seeds) — see the crate README.
+//! # Measured
+//!
+//! `dq-lab path` (defaults: `--force-n 8 --out dq-lab-path`) on the project VM (2 cores),
+//! both runs about 3 s of wall time together in a debug build (run A 4.9k cycles, run B
+//! 10.5k; the plan starts 0.6–1.5 s of emulated time after it is sent, while lockstep keeps
+//! cycling through the dry run):
+//!
+//! - run A: tracking max 0.020 mm, RMS 0.013 mm (peaks at each segment's acceleration and
+//!   deceleration; the daemon's dry run with an ideal servo says 0.02 mm), rotation error
+//!   max 7.7e-6 rad;
+//! - run B: apparent stiffness over the whole path mean 80.01 N/m (+0.01 %), min 78.97
+//!   (−1.29 %), max 80.97 (+1.22 %); without 1 s after each corner the same to 0.01 %: no
+//!   transient at the corners, so the 3 % is checked on every cycle of the whole path. The
+//!   per-cycle spread is the conditioned force's noise (σ 0.027 N on 7.32 N) over a
+//!   displacement that follows it through the B/K = 3.75 s lag; it scales as 1/F (2 N gives
+//!   ±6.5 % per cycle with the mean still within 0.04 %).
+//! - the force the controller used is 7.318 N along z and 0.184 N along x, not F − 0.5 N =
+//!   7.5 N: the shipped "shrink" deadband acts per axis of the tool frame, whose z axis is
+//!   30° from base −z at this pose, so the push loses 0.5 N on two tool axes and turns
+//!   0.18 N sideways. The tool sits at F/K for that force on all three axes (mean
+//!   p(x) − p(x_d) = [2.292, 0, 91.46] mm against F/K = [2.298, 0, 91.48] mm): the 2.3 mm
+//!   in-plane offset of run B is that sideways force, not a tracking error.
+//! - at 15 N run B's plan is refused: the dry run starts from the measured (pushed) joints,
+//!   and about 0.18 m above x_d the inner loop's Jacobian is near singular ("at t = 0.005 s
+//!   the arm would come near a singular configuration (the inner loop damps its
+//!   pseudo-inverse; smallest singular value 0.0106)"); up to 13.5 N it runs, the stiffness
+//!   within 0.8 % on every cycle.
 
 pub mod metrics;
 pub mod plots;
@@ -275,8 +301,10 @@ pub fn run(options: &PathOptions) -> anyhow::Result<PathOutcome> {
         .with_context(|| format!("creating {}", options.out.display()))?;
     report.files = plots::write_all(&options.out, &free, &push, &report)?;
     let text_file = options.out.join("path_report.txt");
-    report.files.push(text_file.clone());
+    let json_file = options.out.join("path_report.json");
+    report.files.extend([text_file.clone(), json_file.clone()]);
     write_text(&text_file, &report.render())?;
+    write_text(&json_file, &serde_json::to_string_pretty(&report)?)?;
     Ok(PathOutcome { report, free, push })
 }
 
@@ -287,72 +315,89 @@ fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
 impl PathReport {
     /// The report as text.
     pub fn render(&self) -> String {
+        use std::fmt::Write as _;
         let mut out = String::new();
-        let square = format!(
-            "square of {:.0} mm in the base x-y plane, 4 segments of {SEGMENT_S} s (quintic, rest at each corner), rotation kept",
+        let s = &self.stiffness;
+        let _ = writeln!(
+            out,
+            "dq-lab path: square of {:.0} mm in the base x-y plane, 4 segments of {SEGMENT_S} s \
+             (quintic, rest at each corner), rotation kept",
             SIDE_M * 1e3
         );
-        out.push_str(&format!("dq-lab path: {square}\n"));
-        out.push_str("emulator and daemon in lockstep at 5 ms, shipped config (ACLog, K = 80 N/m, B = 300 N s/m)\n\n");
+        let _ = writeln!(
+            out,
+            "emulator and daemon in lockstep at 5 ms, shipped config (ACLog, K = {} N/m)\n",
+            s.k
+        );
         for (name, r) in [
             ("Run A, free motion", &self.free),
             ("Run B, push", &self.push),
         ] {
             let p = r.start_translation_m;
-            out.push_str(&format!(
-                "{name}: plan {} from [{:.4}, {:.4}, {:.4}] m at {:.2} s emulated, {:.2} s long; {} cycles, {:.1} s wall\n",
+            let _ = writeln!(
+                out,
+                "{name}: plan {} from [{:.4}, {:.4}, {:.4}] m at {:.2} s emulated, {:.2} s long; \
+                 {} cycles, {:.1} s wall",
                 r.plan_id, p[0], p[1], p[2], r.plan_start_s, r.plan_duration_s, r.cycles, r.wall_s
-            ));
-            out.push_str(&format!("  daemon: {}\n", r.reply));
-            out.push_str(&format!(
-                "  tracking |p(x) - p(x_d)|:   max {:.3} mm, RMS {:.3} mm over {} cycles\n",
+            );
+            let _ = writeln!(out, "  daemon: {}", r.reply);
+            let _ = writeln!(
+                out,
+                "  tracking |p(x) - p(x_d)|:   max {:.3} mm, RMS {:.3} mm over {} cycles",
                 r.tracking.max_mm, r.tracking.rms_mm, r.tracking.cycles
-            ));
-            out.push_str(&format!(
-                "  in the x-y plane:           max {:.3} mm, RMS {:.3} mm\n",
+            );
+            let _ = writeln!(
+                out,
+                "  in the x-y plane:           max {:.3} mm, RMS {:.3} mm",
                 r.tracking_xy.max_mm, r.tracking_xy.rms_mm
-            ));
-            out.push_str(&format!(
-                "  rotation error:             max {:.2e} rad\n",
+            );
+            let _ = writeln!(
+                out,
+                "  rotation error:             max {:.2e} rad",
                 r.tracking.rotation_max_rad
-            ));
+            );
         }
-        let s = &self.stiffness;
-        out.push_str(&format!(
-            "\nRun B: {:.2} N along base +z from {PUSH_START_S} s (ramp {PUSH_RAMP_S} s); plan sent after {PUSH_SETTLE_S} s\n",
+        let _ = writeln!(
+            out,
+            "\nRun B: {:.2} N along base +z from {PUSH_START_S} s (ramp {PUSH_RAMP_S} s); \
+             plan sent after {PUSH_SETTLE_S} s",
             s.force_n
-        ));
-        out.push_str(&format!(
-            "  F_z: the conditioned force along base z the controller used (cycle record sensor.wrench, base frame);\n  the config's deadband is {} N ({}), so F - deadband = {:.3} N\n",
+        );
+        let _ = writeln!(
+            out,
+            "  F_z: the conditioned force along base z the controller used (cycle record \
+             sensor.wrench, base frame);\n  the config's deadband is {} N ({}): F - deadband \
+             would be {:.3} N",
             s.deadband_n,
             s.deadband_mode,
             s.force_n - s.deadband_n
-        ));
+        );
         let v = |a: [f64; 3], digits: usize| {
             format!("[{:.digits$}, {:.digits$}, {:.digits$}]", a[0], a[1], a[2])
         };
-        out.push_str(&format!(
-            "  the deadband acts per axis of the tool frame, whose z axis is {:.1} deg from base -z at the plan's start:
-  mean conditioned force {} N (base frame); mean p(x) - p(x_d) {} mm, mean F/K {} mm
-",
+        let _ = writeln!(
+            out,
+            "  but it acts per axis of the tool frame, whose z axis is {:.1} deg from base -z:\n  \
+             mean conditioned force {} N (base frame); mean p(x) - p(x_d) {} mm, mean F/K {} mm",
             s.tool_z_from_down_deg,
             v(s.force_mean_n, 4),
             v(s.displacement_mean_mm, 3),
             v(s.predicted_mm, 3)
-        ));
+        );
+        let away = format!("without {CORNER_WINDOW_S} s after each corner");
         for (name, k) in [
             ("whole path", &s.whole),
-            (
-                &format!("without {CORNER_WINDOW_S} s after each corner") as &str,
-                &s.away_from_corners,
-            ),
+            (away.as_str(), &s.away_from_corners),
         ] {
-            out.push_str(&format!(
-                "  {name} ({} cycles): F_z mean {:.3} N, d_z mean {:.3} mm\n",
+            let _ = writeln!(
+                out,
+                "  {name} ({} cycles): F_z mean {:.3} N, d_z mean {:.3} mm",
                 k.cycles, k.force_mean_n, k.displacement_mean_mm
-            ));
-            out.push_str(&format!(
-                "    apparent stiffness F_z/d_z: mean {:.3}, min {:.3}, max {:.3} N/m; vs K = {} N/m: {:+.3} %, {:+.3} %, {:+.3} % (worst cycle {:.3} %)\n",
+            );
+            let _ = writeln!(
+                out,
+                "    apparent stiffness F_z/d_z: mean {:.3}, min {:.3}, max {:.3} N/m; vs K = {} \
+                 N/m: {:+.3} %, {:+.3} %, {:+.3} % (worst cycle {:.3} %)",
                 k.mean,
                 k.min,
                 k.max,
@@ -361,17 +406,18 @@ impl PathReport {
                 100.0 * k.deviation[1],
                 100.0 * k.deviation[2],
                 100.0 * k.worst_deviation
-            ));
+            );
         }
-        out.push_str(&format!(
-            "  every cycle of the whole path within {:.0} % of K: {}\n",
+        let _ = writeln!(
+            out,
+            "  every cycle of the whole path within {:.0} % of K: {}",
             100.0 * TOLERANCE,
             if s.within_tolerance { "yes" } else { "NO" }
-        ));
+        );
         if !self.files.is_empty() {
             out.push('\n');
             for f in &self.files {
-                out.push_str(&format!("wrote {}\n", f.display()));
+                let _ = writeln!(out, "wrote {}", f.display());
             }
         }
         out

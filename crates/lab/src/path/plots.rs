@@ -117,50 +117,37 @@ fn path_figure(path: &Path, free: &[Sample], push: &[Sample]) -> anyhow::Result<
     root.present().map_err(e)
 }
 
-/// Tracking error vs time, both runs (run B: in the path's plane; its z is the push's).
-fn tracking_figure(
-    path: &Path,
-    free: &[Sample],
-    push: &[Sample],
-    report: &PathReport,
-) -> anyhow::Result<()> {
-    let err = error_of(path);
-    let e = |e: DrawingAreaErrorKind<_>| err(e.to_string());
-    let free_line: Vec<(f64, f64)> = free.iter().map(|s| (s.t_s, s.error_norm() * 1e3)).collect();
-    let push_line: Vec<(f64, f64)> = push.iter().map(|s| (s.t_s, s.error_xy() * 1e3)).collect();
-    let (t0, t1) = range(free_line.iter().chain(&push_line).map(|p| p.0));
-    let (_, y1) = range(free_line.iter().chain(&push_line).map(|p| p.1));
-    let root = BitMapBackend::new(path, (1300, 520)).into_drawing_area();
-    root.fill(&WHITE).map_err(e)?;
-    let caption = format!(
-        "Tracking error while the plan runs: free max {:.3} mm, RMS {:.3} mm; push (x-y) max {:.3} mm, RMS {:.3} mm",
-        report.free.tracking.max_mm,
-        report.free.tracking.rms_mm,
-        report.push.tracking_xy.max_mm,
-        report.push.tracking_xy.rms_mm
-    );
-    let mut chart = ChartBuilder::on(&root)
+/// One line of a panel: label, points, colour, width.
+type Line = (String, Vec<(f64, f64)>, RGBColor, u32);
+
+/// A panel of lines against the time from the plan's start, y from 0.
+fn time_panel(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    caption: &str,
+    y_desc: &str,
+    lines: Vec<Line>,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<_>| e.to_string();
+    let (t0, t1) = range(lines.iter().flat_map(|l| l.1.iter().map(|p| p.0)));
+    let (_, y1) = range(lines.iter().flat_map(|l| l.1.iter().map(|p| p.1)));
+    let mut chart = ChartBuilder::on(area)
         .caption(caption, ("sans-serif", 18))
-        .margin(15)
+        .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(t0.max(0.0)..t1, 0.0..y1.max(1e-3))
+        .build_cartesian_2d(t0.max(0.0)..t1, 0.0..(1.3 * y1).max(1e-4))
         .map_err(e)?;
     chart
         .configure_mesh()
         .x_desc("time from the plan's start (s, emulated)")
-        .y_desc("mm")
+        .y_desc(y_desc)
         .x_label_formatter(&|v| tick_label(*v))
         .y_label_formatter(&|v| tick_label(*v))
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(e)?;
-    let lines = [
-        ("run A, free motion: |p(x) - p(x_d)|", free_line, FREE),
-        ("run B, push: |p(x) - p(x_d)| in x-y", push_line, PUSH),
-    ];
-    for (label, points, color) in lines {
-        let style = color.stroke_width(2);
+    for (label, points, color, width) in lines {
+        let style = color.stroke_width(width);
         chart
             .draw_series(LineSeries::new(points, style))
             .map_err(e)?
@@ -174,8 +161,56 @@ fn tracking_figure(
         .border_style(BLACK)
         .label_font(("sans-serif", 14))
         .draw()
-        .map_err(e)?;
-    root.present().map_err(e)
+        .map_err(e)
+}
+
+/// Tracking error vs time, both runs, one panel each (run B: in the path's plane; its z is
+/// the push's).
+fn tracking_figure(
+    path: &Path,
+    free: &[Sample],
+    push: &[Sample],
+    report: &PathReport,
+) -> anyhow::Result<()> {
+    let err = error_of(path);
+    let root = BitMapBackend::new(path, (1300, 900)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    let panels = root.split_evenly((2, 1));
+    let (a, b) = (&report.free.tracking, &report.push.tracking_xy);
+    let free_line: Vec<(f64, f64)> = free.iter().map(|s| (s.t_s, s.error_norm() * 1e3)).collect();
+    time_panel(
+        &panels[0],
+        &format!(
+            "Run A, free motion: |p(x) - p(x_d)| max {:.3} mm, RMS {:.3} mm",
+            a.max_mm, a.rms_mm
+        ),
+        "mm",
+        vec![("|p(x) - p(x_d)|".into(), free_line, FREE, 2)],
+    )
+    .map_err(&err)?;
+    let push_line: Vec<(f64, f64)> = push.iter().map(|s| (s.t_s, s.error_xy() * 1e3)).collect();
+    let p = report.stiffness.predicted_mm;
+    let spring = p[0].hypot(p[1]);
+    let (t0, t1) = range(push_line.iter().map(|p| p.0));
+    time_panel(
+        &panels[1],
+        &format!(
+            "Run B, {:.1} N push along z: in-plane |p(x) - p(x_d)| max {:.3} mm, RMS {:.3} mm",
+            report.stiffness.force_n, b.max_mm, b.rms_mm
+        ),
+        "mm",
+        vec![
+            ("|p(x) - p(x_d)| in x-y".into(), push_line, PUSH, 2),
+            (
+                format!("|mean F_xy| / K = {spring:.3} mm (the tool-frame deadband turns part of the push sideways)"),
+                vec![(t0.max(0.0), spring), (t1, spring)],
+                DESIRED,
+                1,
+            ),
+        ],
+    )
+    .map_err(&err)?;
+    root.present().map_err(|e| err(e.to_string()))
 }
 
 /// Apparent stiffness along the path vs time, with K and the ±3 % band.

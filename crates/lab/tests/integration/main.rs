@@ -12,5 +12,6 @@ mod experiment_equivalence;
 mod experiment_stack;
 mod experiment_wilcoxon;
 mod latency_bench_cli;
+mod path_cli;
 mod progress_cli;
 mod replay_exports;

@@ -282,11 +282,13 @@ impl CycleCore {
         }
     }
 
-    /// The desired pose (`[P; D]`, base frame) and the measured joints (rad) of the last
-    /// cycle, once the desired pose is known (the side thread plans motions from them).
-    pub fn pose_now(&self) -> Option<([f64; 8], [f64; 7])> {
+    /// The desired pose (`[P; D]`, base frame), the measured joints (rad) and the
+    /// conditioned wrench (base frame, N and Nm) of the last cycle, once the desired pose is
+    /// known (the side thread plans and dry-runs motions from them).
+    pub fn pose_now(&self) -> Option<([f64; 8], [f64; 7], [f64; 6])> {
         let x_d = self.x_d?;
-        Some((x_d.vec8().into(), self.record.measured_joints()))
+        let w = &self.record.sensor.wrench;
+        Some((x_d.vec8().into(), self.record.measured_joints(), *w))
     }
 
     /// The caller has waited long enough for measurements during a shutdown.

@@ -342,8 +342,8 @@ impl RtLoop {
         // names a fault's joint and values from them when its event arrives.
         self.core.finish_cycle(msr);
         self.monitor.publish_core(&self.core.counters());
-        if let Some((x_d, q)) = self.core.pose_now() {
-            self.monitor.pose.store(&x_d, &q);
+        if let Some((x_d, q, wrench)) = self.core.pose_now() {
+            self.monitor.pose.store(&x_d, &q, &wrench);
         }
         self.send_events(&outcome.events);
         self.sensor_link(sent_ns);
