@@ -16,7 +16,7 @@ use dq_admittance::side::launch::{LaunchOptions, Overrides, launch};
 use fri_emulator::io::InProcess;
 
 /// Scenarios shipped in `config/scenarios/`.
-pub const SCENARIOS: [(&str, &str); 12] = [
+pub const SCENARIOS: [(&str, &str); 13] = [
     (
         "push-release",
         include_str!("../../../config/scenarios/push-release.toml"),
@@ -61,6 +61,10 @@ pub const SCENARIOS: [(&str, &str); 12] = [
     (
         "robot-silence",
         include_str!("../../../config/scenarios/robot-silence.toml"),
+    ),
+    (
+        "move-and-push",
+        include_str!("../../../config/scenarios/move-and-push.toml"),
     ),
 ];
 
@@ -113,8 +117,44 @@ pub struct DemoOptions {
     pub live: Option<std::net::SocketAddr>,
     /// Listen for a streamed reference on this address (port 0: the OS picks), or not.
     pub stream: Option<std::net::SocketAddr>,
+    /// A move of the desired pose to send during the run (`dq-admittance move --by`).
+    pub move_by: Option<DemoMove>,
     /// Print progress lines (and the live view's address, on stdout).
     pub progress: bool,
+}
+
+/// A move the demo sends on the control socket, as `dq-admittance move --by` would.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DemoMove {
+    /// Displacement of the desired pose, m, base frame.
+    pub by_m: [f64; 3],
+    /// When to send it, s of emulated time (the daemon's cycles).
+    pub at_s: f64,
+    /// Its duration, s (`None`: as short as the motion limits allow).
+    pub duration_s: Option<f64>,
+}
+
+impl DemoMove {
+    /// Sends the move on `socket`; the daemon's reply message (or refusal) for the log.
+    fn send(&self, socket: &std::path::Path) -> String {
+        let request = serde_json::json!({
+            "cmd": "move",
+            "motion": {
+                "relative": true,
+                "waypoints": [{"translation_m": self.by_m, "time_s": self.duration_s}],
+            },
+        });
+        match dq_admittance::side::control_socket::request_value(socket, &request) {
+            Ok(reply) if reply["ok"] == true => {
+                reply["message"].as_str().unwrap_or("accepted").to_owned()
+            }
+            Ok(reply) => format!(
+                "refused: {}",
+                reply["error"].as_str().unwrap_or("(no reason given)")
+            ),
+            Err(e) => format!("not sent: {e:#}"),
+        }
+    }
 }
 
 /// What the demo measured.
@@ -192,6 +232,12 @@ impl DemoSummary {
             s.stray_measurements
         ));
         out.push_str(&format!("log drops:         {}\n", s.log_drops));
+        if s.motion_plans_started + s.stream_taken > 0 {
+            out.push_str(&format!(
+                "motion:            {} plans started, {} reached their target, {} ended by a fault; {} streamed samples taken\n",
+                s.motion_plans_started, s.motion_plans_finished, s.motion_faulted, s.stream_taken
+            ));
+        }
         if let Some((addr, live)) = &self.live {
             out.push_str(&format!(
                 "live view:         {} ({} connections, {} published, {} dropped)\n",
@@ -339,8 +385,19 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         _ => Progress::hidden(),
     };
 
+    let mut pending_move = options.move_by;
+    let socket = work.join("control.sock");
     while !daemon.is_finished() {
         std::thread::sleep(Duration::from_millis(50));
+        if let Some(m) = pending_move
+            && daemon.snapshot().cycles as f64 * dt_ms >= m.at_s * 1000.0
+        {
+            pending_move = None;
+            let reply = m.send(&socket);
+            if options.progress {
+                tracing::info!("demo: move by {:?} m: {reply}", m.by_m);
+            }
+        }
         let emulator_done = !emulator.running();
         // The demo's length in the controller's time (cycles), so lockstep ends alike.
         let demo_done = run_length_s

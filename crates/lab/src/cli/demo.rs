@@ -46,6 +46,26 @@ pub(crate) struct DemoArgs {
     /// No streamed reference.
     #[arg(long)]
     no_stream: bool,
+    /// Move the desired pose by DX,DY,DZ (m, base frame) during the run, as
+    /// `dq-admittance move --by` does (e.g. with `--scenario move-and-push`).
+    #[arg(long, value_name = "DX,DY,DZ", allow_hyphen_values = true, value_parser = parse_xyz)]
+    move_by: Option<[f64; 3]>,
+    /// When to send the move, s of emulated time.
+    #[arg(long, value_name = "S", default_value = "2", requires = "move_by")]
+    move_at: f64,
+    /// The move's duration, s (default: as short as the motion limits allow).
+    #[arg(long, value_name = "S", requires = "move_by")]
+    move_duration: Option<f64>,
+}
+
+fn parse_xyz(text: &str) -> Result<[f64; 3], String> {
+    let v: Result<Vec<f64>, _> = text.split(',').map(|x| x.trim().parse::<f64>()).collect();
+    match v.as_deref() {
+        Ok([x, y, z]) if [x, y, z].iter().all(|v| v.is_finite()) => Ok([*x, *y, *z]),
+        _ => Err(format!(
+            "expected three numbers DX,DY,DZ in m, found `{text}`"
+        )),
+    }
 }
 
 pub(crate) fn run(args: &DemoArgs) -> ExitCode {
@@ -56,6 +76,11 @@ pub(crate) fn run(args: &DemoArgs) -> ExitCode {
         log_dir: args.log_dir.clone(),
         live: (!args.no_live).then_some(args.live),
         stream: (!args.no_stream).then_some(args.stream),
+        move_by: args.move_by.map(|by_m| dq_lab::demo::DemoMove {
+            by_m,
+            at_s: args.move_at,
+            duration_s: args.move_duration,
+        }),
         progress: true,
     }) {
         Ok(summary) => match dq_admittance::out!("{}", summary.render()) {

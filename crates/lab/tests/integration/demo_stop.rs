@@ -41,3 +41,51 @@ fn a_demo_ends_without_robot_silent_or_sensor_waiting() {
         assert!(stderr.contains("stopping -> stopped"), "{mode:?}: {stderr}");
     }
 }
+
+#[test]
+fn the_move_and_push_demo_moves_the_desired_pose_and_replays_bit_exact() {
+    let logs = tempfile::tempdir().unwrap();
+    let out = Command::new(BIN)
+        .args([
+            "demo",
+            "--lockstep",
+            "--scenario",
+            "move-and-push",
+            "--seconds",
+            "14",
+        ])
+        .args([
+            "--move-by",
+            "0,0.08,0",
+            "--move-at",
+            "2",
+            "--move-duration",
+            "10",
+        ])
+        .args(["--no-live", "--stream", "127.0.0.1:0", "--log-dir"])
+        .arg(logs.path())
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("move 1: 80.0 mm in 10.00 s"), "{stderr}");
+    assert!(
+        stdout.contains(
+            "motion:            1 plans started, 1 reached their target, 0 ended by a fault"
+        ),
+        "{stdout}"
+    );
+    assert!(stdout.contains("faults:            none"), "{stdout}");
+    let files = telemetry::naming::list_log_files(logs.path()).unwrap();
+    let verify = Command::new(env!("CARGO_BIN_EXE_dq-lab"))
+        .args(["replay", "--verify", "--quiet"])
+        .arg(&files[0])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&verify.stdout);
+    assert!(
+        verify.status.success() && text.contains("bit-exact"),
+        "{text}"
+    );
+}
