@@ -373,6 +373,10 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
             "demo: emulator {fri} (RDT {netft}), daemon {daemon_addr}; scenario {}",
             options.scenario
         );
+        tracing::info!(
+            "demo: control socket {} (dq-admittance status|move|stop --socket PATH)",
+            work.join("control.sock").display()
+        );
     }
     let started = Instant::now();
     let limit = Duration::from_secs_f64(options.seconds.unwrap_or(60.0) * 20.0 + 30.0);

@@ -262,7 +262,8 @@ impl Generator {
                 capacity: MAX_PLAN_WAYPOINTS,
             }));
         }
-        if let Some(running) = self.running_source()
+        let running = self.running_source();
+        if let Some(running) = running
             && !replace
         {
             return Err(Refusal::Busy {
@@ -281,12 +282,19 @@ impl Generator {
         queued.waypoints[..waypoints.len()].copy_from_slice(waypoints);
         if self.is_at_rest_now() {
             let plan = self.plan_from_here(&queued).map_err(Refusal::Plan)?;
+            if running == Some(Source::Stream) {
+                self.stream_blocked = true;
+            }
             self.begin(plan, source, id);
             return Ok(());
         }
         // Moving: check the plan from here now (so an unusable one is refused at once),
         // start it from where the brake ends.
         self.plan_from_here(&queued).map_err(Refusal::Plan)?;
+        if running == Some(Source::Stream) || self.since_sample_s < self.timeout() {
+            // A replaced stream that goes on sending must not take the arm back after.
+            self.stream_blocked = true;
+        }
         self.brake(Some(queued));
         Ok(())
     }

@@ -283,3 +283,27 @@ fn identical_inputs_give_identical_bits() {
     };
     assert_eq!(drive(), drive());
 }
+
+#[test]
+fn a_plan_that_replaces_a_stream_blocks_it_until_it_pauses() {
+    let x0 = start();
+    let mut g = Generator::at_rest(&x0, &settings()).expect("valid");
+    let sample = shifted(&x0, [0.01, 0.0, 0.0]);
+    g.stream_sample(&sample, None).expect("taken");
+    run(&mut g, 20, |_| false);
+    g.start_plan(&target(x0, 1.0), Source::Move, 5, true)
+        .expect("replaces the stream");
+    // The stream keeps sending through the plan and after it: refused all along.
+    let mut changes = Vec::new();
+    for k in 0..600 {
+        if k % 10 == 0 {
+            assert!(g.stream_sample(&sample, None).is_err(), "taken at step {k}");
+        }
+        changes.extend(g.step(DT).expect("valid").1);
+    }
+    assert_eq!(changes, vec![Change::Started(5), Change::Finished(5)]);
+    assert!(g.is_idle());
+    // Once it has paused for longer than its timeout, it is taken again.
+    run(&mut g, 60, |_| false);
+    g.stream_sample(&x0, None).expect("taken after its pause");
+}

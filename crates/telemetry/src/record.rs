@@ -360,8 +360,8 @@ pub enum EventKind {
     MotionInput(MotionInput),
     /// The motion of the desired pose changed.
     Motion {
-        /// What happened: 1 started, 2 finished, 3 refused at its start, 4 stream silent
-        /// (braking), 5 at rest after a stop, 6 ended by a fault.
+        /// What happened: 1 started, 2 finished, 3 refused by the RT thread, 4 stream
+        /// silent (braking), 5 at rest after a stop, 6 ended by a fault.
         change: u8,
         /// Source code (1 move, 2 trajectory, 3 stream; 0 none).
         source: u8,
@@ -376,7 +376,8 @@ pub mod motion_change {
     pub const STARTED: u8 = 1;
     /// A plan reached its last waypoint.
     pub const FINISHED: u8 = 2;
-    /// A plan queued behind a stop no longer fitted the limits from where the stop ended.
+    /// The RT thread refused a plan: not commanding, another motion running, or (a
+    /// replacing plan) over the limits from where the brake ended.
     pub const REFUSED: u8 = 3;
     /// The stream went silent for its timeout: braking to rest.
     pub const STREAM_SILENT: u8 = 4;
@@ -558,7 +559,7 @@ impl core::fmt::Display for EventKind {
                     motion_change::FINISHED => write!(f, "{what} {id} reached its target"),
                     motion_change::REFUSED => write!(
                         f,
-                        "{what} {id} refused at its start: from where the stop ended it exceeds the motion limits"
+                        "{what} {id} refused by the RT thread (not commanding, another motion running, or, replacing one, over the limits from where the brake ended: status motion.last_refusal says which)"
                     ),
                     motion_change::STREAM_SILENT => {
                         write!(f, "stream silent: the desired pose brakes to rest")

@@ -192,7 +192,7 @@ const EVENT_FIELDS_V3: &str = "# ARRIVAL_RATE: total = cycles processed before, 
 
 /// Kinds added by the fourth layout (same fields).
 const EVENT_KINDS_V4: &str = "uint8 MOTION=23\n";
-const EVENT_FIELDS_V4: &str = "# MOTION: from = change (1 started, 2 finished, 3 refused at its start,\n\
+const EVENT_FIELDS_V4: &str = "# MOTION: from = change (1 started, 2 finished, 3 refused by the RT thread,\n\
      # 4 stream silent, 5 at rest, 6 ended by a fault), to = source (1 move, 2 trajectory,\n\
      # 3 stream), total = plan id\n";
 

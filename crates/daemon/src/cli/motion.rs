@@ -35,7 +35,7 @@ pub(crate) struct MoveArgs {
     #[arg(long, value_enum, default_value = "base")]
     frame: FrameArg,
     /// Duration, s (default: as short as the configured speeds and accelerations allow).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_hyphen_values = true)]
     duration: Option<f64>,
     #[command(flatten)]
     common: MotionArgs,

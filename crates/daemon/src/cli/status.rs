@@ -257,6 +257,7 @@ fn print_motion(m: &Value) -> std::io::Result<()> {
             m["time_left_s"].as_f64().unwrap_or(0.0)
         )?,
         Some("streaming") => outln!("motion:           streaming, target [{target}] m")?,
+        Some("stopping") if m["source"].is_null() => outln!("motion:           stopping")?,
         Some("stopping") => outln!("motion:           stopping ({source})")?,
         _ => outln!(
             "motion:           idle ({} plans finished, {} refused by the RT thread, {} ended by a fault)",
@@ -266,10 +267,13 @@ fn print_motion(m: &Value) -> std::io::Result<()> {
         )?,
     }
     let st = &m["stream"];
-    let refused: u64 = st["refused"]
-        .as_object()
-        .map(|r| r.values().filter_map(Value::as_u64).sum())
-        .unwrap_or(0);
+    let sum = |v: &Value| -> u64 {
+        v.as_object()
+            .map(|r| r.values().filter_map(Value::as_u64).sum())
+            .unwrap_or(0)
+    };
+    // The receiver's refusals and the RT thread's.
+    let refused = sum(&st["refused"]) + sum(&st["refused_by_rt"]);
     let listening = match (st["listening"].as_str(), st["error"].as_str()) {
         (Some(a), _) => format!("udp {a}"),
         (None, Some(e)) => format!("not listening ({e})"),

@@ -14,6 +14,24 @@ use motion::{Generator, Source, Waypoint};
 
 use super::PlanBasis;
 
+/// Why a dry run refuses a plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DryRunFailure {
+    /// What would happen, and when, as the operator reads it.
+    pub message: String,
+    /// The joint speed limit would cap the command (a slower plan may pass).
+    pub speed_limited: bool,
+}
+
+impl DryRunFailure {
+    fn other(message: String) -> Self {
+        Self {
+            message,
+            speed_limited: false,
+        }
+    }
+}
+
 /// What the dry run of an accepted plan saw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DryRunReport {
@@ -40,17 +58,22 @@ pub fn dry_run(
     waypoints: &[Waypoint],
     source: Source,
     wrench: &Wrench,
-) -> Result<DryRunReport, String> {
+) -> Result<DryRunReport, DryRunFailure> {
+    let other = DryRunFailure::other;
     let dt = basis.dt;
     let mut generator = Generator::at_rest(x_d, &basis.motion.generator())
-        .map_err(|e| format!("the desired pose cannot start a motion: {e}"))?;
+        .map_err(|e| other(format!("the desired pose cannot start a motion: {e}")))?;
     generator
         .start_plan(waypoints, source, 0, false)
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| other(e.to_string()))?;
     let duration_s = generator.status().duration_s;
-    let mut controller = Controller::new(basis.robot, *q, Some(*x_d))
-        .map_err(|e| format!("the controller cannot start from the measured joints: {e}"))?;
-    let mut supervisor = Supervisor::new(basis.safety).map_err(|e| format!("[limits]: {e}"))?;
+    let mut controller = Controller::new(basis.robot, *q, Some(*x_d)).map_err(|e| {
+        other(format!(
+            "the controller cannot start from the measured joints: {e}"
+        ))
+    })?;
+    let mut supervisor =
+        Supervisor::new(basis.safety).map_err(|e| other(format!("[limits]: {e}")))?;
     let limits = basis.robot.limits();
     let mut report = DryRunReport {
         duration_s,
@@ -66,7 +89,7 @@ pub fn dry_run(
         let t = cycle as f64 * dt;
         let desired = match generator.step(dt) {
             Ok((d, _)) => d,
-            Err(e) => return Err(format!("at t = {t:.3} s: {e}")),
+            Err(e) => return Err(other(format!("at t = {t:.3} s: {e}"))),
         };
         let input = ControlInput {
             q_measured,
@@ -83,13 +106,29 @@ pub fn dry_run(
             &basis.gains,
         );
         if let Some(fault) = out.fault {
-            return Err(format!("at t = {t:.3} s the controller fails: {fault}"));
+            return Err(other(format!(
+                "at t = {t:.3} s the controller fails: {fault}"
+            )));
+        }
+        if out.flags.velocity_saturated {
+            let (j, ratio) = (0..7)
+                .map(|j| (j, out.qdot_cmd[j].abs() / basis.safety.joint_velocity[j]))
+                .fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+            return Err(DryRunFailure {
+                message: format!(
+                    "at t = {t:.3} s joint {} would need more than its speed limit of {:.3} rad/s (the command is capped there, {:.0} % of it): the tool would lag the path; give a longer --duration",
+                    j + 1,
+                    basis.safety.joint_velocity[j],
+                    ratio * 100.0
+                ),
+                speed_limited: true,
+            });
         }
         if out.flags.singular_damping {
-            return Err(format!(
+            return Err(other(format!(
                 "at t = {t:.3} s the arm would come near a singular configuration (the inner loop damps its pseudo-inverse; smallest singular value {:.4})",
                 out.sigma_min
-            ));
+            )));
         }
         if let Some(f) = supervisor.check_command(cycle, &out, &qdot_previous, dt) {
             let what = match f.kind {
@@ -110,7 +149,7 @@ pub fn dry_run(
                     None => format!("the command would break `{}`", kind.name()),
                 },
             };
-            return Err(format!("at t = {t:.3} s {what}"));
+            return Err(other(format!("at t = {t:.3} s {what}")));
         }
         for j in 0..7 {
             let speed = out.qdot_cmd[j].abs();

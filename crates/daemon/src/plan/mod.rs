@@ -13,7 +13,7 @@ use dq::{DualQuaternion, Quaternion, Vector3};
 use motion::{Generator, Refusal, Source, Waypoint};
 
 use crate::config::{Config, MotionConfig};
-pub use dry_run::{DryRunReport, dry_run};
+pub use dry_run::{DryRunFailure, DryRunReport, dry_run};
 
 /// Everything a plan is checked against (the running configuration; a reload replaces it).
 #[derive(Debug, Clone, Copy)]
@@ -56,6 +56,7 @@ pub enum Frame {
 
 /// One pose of a request.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RequestWaypoint {
     /// Where it came from (a file's line), for the messages.
     #[serde(default)]
@@ -70,8 +71,10 @@ pub struct RequestWaypoint {
     pub rotation: Option<[f64; 4]>,
 }
 
-/// A motion as the operator asks for it.
+/// A motion as the operator asks for it (a key it does not know is refused: a misspelt
+/// `relative` must not turn a displacement into an absolute pose).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct MotionRequest {
     /// A move or a trajectory.
     pub source: RequestSource,
@@ -115,6 +118,9 @@ pub struct Plan {
     pub waypoints: Vec<Waypoint>,
     /// What the dry run found.
     pub report: DryRunReport,
+    /// How much slower than the limits of `x_d` allow the plan was made so the joints can
+    /// follow it (1: not slowed).
+    pub slowed_by: f64,
 }
 
 /// Largest `| ‖q‖ - 1 |` of a rotation in a request.
@@ -196,8 +202,53 @@ pub fn plan(
             "the plan lasts {duration:.1} s; at most {MAX_PLAN_S} s is accepted"
         ));
     }
-    let report = dry_run(basis, q, x_d, &waypoints, source, wrench)?;
-    Ok(Plan { waypoints, report })
+    // Without times, the plan is as fast as the limits of x_d allow; when the joints cannot
+    // follow that, it is slowed down (up to 5 times) until they can.
+    let untimed = timed == 0;
+    let mut factor = 1.0;
+    loop {
+        match dry_run(basis, q, x_d, &waypoints, source, wrench) {
+            Ok(report) => {
+                return Ok(Plan {
+                    waypoints,
+                    report,
+                    slowed_by: factor,
+                });
+            }
+            Err(f) if f.speed_limited && untimed && factor < 5.0 => {
+                factor *= 1.5;
+                retime(&mut waypoints, x_d, basis, factor)?;
+            }
+            Err(f) => return Err(f.message),
+        }
+    }
+}
+
+/// Gives `waypoints` the times of the shortest plan the limits of `x_d` allow from `x_d`,
+/// stretched by `factor`.
+fn retime(
+    waypoints: &mut [Waypoint],
+    x_d: &DualQuaternion,
+    basis: &PlanBasis,
+    factor: f64,
+) -> Result<(), String> {
+    let mut poses = [*x_d; motion::MAX_PLAN_WAYPOINTS];
+    for (slot, w) in poses[1..].iter_mut().zip(waypoints.iter()) {
+        *slot = w.pose;
+    }
+    let shortest = motion::Trajectory::<{ motion::MAX_PLAN_WAYPOINTS }>::from_limits(
+        &poses[..=waypoints.len()],
+        &basis.motion.limits,
+    )
+    .map_err(|e| e.to_string())?;
+    let mut previous = 0.0;
+    for (k, w) in waypoints.iter_mut().enumerate() {
+        // A waypoint where the previous one is (no motion) still needs a later time.
+        let time = (shortest.time(k + 1).unwrap_or(f64::NAN) * factor).max(previous + basis.dt);
+        w.time = time;
+        previous = time;
+    }
+    Ok(())
 }
 
 /// The generator names waypoints by index (the start is 0): add the file's line.

@@ -149,7 +149,8 @@ fn the_tool_frame_moves_along_the_effector_axes() {
     let moved = plan.waypoints[0].pose.translation() - x.translation();
     let z_tool = x.rotation().rotation_matrix().column(2).into_owned();
     assert!((moved - z_tool * 0.03).norm() < 1e-12, "{moved:?}");
-    assert!(plan.waypoints[0].time.is_nan(), "time from the limits");
+    // From the limits of x_d, slowed if the joints could not follow.
+    assert!(plan.waypoints[0].time.is_nan() || plan.slowed_by > 1.0);
 }
 
 #[test]
@@ -160,4 +161,34 @@ fn a_non_unit_rotation_is_refused() {
     let r = request(RequestSource::Move, true, vec![w]);
     let e = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
     assert!(e.contains("norm"), "{e}");
+}
+
+#[test]
+fn an_untimed_move_the_joints_cannot_follow_is_slowed_and_a_timed_one_refused() {
+    let (mut basis, x) = basis();
+    // Joint speed limits half the shipped: the shortest 50 mm move needs more.
+    for v in &mut basis.safety.joint_velocity {
+        *v *= 0.5;
+    }
+    let mut spec = *basis.gains.spec();
+    spec.limits.joint_velocity *= 0.5;
+    basis.gains = control::Gains::new(spec).unwrap();
+    let r = request(
+        RequestSource::Move,
+        true,
+        vec![point([0.05, 0.0, 0.0], None)],
+    );
+    let plan = plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).expect("slowed");
+    assert!(plan.slowed_by > 1.0, "{}", plan.slowed_by);
+    assert!(plan.waypoints[0].time.is_finite());
+    let r = request(
+        RequestSource::Move,
+        true,
+        vec![point([0.05, 0.0, 0.0], Some(1.1))],
+    );
+    let e = super::plan(&basis, &x, &Q, &control::Wrench::ZERO, &r).unwrap_err();
+    assert!(
+        e.contains("speed limit") && e.contains("longer --duration"),
+        "{e}"
+    );
 }

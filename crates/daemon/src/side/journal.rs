@@ -194,6 +194,17 @@ fn event(ev: &Event) {
             total,
             "the log lost {lost} cycle records before cycle {cycle} ({total} in this session)"
         ),
+        EventKind::Motion { change, .. } => {
+            let text = ev.kind.to_string();
+            if matches!(
+                change,
+                telemetry::motion_change::REFUSED | telemetry::motion_change::FAULTED
+            ) {
+                tracing::warn!(cycle, "{text} at cycle {cycle}");
+            } else {
+                tracing::info!(notice = true, cycle, "{text} at cycle {cycle}");
+            }
+        }
         EventKind::Tare { bias } => tracing::info!(
             notice = true,
             cycle,

@@ -140,8 +140,13 @@ pub fn motion(ctx: &Context, request: &MotionRequest, ids: &PlanIds) -> Value {
         "id": id,
         "duration_s": r.duration_s,
         "message": format!(
-            "{what} in {:.2} s{}; dry run: peak joint speed {:.3} rad/s (joint {}), closest joint limit {:.3} rad away (joint {}), tool within {:.2} mm of the desired pose",
+            "{what} in {:.2} s{}{}; dry run: peak joint speed {:.3} rad/s (joint {}), closest joint limit {:.3} rad away (joint {}), tool within {:.2} mm of the desired pose",
             r.duration_s,
+            if plan.slowed_by > 1.0 {
+                format!(" (slowed {:.2} times so the joints keep within their speed limits)", plan.slowed_by)
+            } else {
+                String::new()
+            },
             if request.replace { " (replacing the running motion after it brakes)" } else { "" },
             r.max_joint_speed.0,
             r.max_joint_speed.1 + 1,
@@ -220,6 +225,10 @@ pub fn motion_json(
         map.insert("active".into(), json!(active));
         if !active {
             map.insert("rate_hz".into(), json!(0));
+            // The last stream's sender, kept for the operator; none streams now.
+            let last = map.get("sender").cloned().unwrap_or(Value::Null);
+            map.insert("last_sender".into(), last);
+            map.insert("sender".into(), Value::Null);
         }
         map.insert("taken".into(), json!(s.stream_taken));
         map.insert(

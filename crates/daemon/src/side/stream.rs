@@ -70,6 +70,8 @@ pub struct StreamStats {
     /// Samples handed to the RT thread.
     pub forwarded: AtomicU64,
     refused: [AtomicU64; 8],
+    /// Bit per reason: already warned of in this stream (a new stream warns again).
+    warned: AtomicU64,
     /// The last refusal, in words.
     pub last_refusal: Mutex<Option<String>>,
     /// Samples handed on in the last whole second.
@@ -81,8 +83,9 @@ pub struct StreamStats {
 impl StreamStats {
     fn refuse(&self, why: StreamRefusal, detail: String) {
         if let Some(i) = REFUSALS.iter().position(|(r, _)| *r == why) {
-            let first = self.refused[i].fetch_add(1, Relaxed) == 0;
-            if first {
+            self.refused[i].fetch_add(1, Relaxed);
+            let bit = 1u64 << i;
+            if self.warned.fetch_or(bit, Relaxed) & bit == 0 {
                 tracing::warn!("streamed reference: refused a sample: {detail}");
             }
         }
@@ -220,7 +223,9 @@ impl Checker<'_> {
                 return Err((StreamRefusal::OverLimit, why));
             }
         }
-        let Some(s) = stream else { return Ok(()) };
+        let Some(s) = stream else {
+            return self.check_first(sample, pose);
+        };
         let dt = sample.time_s - s.time_s;
         let v = (pose.translation() - s.pose.translation()).norm() / dt;
         let angle = 2.0
@@ -235,6 +240,38 @@ impl Checker<'_> {
             let why = format!(
                 "sample {seq}: a jump of {v:.4} m/s, {w:.4} rad/s from the previous sample, over twice the limits ({} m/s, {} rad/s)",
                 l.translation_speed, l.rotation_speed
+            );
+            return Err((StreamRefusal::OverLimit, why));
+        }
+        Ok(())
+    }
+}
+
+impl Checker<'_> {
+    /// A stream's first sample must be near the desired pose now: within what the limits
+    /// cover in two stream timeouts (at least 10 mm and 0.05 rad). A stream cannot start
+    /// elsewhere and have the follower run there; a program starts at
+    /// `status.motion.desired_pose`.
+    fn check_first(
+        &self,
+        sample: &Sample,
+        pose: &DualQuaternion,
+    ) -> Result<(), (StreamRefusal, String)> {
+        let Some(now) = self.monitor.pose.load() else {
+            return Ok(());
+        };
+        let x_d = DualQuaternion::from_vec8(&dq::Vector8::from(now.x_d));
+        let l = &self.config.limits;
+        let reach = (2.0 * l.translation_speed * self.config.stream_timeout_s).max(0.01);
+        let turn = (2.0 * l.rotation_speed * self.config.stream_timeout_s).max(0.05);
+        let distance = (pose.translation() - x_d.translation()).norm();
+        let angle = 2.0 * x_d.rotation().dot(&pose.rotation()).abs().min(1.0).acos();
+        if distance > reach || angle > turn {
+            let why = format!(
+                "sample {}: a stream's first sample is {:.1} mm and {angle:.3} rad from the desired pose (at most {:.1} mm and {turn:.3} rad): start at status motion.desired_pose",
+                sample.sequence,
+                distance * 1e3,
+                reach * 1e3
             );
             return Err((StreamRefusal::OverLimit, why));
         }
@@ -274,6 +311,7 @@ pub async fn serve(
                     .map_or(offset, |s| s.best_offset_s.min(offset));
                 if !had_stream || stream.is_none() {
                     tracing::info!("streamed reference from {from}");
+                    stats.warned.store(0, Relaxed);
                     if let Ok(mut s) = stats.sender.lock() {
                         *s = Some(from);
                     }
@@ -350,8 +388,14 @@ pub fn start(
                 stats.clone(),
             ));
             match local {
-                Some(a) => {
+                Some(a) if a.ip().is_loopback() => {
                     tracing::info!("streamed reference on udp {a}");
+                    Ok(a)
+                }
+                Some(a) => {
+                    tracing::warn!(
+                        "streamed reference on udp {a}, not a loopback address: whoever reaches it can move the arm (the format has no authentication)"
+                    );
                     Ok(a)
                 }
                 None => Err("the stream's socket has no local address".to_owned()),

@@ -250,6 +250,9 @@ impl CycleCore {
     pub(super) fn next_desired(&mut self, dt: f64) -> Option<DesiredMotion> {
         let generator = self.generator.as_mut()?;
         if generator.is_idle() {
+            // At rest the step only counts the pause a stopped stream owes; the controller's
+            // constant-x_d step runs.
+            let _ = generator.step(dt);
             return None;
         }
         let (desired, change) = match generator.step(dt) {

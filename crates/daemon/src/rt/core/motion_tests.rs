@@ -192,3 +192,45 @@ fn answering_ahead_a_move_runs_on_arrival_and_reaches_its_target() {
     // At most the cycle after the end was prepared ahead again.
     assert!(d.core.counters().answered_ahead <= ahead_before + 1);
 }
+
+fn sample(seq: u32, x: &DualQuaternion) -> RtCommand {
+    RtCommand::Motion(MotionInput {
+        after_cycles: 0,
+        kind: MotionInputKind::StreamSample,
+        source: 3,
+        replace: false,
+        id: seq,
+        index: 0,
+        count: 0,
+        time_s: f64::from(seq) * 0.033,
+        pose: x.vec8().into(),
+        twist: None,
+    })
+}
+
+#[test]
+fn after_a_stop_a_stream_is_taken_again_once_it_paused_at_rest() {
+    let mut d = commanding();
+    let here = x_d(&d);
+    d.core.apply(sample(1, &shifted(&here, [0.0, 0.0, 0.002])));
+    for _ in 0..10 {
+        d.cycle_following();
+    }
+    d.core.apply(RtCommand::Motion(MotionInput {
+        kind: MotionInputKind::Stop,
+        ..match sample(0, &here) {
+            RtCommand::Motion(m) => m,
+            _ => unreachable!(),
+        }
+    }));
+    d.core.apply(sample(2, &here));
+    assert_eq!(d.core.counters().motion.samples_stopped, 1);
+    // At rest, with no samples for longer than the stream timeout (0.2 s = 40 cycles).
+    for _ in 0..100 {
+        d.cycle_following();
+    }
+    assert!(d.core.generator.as_ref().unwrap().is_idle());
+    let events = d.core.apply(sample(3, &x_d(&d)));
+    assert_eq!(motion_changes(&events), [motion_change::STARTED]);
+    assert_eq!(d.core.counters().motion.samples_taken, 2);
+}
