@@ -186,7 +186,29 @@ fn a_robot_silent_for_3_s_is_reported_logged_and_followed_back_in_monitor_mode()
 fn a_late_copy_and_a_sequence_jump_of_1000_are_counted_once_each() {
     let text =
         format!("{LONG_PUSH}[faults]\nfri_resend = [3.0, 1.0]\nfri_sequence_jump = [5.0, 1000]\n");
-    let (rig, _dir) = rig("stray", &text, 30.0, false);
+    // The jumped measurement is held back unanswered, so the lockstep emulator waits out its
+    // 100 ms answer timeout and the Net F/T stream pauses with it; on a loaded machine the
+    // first records after that can come later than the shipped 20 ms of `stale_after_s`,
+    // which is not what this test is about.
+    let edit = |t: String| {
+        t.replacen("enabled = true", "enabled = false", 1).replacen(
+            "stale_after_s = 0.02",
+            "stale_after_s = 0.2",
+            1,
+        )
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write_scenario(dir.path(), "stray", &text);
+    let rig = Rig::start(RigOptions {
+        scenario: &scenario,
+        duration_s: Some(30.0),
+        stanford: false,
+        realtime_1ms: false,
+        realtime_5ms: false,
+        edit: &edit,
+        emulator_toml: "",
+        journal: None,
+    });
     let s = rig.wait_for("the copy and the jump", LONG, |s| {
         u(&s["stray_measurements"]) >= 1 && u(&s["fri_resyncs"]) >= 1 && u(&s["cycles"]) > 1400
     });
