@@ -190,17 +190,23 @@ fn wait_for(args: &SocketArgs, id: u64, duration_s: f64) -> ExitCode {
     };
     // The plan, a brake before it (replacing) and a margin.
     let deadline = Instant::now() + Duration::from_secs_f64(duration_s + 30.0);
-    let mut printed_error = false;
+    // The daemon gone for a second (it stopped, or its socket did): no use waiting on.
+    let mut unanswered = 0;
     while Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(50));
         let status = match request_value(&path, &json!({"cmd": "status"})) {
-            Ok(r) => r,
-            Err(e) if !printed_error => {
-                eprintln!("dq-admittance: waiting: {e:#}");
-                printed_error = true;
+            Ok(r) => {
+                unanswered = 0;
+                r
+            }
+            Err(e) => {
+                unanswered += 1;
+                if unanswered >= 20 {
+                    eprintln!("dq-admittance: motion {id}: the daemon stopped answering: {e:#}");
+                    return ExitCode::FAILURE;
+                }
                 continue;
             }
-            Err(_) => continue,
         };
         let motion = &status["status"]["motion"];
         if motion["last_finished"].as_u64() == Some(id) {
@@ -210,10 +216,12 @@ fn wait_for(args: &SocketArgs, id: u64, duration_s: f64) -> ExitCode {
             motion["activity"].as_str() != Some("idle") && motion["id"].as_u64() == Some(id);
         let queued = motion["activity"].as_str() == Some("stopping");
         if !running && !queued {
-            eprintln!(
-                "dq-admittance: motion {id} ended before its target (state {}, fault {})",
-                status["status"]["state"], status["status"]["fault"]["kind"]
-            );
+            let state = status["status"]["state"].as_str().unwrap_or("unknown");
+            let why = match status["status"]["fault"]["kind"].as_str() {
+                Some(fault) => format!("fault {fault} latched"),
+                None => format!("state {state}: stopped, replaced or refused"),
+            };
+            eprintln!("dq-admittance: motion {id} ended before its target ({why})");
             return ExitCode::FAILURE;
         }
     }
