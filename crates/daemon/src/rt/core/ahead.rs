@@ -238,29 +238,4 @@ impl CycleCore {
         });
         Some(out)
     }
-
-    /// A whole `ahead` cycle as the RT loop runs it, for replay and tests.
-    pub(super) fn step_ahead(
-        &mut self,
-        input: &super::CycleInput<'_>,
-        tx: &mut [u8],
-    ) -> CycleOutcome {
-        match self.arrive_ahead(input.msr, input.rx_ns, tx) {
-            Arrival::Stale => self.stale(),
-            Arrival::Answered(answered) => {
-                let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);
-                answered.outcome(events)
-            }
-            Arrival::OnArrival(arrived) => {
-                let sensed = self.sense_sensor(&arrived, input.sample, input.sensor_lost_total);
-                let command = self.command(&sensed);
-                let mut outcome = self.answer(&sensed, Some(&command), tx);
-                let (events, _) = self.prepare_next(input.sample, input.sensor_lost_total);
-                for event in events.iter() {
-                    outcome.events.push(*event);
-                }
-                outcome
-            }
-        }
-    }
 }

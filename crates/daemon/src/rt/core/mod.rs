@@ -8,8 +8,9 @@
 //! A cycle is four stages, each its own function ([`stages`]): [`CycleCore::sense`] (session,
 //! sensor, pose), [`CycleCore::supervise`] (sample time, fallback, mode changes),
 //! [`CycleCore::command`] (supervisor checks, controller or hold) and [`CycleCore::answer`];
-//! [`CycleCore::step_answer`] chains them. The record follows in [`CycleCore::finish_cycle`],
-//! after the send.
+//! [`CycleCore::run_cycle`] ([`driver`]) chains them, the one sequence the RT thread and
+//! replay both run, the world behind [`CycleIo`]. The record follows in
+//! [`CycleCore::finish_cycle`], after the send.
 //!
 //! Commands from the side thread ([`RtCommand`](super::RtCommand)) are applied between
 //! cycles by [`CycleCore::apply`], which logs each one as an event carrying the number of
@@ -27,12 +28,14 @@ use super::derive::conditioner_config;
 
 mod ahead;
 mod commands;
+mod driver;
 mod effects;
 mod modes;
 mod motion;
 mod rehearse;
 mod stages;
 pub use ahead::{Answered, Arrival};
+pub use driver::{CycleIo, CycleTimes, LoggedIo};
 pub use effects::{CoreCounters, EVENT_CAPACITY, EventList, PublishedFault};
 pub use motion::{MotionCounters, MotionRefusalKind};
 pub use stages::{Arrived, Sensed};
@@ -304,14 +307,15 @@ impl CycleCore {
         self.take_events()
     }
 
-    /// One whole cycle in the configured answer mode: [`Self::step_answer`] (or, `ahead`,
-    /// [`Self::arrive_ahead`] and [`Self::prepare_next`]), then [`Self::finish_cycle`] (replay
-    /// and tests; the RT loop sends the answer in between).
+    /// One whole cycle on logged inputs: [`Self::run_cycle`] with [`LoggedIo`] (the
+    /// sequence the RT thread runs, its sensor record and clock from the log), then
+    /// [`Self::finish_cycle`]. Replay and the tests.
     pub fn step(&mut self, input: &CycleInput<'_>, tx: &mut [u8]) -> CycleOutcome {
-        let outcome = match self.answer_mode {
-            AnswerMode::OnArrival => self.step_answer(input, tx),
-            AnswerMode::Ahead => self.step_ahead(input, tx),
+        let mut io = LoggedIo {
+            sample: input.sample,
+            sensor_lost_total: input.sensor_lost_total,
         };
+        let (outcome, _) = self.run_cycle(input.msr, input.rx_ns, &mut io, tx);
         self.finish_cycle(input.msr);
         outcome
     }

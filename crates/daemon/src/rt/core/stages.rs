@@ -92,19 +92,6 @@ impl Sensed {
 }
 
 impl CycleCore {
-    /// First half of a cycle, everything the answer depends on: [`Self::sense`],
-    /// [`Self::supervise`], [`Self::command`] in command mode, then [`Self::answer`] into
-    /// `tx`. The RT loop calls the stages itself to time the command stage.
-    pub fn step_answer(&mut self, input: &CycleInput<'_>, tx: &mut [u8]) -> CycleOutcome {
-        let Some(sensed) = self.sense(input) else {
-            return self.stale();
-        };
-        let command = self
-            .supervise(&sensed.arrived())
-            .then(|| self.command(&sensed));
-        self.answer(&sensed, command.as_ref(), tx)
-    }
-
     /// The outcome of a stale measurement (no record, no answer).
     pub fn stale(&mut self) -> CycleOutcome {
         CycleOutcome {

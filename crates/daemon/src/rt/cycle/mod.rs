@@ -11,12 +11,12 @@ use netft::{LinkState, RdtClient, RdtPlausibility, SensorLink};
 use telemetry::{CycleRecord, Event, EventKind};
 
 use super::arrival::ArrivalPhase;
-use super::core::{Arrival, CycleCore, CycleInput, CycleOutcome, EventList};
+use super::core::{CycleCore, EventList};
 use super::monitor::Monitor;
 use super::sources::RobotSources;
 use super::watch::{ArrivalWatch, StallWatch};
 use super::{RtCommand, RtSettings, RtSockets, RtStartError, sys};
-use crate::config::{AnswerMode, Pacing};
+use crate::config::Pacing;
 use latency::Histogram;
 
 mod guard;
@@ -62,13 +62,10 @@ pub(crate) struct RtLoop {
     /// A second receive buffer, swapped with `rx` when a newer measurement is queued.
     rx_newer: Box<[u8; 2048]>,
     tx: Box<[u8; 512]>,
-    netft_rx: sys::RecvBatch<RDT_BATCH, 2048>,
-    rdt: RdtClient,
-    /// When to (re)send the RDT start request.
-    link: SensorLink,
+    /// The sensor's socket buffers, client and link.
+    sensor: sensor::SensorPort,
     /// The link state last published (events on a change).
     link_published: Option<LinkState>,
-    plausibility: RdtPlausibility,
     histogram: Histogram,
     /// The session's KRC and the foreign senders.
     sources: RobotSources,
@@ -110,6 +107,7 @@ impl RtLoop {
             .then(|| ArrivalWatch::new(settings.config.robot.sample_time_s));
         let timeout_ns =
             super::receive_timeout(settings.config.robot.sample_time_s).as_nanos() as u64;
+        let sensor_address = settings.config.network.sensor_address;
         let core = CycleCore::new(settings)?;
         let mut rt_loop = Self {
             core,
@@ -121,11 +119,14 @@ impl RtLoop {
             rx: Box::new([0; 2048]),
             rx_newer: Box::new([0; 2048]),
             tx: Box::new([0; 512]),
-            netft_rx: sys::RecvBatch::new(),
-            rdt: RdtClient::new(),
-            link,
+            sensor: sensor::SensorPort {
+                netft_rx: sys::RecvBatch::new(),
+                rdt: RdtClient::new(),
+                link,
+                plausibility: RdtPlausibility::new(window),
+                address: sensor_address,
+            },
             link_published: None,
-            plausibility: RdtPlausibility::new(window),
             histogram: Histogram::new(),
             sources,
             pacing,
@@ -158,17 +159,16 @@ impl RtLoop {
         let _ = sys::session_ns();
     }
 
-    fn sensor_address(&self) -> std::net::SocketAddr {
-        self.core.settings().config.network.sensor_address
-    }
-
     /// Logs an event the shell observed (sensor link, robot liveness) at `now_ns`.
     fn raise(&self, now_ns: u64, kind: EventKind) {
-        let _ = self.events.try_send(Event {
+        let event = Event {
             stamp_ns: now_ns,
             cycle: self.core.cycle(),
             kind,
-        });
+        };
+        if self.events.try_send(event).is_err() {
+            self.monitor.events_dropped.fetch_add(1, Relaxed);
+        }
     }
 
     /// Publishes the core's counters, then hands its events to the side thread (so the side
@@ -191,25 +191,6 @@ impl RtLoop {
         if dropped > 0 {
             self.monitor.events_dropped.fetch_add(dropped, Relaxed);
         }
-    }
-
-    /// The core's stages on one measurement ([`CycleCore::step_answer`], with the command
-    /// stage timed for the record's `compute_ns`); returns the outcome and that time, ns.
-    fn decide(&mut self, input: &CycleInput<'_>) -> (CycleOutcome, u64) {
-        let Some(sensed) = self.core.sense(input) else {
-            return (self.core.stale(), 0);
-        };
-        let mut compute_ns = 0;
-        let command = self.core.supervise(&sensed.arrived()).then(|| {
-            let t0 = sys::session_ns();
-            let command = self.core.command(&sensed);
-            compute_ns = sys::session_ns().saturating_sub(t0);
-            command
-        });
-        let outcome = self
-            .core
-            .answer(&sensed, command.as_ref(), &mut self.tx[..]);
-        (outcome, compute_ns)
     }
 
     /// Runs until a shutdown completes.
@@ -257,7 +238,7 @@ impl RtLoop {
         let _ = self
             .sockets
             .netft
-            .send_to(&self.rdt.stop(), self.sensor_address());
+            .send_to(&self.sensor.rdt.stop(), self.sensor.address);
         let events = self.core.finish();
         self.publish(&events);
     }
@@ -334,10 +315,15 @@ impl RtLoop {
     }
 
     fn cycle(&mut self, msr: &Measurement, source: std::net::SocketAddr, rx_ns: u64) {
-        let (outcome, compute_ns, sent_ns) = match self.core.answer_mode() {
-            AnswerMode::OnArrival => self.answer_on_arrival(msr, source, rx_ns),
-            AnswerMode::Ahead => self.answer_ahead(msr, source, rx_ns),
+        let mut io = sensor::LoopIo {
+            sensor: &mut self.sensor,
+            netft: &self.sockets.netft,
+            fri: &self.sockets.fri,
+            monitor: &self.monitor,
+            answer_to: source,
         };
+        let (outcome, times) = self.core.run_cycle(msr, rx_ns, &mut io, &mut self.tx[..]);
+        let (compute_ns, sent_ns) = (times.compute_ns, times.sent_ns);
         // Off the answer's path from here on. The counters before the events: the side
         // names a fault's joint and values from them when its event arrives.
         self.core.finish_cycle(msr);
@@ -378,78 +364,6 @@ impl RtLoop {
         self.monitor
             .deadline_misses
             .store(self.deadline_misses, Relaxed);
-    }
-
-    /// `realtime.answer = "on_arrival"`: sensor, checks and controller, then the send.
-    /// Returns the outcome, the controller's time (ns) and the send time.
-    fn answer_on_arrival(
-        &mut self,
-        msr: &Measurement,
-        source: std::net::SocketAddr,
-        rx_ns: u64,
-    ) -> (CycleOutcome, u64, u64) {
-        // The measurement's receive stamp stands for "now" (no clock read on the answer's path).
-        let (sample, sensor_lost_total) = self.newest_sample(rx_ns);
-        let input = CycleInput {
-            msr,
-            sample,
-            sensor_lost_total,
-            rx_ns,
-        };
-        let (outcome, compute_ns) = self.decide(&input);
-        if let Some(n) = outcome.answer {
-            let _ = self.sockets.fri.send_to(&self.tx[..n], source);
-        }
-        (outcome, compute_ns, sys::session_ns())
-    }
-
-    /// `realtime.answer = "ahead"`: the checks on arrival and the send of the prepared
-    /// command (or, when it cannot be used, the `on_arrival` cycle); then the sensor and the
-    /// command for the next measurement. Returns as [`Self::answer_on_arrival`].
-    fn answer_ahead(
-        &mut self,
-        msr: &Measurement,
-        source: std::net::SocketAddr,
-        rx_ns: u64,
-    ) -> (CycleOutcome, u64, u64) {
-        // The fallback's outcome (events included) waits here; the prepared answer's is small.
-        let mut fallback = None;
-        let (answer, answered) = match self.core.arrive_ahead(msr, rx_ns, &mut self.tx[..]) {
-            Arrival::Stale => return (self.core.stale(), 0, sys::session_ns()),
-            Arrival::Answered(answered) => (answered.answer, Some(answered)),
-            Arrival::OnArrival(arrived) => {
-                let (sample, lost) = self.newest_sample(rx_ns);
-                let sensed = self.core.sense_sensor(&arrived, sample, lost);
-                let command = self.core.command(&sensed);
-                let outcome = self.core.answer(&sensed, Some(&command), &mut self.tx[..]);
-                fallback = Some(outcome);
-                (outcome.answer, None)
-            }
-        };
-        if let Some(n) = answer {
-            let _ = self.sockets.fri.send_to(&self.tx[..n], source);
-        }
-        let sent_ns = sys::session_ns();
-        // A fallback read the sensor before its answer; a record arriving since is the next
-        // cycle's, so the socket is drained again only when the sensor is still to be read.
-        let (sample, lost) = if answered.is_some() {
-            self.newest_sample(sent_ns)
-        } else {
-            (None, self.rdt.stats().sequence.lost)
-        };
-        let (events, _) = self.core.prepare_next(sample, lost);
-        let compute_ns = sys::session_ns().saturating_sub(sent_ns);
-        let outcome = match (answered, fallback) {
-            (Some(answered), _) => answered.outcome(events),
-            (None, Some(mut outcome)) => {
-                for event in events.iter() {
-                    outcome.events.push(*event);
-                }
-                outcome
-            }
-            (None, None) => CycleOutcome::default(),
-        };
-        (outcome, compute_ns, sent_ns)
     }
 
     fn publish_latency(&self) {
