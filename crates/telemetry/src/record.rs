@@ -358,6 +358,15 @@ pub enum EventKind {
     /// An input to the motion of the desired pose (written on `/lwr/motion_input`, not on
     /// `/lwr/events`).
     MotionInput(MotionInput),
+    /// Events the RT thread could not hand to the logger (its channel was full), written
+    /// as soon as there was room again: a command among them (a reload, a tare, a motion
+    /// input) is missing from the log, so a replay cannot verify past this point.
+    EventsLost {
+        /// Events lost since the last such report.
+        lost: u64,
+        /// Events lost since the session started.
+        total: u64,
+    },
     /// The motion of the desired pose changed.
     Motion {
         /// What happened: 1 started, 2 finished, 3 refused by the RT thread, 4 stream
@@ -414,6 +423,7 @@ impl EventKind {
             Self::ForeignSender { .. } => 21,
             Self::MotionInput(_) => 22,
             Self::Motion { .. } => 23,
+            Self::EventsLost { .. } => 24,
         }
     }
 
@@ -421,7 +431,7 @@ impl EventKind {
     pub fn log_level(&self) -> u8 {
         match self {
             Self::Fault { .. } => crate::schemas::LOG_ERROR,
-            Self::RecordsLost { .. } => crate::schemas::LOG_WARN,
+            Self::RecordsLost { .. } | Self::EventsLost { .. } => crate::schemas::LOG_WARN,
             Self::Reload { accepted: false } => crate::schemas::LOG_WARN,
             Self::RobotSilent { .. } | Self::SensorWaiting { .. } => crate::schemas::LOG_WARN,
             Self::CalibrationMismatch { .. } | Self::ArrivalRate { .. } => {
@@ -547,6 +557,10 @@ impl core::fmt::Display for EventKind {
                     write!(f, "stream sample {} after cycle {}", m.id, m.after_cycles)
                 }
             },
+            Self::EventsLost { lost, total } => write!(
+                f,
+                "{lost} events lost before the logger ({total} in total): a command among them cannot be replayed"
+            ),
             Self::Motion { change, source, id } => {
                 let what = match source {
                     1 => "move",

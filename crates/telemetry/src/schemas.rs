@@ -191,10 +191,11 @@ const EVENT_FIELDS_V3: &str = "# ARRIVAL_RATE: total = cycles processed before, 
      # FOREIGN_SENDER: from = IPv4 address (big-endian), to = port, total = datagrams\n";
 
 /// Kinds added by the fourth layout (same fields).
-const EVENT_KINDS_V4: &str = "uint8 MOTION=23\n";
+const EVENT_KINDS_V4: &str = "uint8 MOTION=23\nuint8 EVENTS_LOST=24\n";
 const EVENT_FIELDS_V4: &str = "# MOTION: from = change (1 started, 2 finished, 3 refused by the RT thread,\n\
      # 4 stream silent, 5 at rest, 6 ended by a fault), to = source (1 move, 2 trajectory,\n\
-     # 3 stream), total = plan id\n";
+     # 3 stream), total = plan id; EVENTS_LOST: lost = events lost since the last report,\n\
+     # total = since the session started\n";
 
 /// Schema text of `dq_admittance_msgs/msg/Event` (this version writes it).
 pub fn event_definition() -> String {

@@ -130,6 +130,14 @@ fn motion_events_and_inputs_round_trip() {
     event(&mut buf, &ev);
     assert_eq!(decode_event(&buf).unwrap(), ev);
     assert_eq!(ev.kind.code(), 23);
+    let lost = Event {
+        kind: EventKind::EventsLost { lost: 3, total: 17 },
+        ..ev
+    };
+    let mut buf = Vec::new();
+    event(&mut buf, &lost);
+    assert_eq!(decode_event(&buf).unwrap(), lost);
+    assert_eq!(lost.kind.code(), 24);
     for (kind, twist) in [
         (telemetry::MotionInputKind::Waypoint, None),
         (

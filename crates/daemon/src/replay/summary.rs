@@ -64,6 +64,8 @@ pub struct Summary {
     pub log_drops: u64,
     /// Records lost according to `RecordsLost` events.
     pub records_lost: u64,
+    /// `EventsLost` reports: (cycle, events lost since the previous report).
+    pub events_lost: Vec<(u64, u64)>,
     /// Sensor records lost (sequence gaps) at the last record.
     pub sensor_lost: u32,
     /// Cycles without a new sensor record.
@@ -253,6 +255,7 @@ impl Scan {
             EventKind::Tare { .. } => s.tares.1 += 1,
             EventKind::Fault { flags } => s.faults.push((ev.cycle, flags)),
             EventKind::RecordsLost { lost, .. } => s.records_lost += lost,
+            EventKind::EventsLost { lost, .. } => s.events_lost.push((ev.cycle, lost)),
             EventKind::GainsApplied {
                 after_cycles,
                 ramp_cycles,
@@ -546,6 +549,13 @@ impl Summary {
             "log drops:        {} (RecordsLost events: {} records)",
             self.log_drops, self.records_lost
         );
+        if let Some((cycle, _)) = self.events_lost.first() {
+            let n: u64 = self.events_lost.iter().map(|(_, n)| n).sum();
+            let _ = writeln!(
+                o,
+                "events lost:      {n} before the logger (first reported at cycle {cycle}): a command among them cannot be replayed"
+            );
+        }
         let _ = writeln!(
             o,
             "sensor:           {} records lost, {} cycles without a new record",

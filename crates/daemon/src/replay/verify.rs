@@ -54,6 +54,8 @@ pub(super) struct Verifier {
     verified: u64,
     last_cycle: Option<u64>,
     mismatch: Option<Mismatch>,
+    /// The log's `EventsLost` reports: (cycle, events).
+    events_lost: Vec<(u64, u64)>,
 }
 
 impl Verifier {
@@ -110,10 +112,22 @@ impl Verifier {
             verified: 0,
             last_cycle: None,
             mismatch: None,
+            events_lost: scan.summary.events_lost.clone(),
         })
     }
 
     fn fail(&mut self, cycle: u64, message: String) {
+        // Events the RT thread lost are not in the log: one of them may be a command the
+        // replay needed. Then the difference is no mismatch of the code, and says so.
+        let message = match self.events_lost.first() {
+            Some(&(reported, _)) => {
+                let n: u64 = self.events_lost.iter().map(|(_, n)| n).sum();
+                format!(
+                    "cannot verify cycle {cycle} and after: the RT thread lost {n} events before the logger (the first report at cycle {reported}; its event channel was full), and a lost command (a reload, a tare, a clear-fault, a motion input) cannot be applied by the replay. What differs: {message}"
+                )
+            }
+            None => message,
+        };
         self.mismatch = Some(Mismatch {
             cycle,
             verified: self.verified,

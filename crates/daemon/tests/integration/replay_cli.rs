@@ -480,6 +480,30 @@ fn a_session_with_a_reload_and_a_tare_verifies_bit_exact() {
         out.contains(&format!("verify FAILED at cycle {boundary} (")),
         "not at the shifted boundary {boundary}: {out}"
     );
+
+    // The tare request lost by the RT thread (its event channel full), as the log then has
+    // it: no request, an `EventsLost` report in its place. The replay says it cannot verify
+    // past it, and why, instead of calling the difference a mismatch of the code.
+    let lost = tempfile::tempdir().unwrap();
+    for f in &files {
+        let to = lost.path().join(f.file_name().unwrap());
+        rewrite_with(f, &to, &|_| {}, &|ev| {
+            if let telemetry::EventKind::TareRequested { .. } = ev.kind {
+                ev.kind = telemetry::EventKind::EventsLost { lost: 1, total: 1 };
+            }
+        });
+    }
+    let lost_files = parts(lost.path());
+    let (code, out, _) = replay(&["--verify", s(&lost_files[0])]);
+    assert_eq!(code, 1, "{out}");
+    assert!(
+        out.contains("events lost:      1 before the logger (first reported at cycle"),
+        "{out}"
+    );
+    assert!(
+        out.contains("cannot verify cycle") && out.contains("lost 1 events before the logger"),
+        "{out}"
+    );
 }
 
 /// `replay --verify` on the first part in `logs`: exit 0 and every cycle bit-exact.

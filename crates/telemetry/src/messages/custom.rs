@@ -246,7 +246,10 @@ pub fn event(buf: &mut Vec<u8>, ev: &Event) {
         EventKind::Fault { flags: f } | EventKind::FaultCleared { flags: f } => flags = f,
         EventKind::Reload { accepted } => to = u32::from(accepted),
         EventKind::Tare { bias } => values = bias,
-        EventKind::RecordsLost { lost: l, total: t } => (lost, total) = (l, t),
+        EventKind::RecordsLost { lost: l, total: t }
+        | EventKind::EventsLost { lost: l, total: t } => {
+            (lost, total) = (l, t);
+        }
         EventKind::GainsApplied {
             after_cycles,
             ramp_cycles,
@@ -390,6 +393,7 @@ pub fn decode_event(bytes: &[u8]) -> Result<Event, CdrError> {
             port: u16::try_from(to).map_err(|_| bad("to"))?,
             datagrams: total,
         },
+        24 => EventKind::EventsLost { lost, total },
         23 => EventKind::Motion {
             change: u8_of(from, "from")?,
             source: u8_of(to, "to")?,

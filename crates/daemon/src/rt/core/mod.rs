@@ -267,6 +267,11 @@ impl CycleCore {
         self.cycles_processed
     }
 
+    /// Receive stamp of the last fresh measurement, ns (events are stamped with it).
+    pub fn last_stamp_ns(&self) -> u64 {
+        self.last_rx_ns
+    }
+
     /// FRI cycle index of the last fresh measurement (0: none yet); events carry it.
     pub fn cycle(&self) -> u64 {
         self.counters.cycle

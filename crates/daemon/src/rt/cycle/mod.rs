@@ -84,6 +84,8 @@ pub(crate) struct RtLoop {
     last_measurement_ns: u64,
     robot_silent: bool,
     log_drops: u64,
+    /// Events lost and not yet reported in the log (an `EventsLost` event), and in all.
+    events_lost: (u64, u64),
     deadline_misses: u64,
     /// The last measurement from the robot (for the rehearsal).
     last_msr: Option<Measurement>,
@@ -137,6 +139,7 @@ impl RtLoop {
             last_measurement_ns: 0,
             robot_silent: false,
             log_drops: 0,
+            events_lost: (0, 0),
             deadline_misses: 0,
             last_msr: None,
             arrival: ArrivalPhase::new(period_ns),
@@ -160,36 +163,63 @@ impl RtLoop {
     }
 
     /// Logs an event the shell observed (sensor link, robot liveness) at `now_ns`.
-    fn raise(&self, now_ns: u64, kind: EventKind) {
+    fn raise(&mut self, now_ns: u64, kind: EventKind) {
+        self.report_lost_events();
         let event = Event {
             stamp_ns: now_ns,
             cycle: self.core.cycle(),
             kind,
         };
         if self.events.try_send(event).is_err() {
-            self.monitor.events_dropped.fetch_add(1, Relaxed);
+            self.lost_events(1);
         }
     }
 
     /// Publishes the core's counters, then hands its events to the side thread (so the side
     /// sees a fault's values with its event).
-    fn publish(&self, events: &EventList) {
+    fn publish(&mut self, events: &EventList) {
         self.monitor.publish_core(&self.core.counters());
         self.send_events(events);
     }
 
     /// Hands the core's events to the side thread (a full channel drops them).
-    /// Hands the events to the side thread; one that does not fit (the channel full, or the
-    /// cycle's list full) is counted in `events_dropped`, never silently lost.
-    fn send_events(&self, events: &EventList) {
+    /// Hands the events to the side thread. One that does not fit (the channel full, or the
+    /// cycle's list full) is counted in `events_dropped` and reported in the log by an
+    /// `EventsLost` event as soon as there is room: never silently lost.
+    fn send_events(&mut self, events: &EventList) {
+        self.report_lost_events();
         let mut dropped = u64::from(events.dropped());
         for event in events.iter() {
             if self.events.try_send(*event).is_err() {
                 dropped += 1;
             }
         }
-        if dropped > 0 {
-            self.monitor.events_dropped.fetch_add(dropped, Relaxed);
+        self.lost_events(dropped);
+    }
+
+    fn lost_events(&mut self, n: u64) {
+        if n > 0 {
+            self.events_lost.0 += n;
+            self.events_lost.1 += n;
+            self.monitor
+                .events_dropped
+                .store(self.events_lost.1, Relaxed);
+        }
+    }
+
+    /// The `EventsLost` report of the events lost so far, once the channel has room.
+    fn report_lost_events(&mut self) {
+        let (lost, total) = self.events_lost;
+        if lost == 0 {
+            return;
+        }
+        let report = Event {
+            stamp_ns: self.core.last_stamp_ns(),
+            cycle: self.core.cycle(),
+            kind: EventKind::EventsLost { lost, total },
+        };
+        if self.events.try_send(report).is_ok() {
+            self.events_lost.0 = 0;
         }
     }
 
