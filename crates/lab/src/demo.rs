@@ -392,7 +392,10 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
     let mut pending_move = options.move_by;
     let socket = work.join("control.sock");
     while !daemon.is_finished() {
-        std::thread::sleep(Duration::from_millis(50));
+        // Finer while a move waits for its time: in lockstep 50 ms of wall time can be
+        // seconds of emulated time.
+        let poll = if pending_move.is_some() { 2 } else { 50 };
+        std::thread::sleep(Duration::from_millis(poll));
         if let Some(m) = pending_move
             && daemon.snapshot().cycles as f64 * dt_ms >= m.at_s * 1000.0
         {

@@ -60,7 +60,7 @@ fn the_move_and_push_demo_moves_the_desired_pose_and_replays_bit_exact() {
             "--move-at",
             "2",
             "--move-duration",
-            "10",
+            "8",
         ])
         .args(["--no-live", "--stream", "127.0.0.1:0", "--log-dir"])
         .arg(logs.path())
@@ -69,7 +69,7 @@ fn the_move_and_push_demo_moves_the_desired_pose_and_replays_bit_exact() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
-    assert!(stderr.contains("move 1: 80.0 mm in 10.00 s"), "{stderr}");
+    assert!(stderr.contains("move 1: 80.0 mm in 8.00 s"), "{stderr}");
     assert!(
         stdout.contains(
             "motion:            1 plans started, 1 reached their target, 0 ended by a fault"
@@ -78,6 +78,25 @@ fn the_move_and_push_demo_moves_the_desired_pose_and_replays_bit_exact() {
     );
     assert!(stdout.contains("faults:            none"), "{stdout}");
     let files = telemetry::naming::list_log_files(logs.path()).unwrap();
+    // Lockstep: the log's time is simulated time, one sample time per cycle, so the log
+    // plays at 1x, whatever the wall clock did.
+    let (items, _) = telemetry::read_all(&files[0]).unwrap();
+    let cycles: Vec<(u64, u64)> = items
+        .iter()
+        .filter_map(|i| match i {
+            telemetry::LogItem::Cycle(r) => Some((r.cycle, r.stamp_ns)),
+            _ => None,
+        })
+        .collect();
+    let (first, last) = (cycles[0], cycles[cycles.len() - 1]);
+    assert_eq!(
+        last.1 - first.1,
+        (last.0 - first.0) * 5_000_000,
+        "{first:?} {last:?}"
+    );
+    let span_s = (last.1 - first.1) as f64 * 1e-9;
+    // 14 s, then the stop (the hold and leaving command mode, about 2 s).
+    assert!((14.0..17.0).contains(&span_s), "the log spans {span_s} s");
     let verify = Command::new(env!("CARGO_BIN_EXE_dq-lab"))
         .args(["replay", "--verify", "--quiet"])
         .arg(&files[0])

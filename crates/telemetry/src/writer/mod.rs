@@ -389,9 +389,15 @@ impl SessionLogWriter {
     }
 
     fn rotate_if_due(&mut self, at_ns: u64) -> Result<(), TelemetryError> {
-        let Some(segment) = self.segment.as_ref() else {
+        let Some(segment) = self.segment.as_mut() else {
             return Err(TelemetryError::Stopped);
         };
+        if !segment.has_messages() {
+            // A file's age counts from its first message, on the log's clock (which is
+            // simulated time in lockstep, not the wall clock the file was opened at).
+            segment.first_ns = at_ns;
+            return Ok(());
+        }
         let age = at_ns.saturating_sub(segment.first_ns);
         let due = segment.bytes() >= self.options.max_file_bytes
             || u128::from(age) >= self.options.max_file_duration.as_nanos();

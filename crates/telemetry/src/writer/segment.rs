@@ -153,6 +153,11 @@ impl<W: Write + Seek> Segment<W> {
         Ok(segment)
     }
 
+    /// True once a message was written (the static records wait for the first one).
+    pub(crate) fn has_messages(&self) -> bool {
+        self.latest_ns.is_some()
+    }
+
     /// Bytes written to the file so far.
     pub(crate) fn bytes(&self) -> u64 {
         self.extent.load(Ordering::Relaxed)

@@ -15,9 +15,11 @@ use crate::config::AnswerMode;
 /// What a cycle needs from outside the core.
 pub trait CycleIo {
     /// The newest sensor record since the last cycle (`None`: none arrived) and the records
-    /// lost so far, read now; `at_ns` is the time that stands for now (the sensor link's
-    /// clock).
-    fn newest_sample(&mut self, at_ns: u64) -> (Option<RdtRecord>, u64);
+    /// lost so far, read now. `after_send_ns`: `None` when read on the measurement's arrival
+    /// (the IO's own receive time of it stands for now), else the time of the send, from
+    /// [`Self::now_ns`]. (The core's stamp of the measurement is the log's time, simulated
+    /// time in lockstep: never the sensor link's clock.)
+    fn newest_sample(&mut self, after_send_ns: Option<u64>) -> (Option<RdtRecord>, u64);
     /// The records lost so far, without reading the socket.
     fn sensor_lost_total(&mut self) -> u64;
     /// Sends the answer (the first bytes of the caller's buffer).
@@ -47,7 +49,7 @@ pub struct LoggedIo {
 }
 
 impl CycleIo for LoggedIo {
-    fn newest_sample(&mut self, _at_ns: u64) -> (Option<RdtRecord>, u64) {
+    fn newest_sample(&mut self, _after_send_ns: Option<u64>) -> (Option<RdtRecord>, u64) {
         (self.sample, self.sensor_lost_total)
     }
 
@@ -87,8 +89,8 @@ impl CycleCore {
         io: &mut impl CycleIo,
         tx: &mut [u8],
     ) -> (CycleOutcome, CycleTimes) {
-        // The measurement's receive stamp stands for "now" (no clock read before the answer).
-        let (sample, sensor_lost_total) = io.newest_sample(rx_ns);
+        // The measurement's receive time stands for "now" (no clock read before the answer).
+        let (sample, sensor_lost_total) = io.newest_sample(None);
         let input = super::CycleInput {
             msr,
             sample,
@@ -151,7 +153,7 @@ impl CycleCore {
             }
             Arrival::Answered(answered) => (answered.answer, Some(answered)),
             Arrival::OnArrival(arrived) => {
-                let (sample, lost) = io.newest_sample(rx_ns);
+                let (sample, lost) = io.newest_sample(None);
                 let sensed = self.sense_sensor(&arrived, sample, lost);
                 let command = self.command(&sensed);
                 let outcome = self.answer(&sensed, Some(&command), tx);
@@ -166,7 +168,7 @@ impl CycleCore {
         // A fallback read the sensor before its answer; a record arriving since is the next
         // cycle's, so the sensor is read again only when it is still to be read.
         let (sample, lost) = if answered.is_some() {
-            io.newest_sample(sent_ns)
+            io.newest_sample(Some(sent_ns))
         } else {
             (None, io.sensor_lost_total())
         };

@@ -20,6 +20,7 @@ use crate::config::Pacing;
 use latency::Histogram;
 
 mod guard;
+mod log_clock;
 mod sensor;
 
 /// Channels of the loop.
@@ -86,6 +87,8 @@ pub(crate) struct RtLoop {
     log_drops: u64,
     /// Events lost and not yet reported in the log (an `EventsLost` event), and in all.
     events_lost: (u64, u64),
+    /// The log's time (simulated time in lockstep).
+    log_clock: log_clock::LogClock,
     deadline_misses: u64,
     /// The last measurement from the robot (for the rehearsal).
     last_msr: Option<Measurement>,
@@ -110,6 +113,8 @@ impl RtLoop {
         let timeout_ns =
             super::receive_timeout(settings.config.robot.sample_time_s).as_nanos() as u64;
         let sensor_address = settings.config.network.sensor_address;
+        let lockstep = settings.config.realtime.pacing == Pacing::Lockstep;
+        let sample_time_s = settings.config.robot.sample_time_s;
         let core = CycleCore::new(settings)?;
         let mut rt_loop = Self {
             core,
@@ -140,6 +145,7 @@ impl RtLoop {
             robot_silent: false,
             log_drops: 0,
             events_lost: (0, 0),
+            log_clock: log_clock::LogClock::new(lockstep, sample_time_s),
             deadline_misses: 0,
             last_msr: None,
             arrival: ArrivalPhase::new(period_ns),
@@ -166,7 +172,7 @@ impl RtLoop {
     fn raise(&mut self, now_ns: u64, kind: EventKind) {
         self.report_lost_events();
         let event = Event {
-            stamp_ns: now_ns,
+            stamp_ns: self.log_clock.event(now_ns),
             cycle: self.core.cycle(),
             kind,
         };
@@ -351,8 +357,13 @@ impl RtLoop {
             fri: &self.sockets.fri,
             monitor: &self.monitor,
             answer_to: source,
+            rx_ns,
         };
-        let (outcome, times) = self.core.run_cycle(msr, rx_ns, &mut io, &mut self.tx[..]);
+        // The core takes the log's time as the measurement's stamp (replay feeds it back).
+        let stamp_ns = self.log_clock.measurement(msr.head.send_seq_count, rx_ns);
+        let (outcome, times) = self
+            .core
+            .run_cycle(msr, stamp_ns, &mut io, &mut self.tx[..]);
         let (compute_ns, sent_ns) = (times.compute_ns, times.sent_ns);
         // Off the answer's path from here on. The counters before the events: the side
         // names a fault's joint and values from them when its event arrives.

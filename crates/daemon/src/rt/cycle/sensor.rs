@@ -83,11 +83,14 @@ pub(super) struct LoopIo<'a> {
     pub(super) monitor: &'a Monitor,
     /// Where the measurement came from: the answer goes there.
     pub(super) answer_to: SocketAddr,
+    /// The kernel's receive time of the measurement, ns (session clock).
+    pub(super) rx_ns: u64,
 }
 
 impl CycleIo for LoopIo<'_> {
-    fn newest_sample(&mut self, at_ns: u64) -> (Option<netft::RdtRecord>, u64) {
-        self.sensor.newest_sample(self.netft, self.monitor, at_ns)
+    fn newest_sample(&mut self, after_send_ns: Option<u64>) -> (Option<netft::RdtRecord>, u64) {
+        let now_ns = after_send_ns.unwrap_or(self.rx_ns);
+        self.sensor.newest_sample(self.netft, self.monitor, now_ns)
     }
 
     fn sensor_lost_total(&mut self) -> u64 {
