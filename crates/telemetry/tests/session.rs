@@ -464,7 +464,8 @@ fn an_io_failure_stops_logging_for_good() {
         }
     }
     let (at, err) = first_error.expect("rotation into a removed directory must fail");
-    assert_eq!(at, 999, "fails at the rotation");
+    // A file's age counts from its first message (cycle 0): 1 s later is cycle 1000.
+    assert_eq!(at, 1000, "fails at the rotation");
     assert!(matches!(err, telemetry::TelemetryError::Io { .. }), "{err}");
     assert!(w.is_stopped());
     let again = w.write_cycle(&common::cycle(1001, PERIOD_NS)).unwrap_err();
