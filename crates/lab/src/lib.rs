@@ -14,3 +14,4 @@ pub mod export;
 pub mod latency_bench;
 pub mod margin;
 pub mod path;
+mod scratch;

@@ -10,7 +10,7 @@
 //! holds the measured pose x, x_r, x_d, ẍ_r, u and the joint command, which feed the same
 //! [`RunRecorder`] as the in-process loop.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use control::AdmittanceLaw;
@@ -219,31 +219,6 @@ fn emulator_settings(setup: &Setup, spec: &StackSpec) -> RunSettings {
     }
 }
 
-/// A scratch folder for one run (log, control socket), removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(label: &str) -> std::io::Result<Self> {
-        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let tag: String = label
-            .chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })
-            .collect();
-        let dir =
-            std::env::temp_dir().join(format!("dq-lab-stack-{}-{n}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir)?;
-        Ok(Self(dir))
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 fn failed(label: &str, reason: impl std::fmt::Display) -> ExperimentError {
     ExperimentError::ControlFault {
         run: label.to_owned(),
@@ -259,7 +234,7 @@ fn failed(label: &str, reason: impl std::fmt::Display) -> ExperimentError {
 /// time, the log is unreadable, lost records, or holds a fault or too few command cycles.
 pub fn run(setup: &Setup, spec: &StackSpec) -> Result<StackRun, ExperimentError> {
     let label = spec.label.as_str();
-    let scratch = Scratch::new(label).map_err(|e| failed(label, e))?;
+    let scratch = crate::scratch::Scratch::new("stack", label).map_err(|e| failed(label, e))?;
     let text = config_text(setup, spec.law, &spec.x_d)?;
     let config = Config::from_toml_str(&text, "dq-lab experiment --through-stack")
         .map_err(|e| failed(label, e))?;

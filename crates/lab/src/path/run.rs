@@ -5,7 +5,7 @@
 //! `trajectory`; when the daemon reports that plan finished (and [`AFTER_FINISH_S`] more),
 //! the daemon stops first, then the emulator, and the session log is read back.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
@@ -117,27 +117,6 @@ fn daemon_config(
     Ok((config, overrides))
 }
 
-/// A scratch folder (log, control socket, scenario), removed on drop.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(label: &str) -> std::io::Result<Self> {
-        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir =
-            std::env::temp_dir().join(format!("dq-lab-path-{}-{n}-{label}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir)?;
-        Ok(Self(dir))
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// The emulator's settings: as `dq-lab demo --lockstep` starts it, for `duration_s` of
 /// emulated time, with the run's wrench.
 fn emulator_settings(
@@ -193,7 +172,7 @@ pub fn trajectory(start: [f64; 3], waypoints: &[(f64, [f64; 3])]) -> MotionReque
 /// Either side failed to start, the daemon refused the plan (its message), the plan did not
 /// finish within the bounds, or the log is unreadable, lost records or holds a fault.
 pub fn run(spec: &RunSpec) -> anyhow::Result<RunLog> {
-    let scratch = Scratch::new(spec.label)?;
+    let scratch = crate::scratch::Scratch::new("path", spec.label)?;
     let plan_s = spec.waypoints.last().map_or(0.0, |w| w.0);
     let needed_s = spec.start_after_s.max(REST_BEFORE_S) + plan_s + AFTER_FINISH_S;
     let (mut emulator, bound) =
