@@ -138,20 +138,6 @@ fn a_streamed_sample_is_refused_during_a_move_and_taken_after_it() {
     let start = x_d(&d);
     d.core
         .apply(waypoint(1, 0, 1, 0.5, &shifted(&start, [0.01, 0.0, 0.0])));
-    let sample = |seq: u32, x: &DualQuaternion| {
-        RtCommand::Motion(MotionInput {
-            after_cycles: 0,
-            kind: MotionInputKind::StreamSample,
-            source: 3,
-            replace: false,
-            id: seq,
-            index: 0,
-            count: 0,
-            time_s: f64::from(seq) * 0.033,
-            pose: x.vec8().into(),
-            twist: None,
-        })
-    };
     d.core.apply(sample(1, &start));
     assert_eq!(d.core.counters().motion.samples_busy, 1);
     for _ in 0..120 {
@@ -194,7 +180,11 @@ fn answering_ahead_a_move_runs_on_arrival_and_reaches_its_target() {
 }
 
 fn sample(seq: u32, x: &DualQuaternion) -> RtCommand {
-    RtCommand::Motion(MotionInput {
+    RtCommand::Motion(sample_input(seq, x))
+}
+
+fn sample_input(seq: u32, x: &DualQuaternion) -> MotionInput {
+    MotionInput {
         after_cycles: 0,
         kind: MotionInputKind::StreamSample,
         source: 3,
@@ -205,7 +195,7 @@ fn sample(seq: u32, x: &DualQuaternion) -> RtCommand {
         time_s: f64::from(seq) * 0.033,
         pose: x.vec8().into(),
         twist: None,
-    })
+    }
 }
 
 #[test]
@@ -218,10 +208,7 @@ fn after_a_stop_a_stream_is_taken_again_once_it_paused_at_rest() {
     }
     d.core.apply(RtCommand::Motion(MotionInput {
         kind: MotionInputKind::Stop,
-        ..match sample(0, &here) {
-            RtCommand::Motion(m) => m,
-            _ => unreachable!(),
-        }
+        ..sample_input(0, &here)
     }));
     d.core.apply(sample(2, &here));
     assert_eq!(d.core.counters().motion.samples_stopped, 1);
