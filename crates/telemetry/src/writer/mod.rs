@@ -392,8 +392,8 @@ impl SessionLogWriter {
         let Some(segment) = self.segment.as_mut() else {
             return Err(TelemetryError::Stopped);
         };
-        if !segment.has_messages() {
-            // A file's age counts from its first message, on the log's clock (which is
+        if !segment.has_cycles() {
+            // A file's age counts from its first cycle, on the log's clock (which is
             // simulated time in lockstep, not the wall clock the file was opened at).
             segment.first_ns = at_ns;
             return Ok(());

@@ -89,6 +89,8 @@ pub(crate) struct Segment<W: Write + Seek> {
     latest_ns: Option<u64>,
     /// Messages whose own time was below `latest_ns` and that were logged at `latest_ns`.
     pub(crate) late_messages: u64,
+    /// A cycle record was written (a file's age counts from its first one).
+    cycled: bool,
     /// The static messages (`/tf_static`, `/robot_description`, `/lwr/config`), encoded,
     /// waiting for the first message's log time.
     statics: Vec<(u16, Vec<u8>)>,
@@ -145,6 +147,7 @@ impl<W: Write + Seek> Segment<W> {
             event_seq: 0,
             latest_ns: None,
             late_messages: 0,
+            cycled: false,
             statics: Vec::new(),
             tap: statics.tap.cloned(),
         };
@@ -153,9 +156,9 @@ impl<W: Write + Seek> Segment<W> {
         Ok(segment)
     }
 
-    /// True once a message was written (the static records wait for the first one).
-    pub(crate) fn has_messages(&self) -> bool {
-        self.latest_ns.is_some()
+    /// True once a cycle record was written.
+    pub(crate) fn has_cycles(&self) -> bool {
+        self.cycled
     }
 
     /// Bytes written to the file so far.
@@ -321,6 +324,7 @@ impl<W: Write + Seek> Segment<W> {
         tf: bool,
         buf: &mut Vec<u8>,
     ) -> Result<(), TelemetryError> {
+        self.cycled = true;
         let t = rec.stamp_ns;
         // MCAP sequence numbers are u32; the payload carries the full u64 cycle.
         let seq = rec.cycle as u32;
