@@ -305,7 +305,19 @@ pub fn run(setup: &Setup, spec: &StackSpec) -> Result<StackRun, ExperimentError>
     }
     let mut all = Vec::new();
     for file in &outcome.log_files {
-        read_cycles(file, &mut all).map_err(|e| failed(label, e))?;
+        if let Err((why, fault_cycle)) = read_cycles(file, &mut all) {
+            let mut error = failed(label, why);
+            // The fault's time in the run: from its first command-mode cycle.
+            if let (Some(cycle), ExperimentError::ControlFault { time, .. }) =
+                (fault_cycle, &mut error)
+                && let Some(first) = all
+                    .iter()
+                    .find(|r| r.output.status_flags & STATUS_COMMAND != 0)
+            {
+                *time = cycle.saturating_sub(first.cycle) as f64 * setup.dt;
+            }
+            return Err(error);
+        }
     }
     let cycles = all.len() as u64;
     let records: Vec<CycleRecord> = all
@@ -324,21 +336,30 @@ pub fn run(setup: &Setup, spec: &StackSpec) -> Result<StackRun, ExperimentError>
     })
 }
 
-/// Appends the cycle records of a log file; a lost record or a fault is an error.
-fn read_cycles(file: &Path, into: &mut Vec<CycleRecord>) -> Result<(), String> {
-    let (items, _) = telemetry::read_all(file).map_err(|e| format!("{}: {e}", file.display()))?;
+/// Appends the cycle records of a log file; a lost record or a fault is an error (with the
+/// fault's cycle).
+fn read_cycles(file: &Path, into: &mut Vec<CycleRecord>) -> Result<(), (String, Option<u64>)> {
+    let (items, _) =
+        telemetry::read_all(file).map_err(|e| (format!("{}: {e}", file.display()), None))?;
     for item in items {
         match item {
             LogItem::Cycle(r) => into.push(r),
             LogItem::Event(e) => match e.kind {
                 EventKind::RecordsLost { lost, .. } => {
-                    return Err(format!("the log lost {lost} cycle records"));
+                    return Err((format!("the log lost {lost} cycle records"), None));
                 }
                 EventKind::Fault { flags } => {
-                    return Err(format!(
-                        "the daemon faulted at cycle {}: {}",
-                        e.cycle,
-                        dq_admittance::side::status::fault_name(u64::from(flags))
+                    let joint = control::safety::FaultKind::from_bit(flags)
+                        .and_then(control::safety::FaultKind::joint)
+                        .map(|j| format!(", joint {}", j + 1))
+                        .unwrap_or_default();
+                    return Err((
+                        format!(
+                            "the daemon faulted at cycle {}: {}{joint}",
+                            e.cycle,
+                            dq_admittance::side::status::fault_name(u64::from(flags))
+                        ),
+                        Some(e.cycle),
                     ));
                 }
                 _ => {}
