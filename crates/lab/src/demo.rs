@@ -68,6 +68,23 @@ pub const SCENARIOS: [(&str, &str); 13] = [
     ),
 ];
 
+/// `fri-emulator`'s command line for a run in this process: every socket on loopback with
+/// a port the OS picks, 5 ms, quiet (the caller adds the rest).
+pub(crate) const LOOPBACK_EMULATOR: [&str; 12] = [
+    "fri-emulator",
+    "--fri-bind",
+    "127.0.0.1:0",
+    "--netft-bind",
+    "127.0.0.1:0",
+    "--http-bind",
+    "127.0.0.1:0",
+    "--netft-tcp-bind",
+    "127.0.0.1:0",
+    "--sample-time",
+    "0.005",
+    "--quiet",
+];
+
 /// Largest scenario file `demo` reads from a path, bytes.
 const MAX_SCENARIO_FILE: u64 = 1 << 20;
 
@@ -288,22 +305,8 @@ pub fn run(options: &DemoOptions) -> anyhow::Result<DemoSummary> {
         .unwrap_or_else(|| std::env::temp_dir().join("dq-admittance-demo"));
 
     let scenario_arg = scenario_path.display().to_string();
-    let mut args = vec![
-        "fri-emulator",
-        "--scenario",
-        &scenario_arg,
-        "--fri-bind",
-        "127.0.0.1:0",
-        "--netft-bind",
-        "127.0.0.1:0",
-        "--http-bind",
-        "127.0.0.1:0",
-        "--netft-tcp-bind",
-        "127.0.0.1:0",
-        "--sample-time",
-        "0.005",
-        "--quiet",
-    ];
+    let mut args = LOOPBACK_EMULATOR.to_vec();
+    args.extend(["--scenario", &scenario_arg]);
     if options.lockstep {
         args.push("--lockstep");
     }

@@ -70,10 +70,20 @@ fn path_figure(path: &Path, free: &[Sample], push: &[Sample]) -> anyhow::Result<
             })
             .collect()
     };
-    let lines = [
-        ("desired x_d (run A)", xy(free, false), DESIRED, 4),
-        ("measured x, free motion (run A)", xy(free, true), FREE, 2),
-        ("measured x under the push (run B)", xy(push, true), PUSH, 1),
+    let lines: Vec<Line> = vec![
+        ("desired x_d (run A)".into(), xy(free, false), DESIRED, 4),
+        (
+            "measured x, free motion (run A)".into(),
+            xy(free, true),
+            FREE,
+            2,
+        ),
+        (
+            "measured x under the push (run B)".into(),
+            xy(push, true),
+            PUSH,
+            1,
+        ),
     ];
     let (x0, x1) = range(lines.iter().flat_map(|l| l.1.iter().map(|p| p.0)));
     let (y0, y1) = range(lines.iter().flat_map(|l| l.1.iter().map(|p| p.1)));
@@ -98,22 +108,7 @@ fn path_figure(path: &Path, free: &[Sample], push: &[Sample]) -> anyhow::Result<
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(e)?;
-    for (label, points, color, width) in lines {
-        let style = color.stroke_width(width);
-        chart
-            .draw_series(LineSeries::new(points, style))
-            .map_err(e)?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::Coordinate(320, 360))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()
-        .map_err(e)?;
+    draw_lines(&mut chart, lines, SeriesLabelPosition::Coordinate(320, 360)).map_err(&err)?;
     root.present().map_err(e)
 }
 
@@ -146,6 +141,20 @@ fn time_panel(
         .label_style(("sans-serif", 14))
         .draw()
         .map_err(e)?;
+    draw_lines(&mut chart, lines, SeriesLabelPosition::UpperRight)
+}
+
+/// Draws `lines` on `chart` with their legend at `legend`.
+fn draw_lines<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    lines: Vec<Line>,
+    legend: SeriesLabelPosition,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     for (label, points, color, width) in lines {
         let style = color.stroke_width(width);
         chart
@@ -156,7 +165,7 @@ fn time_panel(
     }
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(legend)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .label_font(("sans-serif", 14))

@@ -124,23 +124,8 @@ fn emulator_settings(
     duration_s: f64,
 ) -> anyhow::Result<fri_emulator::io::RunSettings> {
     let duration = duration_s.to_string();
-    let args = [
-        "fri-emulator",
-        "--fri-bind",
-        "127.0.0.1:0",
-        "--netft-bind",
-        "127.0.0.1:0",
-        "--http-bind",
-        "127.0.0.1:0",
-        "--netft-tcp-bind",
-        "127.0.0.1:0",
-        "--sample-time",
-        "0.005",
-        "--lockstep",
-        "--duration",
-        &duration,
-        "--quiet",
-    ];
+    let mut args = crate::demo::LOOPBACK_EMULATOR.to_vec();
+    args.extend(["--lockstep", "--duration", &duration]);
     let mut settings = fri_emulator::cli::settings_from(args).context("emulator settings")?;
     settings.scenario.name = format!("dq-lab path ({})", spec.label);
     settings.scenario.world.wrench = spec.wrench.clone();

@@ -81,6 +81,16 @@ impl CycleCore {
         }
     }
 
+    /// A stale or duplicated measurement: no answer, no record.
+    fn stale_cycle(&mut self, io: &mut impl CycleIo) -> (CycleOutcome, CycleTimes) {
+        let sent_ns = io.now_ns();
+        let times = CycleTimes {
+            compute_ns: 0,
+            sent_ns,
+        };
+        (self.stale(), times)
+    }
+
     /// `on_arrival`: the sensor, the checks and the controller, then the send.
     fn run_on_arrival(
         &mut self,
@@ -98,14 +108,7 @@ impl CycleCore {
             rx_ns,
         };
         let Some(sensed) = self.sense(&input) else {
-            let sent_ns = io.now_ns();
-            return (
-                self.stale(),
-                CycleTimes {
-                    compute_ns: 0,
-                    sent_ns,
-                },
-            );
+            return self.stale_cycle(io);
         };
         let mut compute_ns = 0;
         let command = self.supervise(&sensed.arrived()).then(|| {
@@ -141,16 +144,7 @@ impl CycleCore {
         // The fallback's outcome (events included) waits here; the prepared answer's is small.
         let mut fallback = None;
         let (answer, answered) = match self.arrive_ahead(msr, rx_ns, tx) {
-            Arrival::Stale => {
-                let sent_ns = io.now_ns();
-                return (
-                    self.stale(),
-                    CycleTimes {
-                        compute_ns: 0,
-                        sent_ns,
-                    },
-                );
-            }
+            Arrival::Stale => return self.stale_cycle(io),
             Arrival::Answered(answered) => (answered.answer, Some(answered)),
             Arrival::OnArrival(arrived) => {
                 let (sample, lost) = io.newest_sample(None);
